@@ -1,0 +1,38 @@
+# Two commands on a fresh machine: `make run` and `make test`.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+
+.PHONY: run test install dev bench lint clean
+
+$(VENV)/bin/python:
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+$(VENV)/.installed: pyproject.toml | $(VENV)/bin/python
+	$(PY) -m pip install -q -e .
+	touch $@
+
+$(VENV)/.dev-installed: pyproject.toml | $(VENV)/bin/python
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@
+
+install: $(VENV)/.installed
+
+dev: $(VENV)/.dev-installed
+
+# The main job on embedded defaults (until the server lands: the chapter 4 study of Table 4.2).
+run: install
+	$(VENV)/bin/ripplelab study table-4.2
+
+test: dev
+	$(PY) -m pytest -q
+
+bench: install
+	$(PY) benchmarks/methods.py
+
+lint: dev
+	$(VENV)/bin/ruff check sim server ripplelab tests benchmarks
+
+clean:
+	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -1,0 +1,1 @@
+"""The ``ripplelab`` command line: glue between ``sim`` (science) and ``server`` (web)."""

@@ -1,0 +1,216 @@
+"""Torque and current metrics of a reference-current table (§2.1.2, §2.8.1, §4.2.1).
+
+Two full scales for the pulsating torque are in use and every study names its own:
+
+- ``"reference"``: the reference torque — chapter 4's "% of full scale" (its figures are
+  drawn at 5 Nm and fig. 4.5's 1 Nm of uncancelled cogging reads as about 14 %).
+- ``"t_max"``: ``T_max`` of eq. 2.45, the largest torque of the operating range (5 Nm on
+  the thesis's rig), used for every experiment of chapter 7.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .methods import get_method, reference_current
+from .motor import Motor
+
+T_MAX_RIG = 5.0
+"""T_max of eq. 2.45 for the thesis's rig: the largest brake torque at 0.5 Hz (§7.3), Nm."""
+
+
+def torque(motor: Motor, I: np.ndarray, *, cogging: bool = True) -> np.ndarray:
+    """Motor torque at every encoder state, eq. 2.3: ``sum_p i_p k_p + tau_cog`` (Nm)."""
+    I = np.asarray(I, dtype=float)
+    if I.shape != motor.K.shape:
+        raise ValueError(f"I must have shape {motor.K.shape}, got {I.shape}")
+    tau = np.sum(I * motor.K, axis=1)  # eq. 2.2
+    return tau + motor.tau_cog if cogging else tau
+
+
+def pulsating_rms(tau: np.ndarray) -> float:
+    """RMS of the torque's variation about its mean (Nm)."""
+    tau = np.asarray(tau, dtype=float)
+    return float(np.sqrt(np.mean((tau - tau.mean()) ** 2)))
+
+
+def pulsating_pct(tau: np.ndarray, full_scale: float) -> float:
+    """Pulsating torque in % of a full scale: ``100 RMS(tau - mean) / full_scale`` (eq. 2.45)."""
+    if not full_scale > 0:
+        raise ValueError(f"full_scale must be positive, got {full_scale}")
+    return 100.0 * pulsating_rms(tau) / float(full_scale)
+
+
+def rms_current(I: np.ndarray) -> float:
+    """Total RMS current ``sqrt(mean_theta sum_p i_p^2)`` (A); copper loss goes with its square."""
+    I = np.asarray(I, dtype=float)
+    return float(np.sqrt(np.mean(np.sum(I * I, axis=1))))
+
+
+def spectrum(x: np.ndarray, P: int = 1, *, orders: str = "electrical") -> tuple[np.ndarray, np.ndarray]:
+    """Single-sided amplitude spectrum of one mechanical revolution of a table.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n_enc,) or (n_enc, k)
+    P : int
+        Pole pairs; with ``orders="electrical"`` only the mechanical orders that are
+        multiples of P are returned, numbered in electrical orders.
+    orders : {"electrical", "mechanical"}
+
+    Returns
+    -------
+    order : ndarray of int
+    amplitude : ndarray, same trailing shape as x (peak amplitude of each harmonic)
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    X = np.abs(np.fft.rfft(x, axis=0)) / n
+    X[1:] *= 2.0
+    if n % 2 == 0:
+        X[-1] /= 2.0
+    if orders == "mechanical":
+        return np.arange(X.shape[0]), X
+    if orders != "electrical":
+        raise ValueError(f"orders must be 'electrical' or 'mechanical', got {orders!r}")
+    sel = X[::P]
+    return np.arange(sel.shape[0]), sel
+
+
+def harmonics_above(I: np.ndarray, P: int, limit: int, *, phase: int = 0, up_to: int = 40):
+    """Current harmonics above an electrical limit in % of the fundamental (fig. 4.7)."""
+    order, amp = spectrum(np.asarray(I)[:, phase], P)
+    sel = (order > limit) & (order <= up_to)
+    return order[sel], 100.0 * amp[sel] / amp[1]
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Waveform:
+    """A reference-current table and what it does on a motor.
+
+    Parameters
+    ----------
+    method : str
+    star : bool
+    tau_ref : float
+        Reference torque (Nm).
+    I_ref : ndarray, shape (n_enc, 3)
+        Reference current (A).
+    tau : ndarray, shape (n_enc,)
+        Torque on the evaluated motor, eq. 2.3 (Nm).
+    full_scale : float
+        Full scale of ``pulsating_pct`` (Nm).
+    full_scale_kind : str
+        ``"reference"`` or ``"t_max"`` (see module docstring).
+    tau_mean : float
+        Average torque (Nm).
+    pulsating_pct : float
+        RMS pulsating torque in % of ``full_scale``.
+    pulsating_rms : float
+        RMS pulsating torque (Nm).
+    rms_current : float
+        Total RMS current (A).
+    increase_over_mcm_pct, increase_over_sin_pct : float
+        RMS current increase over MCM and over SIN for the same reference torque (%).
+    """
+
+    method: str
+    star: bool
+    tau_ref: float
+    I_ref: np.ndarray
+    tau: np.ndarray
+    full_scale: float
+    full_scale_kind: str
+    tau_mean: float
+    pulsating_pct: float
+    pulsating_rms: float
+    rms_current: float
+    increase_over_mcm_pct: float
+    increase_over_sin_pct: float
+
+    def metrics(self) -> dict:
+        """The scalar metrics as a plain dict."""
+        return {
+            "method": self.method,
+            "star": self.star,
+            "tau_ref": self.tau_ref,
+            "tau_mean": self.tau_mean,
+            "pulsating_pct": self.pulsating_pct,
+            "pulsating_rms": self.pulsating_rms,
+            "full_scale": self.full_scale,
+            "full_scale_kind": self.full_scale_kind,
+            "rms_current": self.rms_current,
+            "increase_over_mcm_pct": self.increase_over_mcm_pct,
+            "increase_over_sin_pct": self.increase_over_sin_pct,
+        }
+
+
+def full_scale_value(kind: str, tau_ref: float) -> float:
+    """The full scale (Nm) named by ``kind`` ("reference" or "t_max")."""
+    if kind == "reference":
+        if not tau_ref > 0:
+            raise ValueError("full scale 'reference' needs a positive reference torque")
+        return abs(float(tau_ref))
+    if kind == "t_max":
+        return T_MAX_RIG
+    raise ValueError(f"full_scale must be 'reference' or 't_max', got {kind!r}")
+
+
+def waveform(
+    motor: Motor,
+    method: str,
+    tau_ref: float,
+    *,
+    star: bool = False,
+    cogging: bool = True,
+    estimate: Motor | None = None,
+    full_scale: str = "reference",
+    mcm_star: bool = False,
+    **options,
+) -> Waveform:
+    """Compute a method's current on the estimate and evaluate it on the motor.
+
+    Parameters
+    ----------
+    motor : Motor
+        The true motor the torque is evaluated on (eq. 2.3).
+    method : str
+        Registry name; a trailing ``*`` means star.
+    tau_ref : float
+        Reference torque (Nm).
+    star, cogging : bool
+        As in :func:`sim.methods.reference_current`.
+    estimate : Motor, optional
+        The controller's estimate (default: the motor itself, §4.1).
+    full_scale : {"reference", "t_max"}
+        Full scale of the pulsating torque.
+    mcm_star : bool
+        Whether the MCM baseline of the current increase is itself star-constrained.
+    """
+    est = motor if estimate is None else estimate
+    if str(method).endswith("*"):
+        star = True
+    info = get_method(method)
+    I = reference_current(est, info.name, tau_ref, star=star, cogging=cogging, **options)
+    tau = torque(motor, I)
+    fs = full_scale_value(full_scale, tau_ref)
+    i_rms = rms_current(I)
+    i_mcm = rms_current(reference_current(est, "mcm", tau_ref, star=mcm_star, cogging=False))
+    i_sin = rms_current(reference_current(est, "sin", tau_ref, cogging=False))
+    return Waveform(
+        method=info.name,
+        star=bool(star or info.always_star),
+        tau_ref=float(tau_ref),
+        I_ref=I,
+        tau=tau,
+        full_scale=fs,
+        full_scale_kind=full_scale,
+        tau_mean=float(np.mean(tau)),
+        pulsating_pct=pulsating_pct(tau, fs),
+        pulsating_rms=pulsating_rms(tau),
+        rms_current=i_rms,
+        increase_over_mcm_pct=100.0 * (i_rms / i_mcm - 1.0),
+        increase_over_sin_pct=100.0 * (i_rms / i_sin - 1.0),
+    )
