@@ -17,6 +17,9 @@ COMMAND_MODULES = (
     "ripplelab.commands.study",
     "ripplelab.commands.rig",
     "ripplelab.commands.campaign",
+    "ripplelab.commands.calibrate",
+    "ripplelab.commands.export",
+    "ripplelab.commands.sensitivity",
     "ripplelab.commands.serve",
 )
 
