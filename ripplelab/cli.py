@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.handler(args) or 0)
+    except BrokenPipeError:  # e.g. piped into `head`
+        return 0
     except ValueError as e:
         print(f"ripplelab {args.command}: error: {e}", file=sys.stderr)
         return 2

@@ -49,7 +49,9 @@ def rms_current(I: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum(I * I, axis=1))))
 
 
-def spectrum(x: np.ndarray, P: int = 1, *, orders: str = "electrical") -> tuple[np.ndarray, np.ndarray]:
+def spectrum(
+    x: np.ndarray, P: int = 1, *, orders: str = "electrical"
+) -> tuple[np.ndarray, np.ndarray]:
     """Single-sided amplitude spectrum of one mechanical revolution of a table.
 
     Parameters

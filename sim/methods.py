@@ -91,9 +91,7 @@ def park(motor: Motor, x: np.ndarray, al: Alignment | None = None) -> np.ndarray
 # Torque reference
 
 
-def torque_reference(
-    tau_ref: float, n_enc: int, tau_cog: np.ndarray | None
-) -> np.ndarray:
+def torque_reference(tau_ref: float, n_enc: int, tau_cog: np.ndarray | None) -> np.ndarray:
     """Electromagnetic torque to command at each state: ``tau_ref - tau_cog*`` (§2.6.3)."""
     ref = np.full(n_enc, float(tau_ref))
     if tau_cog is not None:
@@ -334,24 +332,41 @@ class MethodInfo:
 
 METHODS: dict[str, MethodInfo] = {
     "sin": MethodInfo(
-        name="sin", title="Sinusoidal current", section="§4.2.1", func=sin_current,
-        zero_ripple=False, always_star=True,
+        name="sin",
+        title="Sinusoidal current",
+        section="§4.2.1",
+        func=sin_current,
+        zero_ripple=False,
+        always_star=True,
     ),
     "mcm": MethodInfo(
-        name="mcm", title="Minimum current method", section="§4.2.1", func=mcm_current,
+        name="mcm",
+        title="Minimum current method",
+        section="§4.2.1",
+        func=mcm_current,
         zero_ripple=False,
     ),
     "fdm": MethodInfo(
-        name="fdm", title="Frequency domain method", section="§2.5", func=fdm_current,
+        name="fdm",
+        title="Frequency domain method",
+        section="§2.5",
+        func=fdm_current,
         zero_ripple=True,
     ),
     "tdm": MethodInfo(
-        name="tdm", title="Time domain method", section="§2.6", func=tdm_current,
+        name="tdm",
+        title="Time domain method",
+        section="§2.6",
+        func=tdm_current,
         zero_ripple=True,
     ),
     "plm": MethodInfo(
-        name="plm", title="'Park-like' method", section="§2.7", func=plm_current,
-        zero_ripple=True, always_star=True,
+        name="plm",
+        title="'Park-like' method",
+        section="§2.7",
+        func=plm_current,
+        zero_ripple=True,
+        always_star=True,
     ),
 }
 

@@ -403,7 +403,8 @@ def cdu_motor(*, n_enc: int = 4096, k_peak: float = 0.13, cog_peak: float = 0.5)
     2nd (figs 7.12, 7.16). ``k_peak`` (V·s/rad) and ``cog_peak`` (Nm) set the peaks.
     """
     P = 8
-    raw = emf_from_harmonics(P=P, harmonics=CDU_EMF_HARMONICS, n_enc=n_enc)
+    fine = 8192  # peaks found on a fixed fine grid, so every resolution has the same motor
+    raw = emf_from_harmonics(P=P, harmonics=CDU_EMF_HARMONICS, n_enc=fine)
     amp = k_peak / np.max(np.abs(raw[:, 0]))
     harmonics = [(n, a * amp, ph) for n, a, ph in CDU_EMF_HARMONICS]
     K = emf_from_harmonics(
@@ -414,7 +415,8 @@ def cdu_motor(*, n_enc: int = 4096, k_peak: float = 0.13, cog_peak: float = 0.5)
         shift_deg=(0.0, 0.25, -0.15),
     )
     tau_cog = cogging_from_harmonics(P=P, harmonics=CDU_COGGING_HARMONICS, n_enc=n_enc)
-    tau_cog *= cog_peak / np.max(np.abs(tau_cog))
+    fine_cog = cogging_from_harmonics(P=P, harmonics=CDU_COGGING_HARMONICS, n_enc=fine)
+    tau_cog *= cog_peak / np.max(np.abs(fine_cog))
     return Motor(P=P, K=K, tau_cog=tau_cog, name="cdu")
 
 

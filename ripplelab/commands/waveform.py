@@ -1,0 +1,75 @@
+"""``ripplelab waveform``: one method's reference current table and its metrics."""
+
+from __future__ import annotations
+
+import json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "waveform",
+        help="reference current table and metrics for a motor file",
+        description="Compute a PRCW method's reference current for a motor described in a "
+        "JSON file (see the README for the format) and print its metrics. The torque is "
+        "evaluated with eq. 2.3 on the same motor, the current controller assumed exact "
+        "(§4.1); pulsating torque is in %% of the reference torque.",
+    )
+    p.add_argument("--motor", required=True, metavar="FILE", help="motor JSON file")
+    p.add_argument("--method", required=True, metavar="NAME", help="sin, mcm, fdm, tdm or plm")
+    p.add_argument("--star", action="store_true", help="impose the star constraint")
+    p.add_argument(
+        "--torque", required=True, type=float, metavar="NM", help="reference torque (Nm)"
+    )
+    p.add_argument(
+        "--no-cogging", action="store_true", help="do not compensate the motor's cogging"
+    )
+    p.add_argument("--L", type=int, default=None, help="FDM back-EMF harmonic limit")
+    p.add_argument("--N", type=int, default=None, help="FDM current harmonic limit")
+    p.add_argument(
+        "--full-scale",
+        choices=("reference", "t_max"),
+        default="reference",
+        help="full scale of the pulsating torque: the reference torque or T_max = 5 Nm",
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print one JSON object with metrics and the table"
+    )
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from sim.evaluate import waveform
+    from sim.spec import load_motor
+
+    motor = load_motor(args.motor)
+    opts = {k: v for k, v in (("L", args.L), ("N", args.N)) if v is not None}
+    w = waveform(
+        motor,
+        args.method,
+        args.torque,
+        star=args.star,
+        cogging=not args.no_cogging,
+        full_scale=args.full_scale,
+        **opts,
+    )
+    m = w.metrics()
+    if args.json:
+        m["motor"] = motor.name
+        m["pole_pairs"] = motor.P
+        m["encoder_states"] = motor.n_enc
+        m["columns"] = ["encoder", "i_a", "i_b", "i_c"]
+        m["I_ref"] = w.I_ref.tolist()
+        print(json.dumps(m))
+        return 0
+    print(f"motor {motor.name}: P = {motor.P}, {motor.n_enc} encoder states")
+    print(f"method {w.method.upper()}{'*' if w.star else ''} at {w.tau_ref:g} Nm")
+    print(f"  average torque        {w.tau_mean:10.4f} Nm")
+    print(
+        f"  pulsating torque      {w.pulsating_pct:10.4f} % of {w.full_scale:g} Nm "
+        f"({w.full_scale_kind}), {w.pulsating_rms:.4g} Nm RMS"
+    )
+    print(f"  RMS current           {w.rms_current:10.4f} A")
+    print(f"  increase over MCM     {w.increase_over_mcm_pct:10.4f} %")
+    print(f"  increase over SIN     {w.increase_over_sin_pct:10.4f} %")
+    print(f"  peak phase current    {abs(w.I_ref).max():10.4f} A")
+    return 0

@@ -1,0 +1,109 @@
+"""The motor description: validation, constructors and the thesis-like preset."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from sim.evaluate import spectrum
+from sim.methods import truncation_error
+from sim.motor import (
+    Motor,
+    cdu_motor,
+    cogging_from_harmonics,
+    emf_from_harmonics,
+    ideal_trapezoid,
+    resample_periodic,
+    sinusoidal,
+    trapezoidal,
+)
+
+
+def test_tables_are_read_only_copies():
+    K = np.ones((64, 3))
+    m = Motor(P=2, K=K)
+    K[0, 0] = 5.0
+    assert m.K[0, 0] == 1.0
+    with pytest.raises(ValueError):
+        m.K[0, 0] = 2.0
+    assert m.tau_cog.shape == (64,) and not m.tau_cog.any()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"P": 0, "K": np.ones((64, 3))}, "P"),
+        ({"P": -2, "K": np.ones((64, 3))}, "P"),
+        ({"P": 2.5, "K": np.ones((64, 3))}, "P"),
+        ({"P": 2, "K": np.ones((64, 2))}, "K"),
+        ({"P": 2, "K": np.ones(64)}, "K"),
+        ({"P": 3, "K": np.ones((64, 3))}, "divisible"),
+        ({"P": 2, "K": np.full((64, 3), np.nan)}, "NaN"),
+        ({"P": 2, "K": np.full((64, 3), np.inf)}, "NaN or infinite"),
+        ({"P": 2, "K": np.ones((64, 3)), "tau_cog": np.ones(63)}, "tau_cog"),
+        ({"P": 2, "K": np.ones((64, 3)), "tau_cog": np.r_[np.ones(63), np.nan]}, "tau_cog"),
+    ],
+)
+def test_bad_input_names_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        Motor(**kwargs)
+
+
+def test_phase_order_b_lags_a_by_120_electrical_degrees():
+    m = sinusoidal(P=4, k_peak=1.0, n_enc=1024)
+    th = m.theta_e
+    assert_allclose(m.K[:, 0], np.sin(th), atol=1e-12)
+    assert_allclose(m.K[:, 1], np.sin(th - 2 * np.pi / 3), atol=1e-12)
+    assert_allclose(m.K[:, 2], np.sin(th + 2 * np.pi / 3), atol=1e-12)
+
+
+def test_trapezoid_truncated_at_17th_is_within_1_percent_of_the_ideal():
+    """§4.3.2: odd harmonics up to the 17th approximate the 30° trapezoid within 1 % RMS."""
+    m = trapezoidal(P=8, k_peak=1.0)
+    ideal = ideal_trapezoid(m.theta_e)
+    err = np.sqrt(np.mean((m.K[:, 0] - ideal) ** 2)) / np.sqrt(np.mean(ideal**2))
+    assert err < 0.01
+    order, amp = spectrum(m.K[:, 0], 8)
+    assert np.all(amp[order % 2 == 0] < 1e-12)  # half-wave symmetric: odd harmonics only
+    assert amp[19] < 1e-12 and amp[17] > 1e-3
+
+
+def test_per_phase_scale_and_shift_in_electrical_degrees():
+    base = emf_from_harmonics(P=2, harmonics=[(1, 1.0, 0.0)], n_enc=720)
+    mod = emf_from_harmonics(
+        P=2, harmonics=[(1, 1.0, 0.0)], n_enc=720, scale=(1, 0.97, 1), shift_deg=(0, 3.0, 0)
+    )
+    # a 3 electrical degree lead of phase b on a 720-state, 2-pole-pair encoder is 3 states
+    assert_allclose(mod[:, 1], 0.97 * np.roll(base[:, 1], -3), atol=1e-12)
+    assert_allclose(mod[:, [0, 2]], base[:, [0, 2]], atol=1e-12)
+
+
+def test_cogging_orders_electrical_and_mechanical():
+    e = cogging_from_harmonics(P=8, harmonics=[(6, 0.5, 0.0)], n_enc=4096)
+    m = cogging_from_harmonics(P=8, harmonics=[(48, 0.5, 0.0)], n_enc=4096, orders="mechanical")
+    assert_allclose(e, m, atol=1e-12)
+    with pytest.raises(ValueError, match="orders"):
+        cogging_from_harmonics(P=8, harmonics=[(6, 0.5)], orders="both")
+    with pytest.raises(ValueError, match="limit"):
+        cogging_from_harmonics(P=8, harmonics=[(300, 0.5)], n_enc=4096)
+
+
+def test_cdu_preset_resembles_the_thesis_test_motor():
+    """§7.4.2, §7.4.3: 16 poles, 4096 states, k peak ~0.13 V·s/rad, significant harmonics
+    to the 9th with ~0.2 % truncation error, cogging ~±0.5 Nm dominated by the 6th."""
+    m = cdu_motor()
+    assert m.P == 8 and m.n_enc == 4096
+    assert 0.12 < np.max(np.abs(m.K)) < 0.14
+    assert 0.001 < truncation_error(m.K[:, 0], 8, 9) < 0.003
+    assert 0.4 < np.max(np.abs(m.tau_cog)) <= 0.5 + 1e-12
+    order, amp = spectrum(m.tau_cog, 8)
+    assert order[np.argmax(amp)] == 6
+    assert np.all(amp[order % 2 == 1] < 1e-9)  # multiples of the 2nd electrical only
+    mech_order, mech_amp = spectrum(m.tau_cog, 8, orders="mechanical")
+    assert mech_order[np.argmax(mech_amp)] == 48  # 48 slots (§3.2.1, eq. 3.1)
+
+
+def test_band_limited_resampling_keeps_a_harmonic_table():
+    x = emf_from_harmonics(P=2, harmonics=[(1, 1.0, 10.0), (3, 0.2, 0.0)], n_enc=512)
+    y = resample_periodic(x, 2048)
+    ref = emf_from_harmonics(P=2, harmonics=[(1, 1.0, 10.0), (3, 0.2, 0.0)], n_enc=2048)
+    assert_allclose(y, ref, atol=1e-10)

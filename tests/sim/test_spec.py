@@ -1,0 +1,100 @@
+"""Motor files (JSON) and measured tables (CSV): round trips and clear errors."""
+
+import json
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from sim.motor import cdu_motor, trapezoidal
+from sim.spec import (
+    load_motor,
+    motor_from_spec,
+    read_cogging_csv,
+    read_emf_csv,
+    write_cogging_csv,
+    write_emf_csv,
+)
+
+
+def test_csv_round_trip_and_resampling(tmp_path):
+    m = cdu_motor(n_enc=1024)
+    (tmp_path / "emf.csv").write_text(write_emf_csv(m.K))
+    (tmp_path / "cog.csv").write_text(write_cogging_csv(m.tau_cog))
+    assert_allclose(read_emf_csv(tmp_path / "emf.csv"), m.K, rtol=1e-9, atol=1e-12)
+    spec = {
+        "pole_pairs": 8,
+        "encoder_states": 4096,
+        "back_emf": {"table": "emf.csv"},
+        "cogging": {"table": "cog.csv"},
+    }
+    (tmp_path / "m.json").write_text(json.dumps(spec))
+    hi = load_motor(tmp_path / "m.json")
+    assert hi.n_enc == 4096
+    assert_allclose(hi.K, cdu_motor(n_enc=4096).K, atol=1e-9)  # band-limited tables resample
+    assert_allclose(hi.tau_cog, cdu_motor(n_enc=4096).tau_cog, atol=1e-9)
+
+
+def test_rows_in_any_order_are_placed_by_encoder_state():
+    K = trapezoidal(P=2, n_enc=256).K
+    lines = write_emf_csv(K).splitlines()
+    text = "\n".join([lines[0]] + lines[1:][::-1])
+    assert_allclose(read_emf_csv(text), K, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("encoder,k_a,k_b\n0,1,2\n", "missing column"),
+        ("encoder,k_a,k_b,k_c\n" + "".join(f"{i},1,nan,1\n" for i in range(8)), "NaN"),
+        ("encoder,k_a,k_b,k_c\n" + "".join(f"{i},1,x,1\n" for i in range(8)), "not a number"),
+        (
+            "encoder,k_a,k_b,k_c\n" + "".join(f"{i},1,1,1\n" for i in (0, 1, 2, 2, 4, 5, 6, 7)),
+            "exactly once",
+        ),
+        ("encoder,k_a,k_b,k_c\n0,1,1,1\n1,1,1,1\n", "at least 8"),
+        ("encoder,k_a,k_b,k_c\n", "no data"),
+        (b"\x00\x01\x02garbage", "binary"),
+        (b"\xff\xfe\xfa", "UTF-8"),
+    ],
+)
+def test_bad_tables_give_clear_errors(text, message):
+    with pytest.raises(ValueError, match=message):
+        read_emf_csv(text)
+
+
+def test_cogging_csv_columns():
+    with pytest.raises(ValueError, match="tau_cog"):
+        read_cogging_csv("encoder,torque\n0,1\n")
+
+
+def test_harmonic_spec_and_errors_name_the_field():
+    spec = {
+        "pole_pairs": 8,
+        "back_emf": {"harmonics": [{"order": 1, "amplitude": 0.13}], "scale": [1, 0.98, 1]},
+        "cogging": {"harmonics": [[48, 0.4, 0]], "orders": "mechanical"},
+    }
+    m = motor_from_spec(spec)
+    assert m.n_enc == 4096 and m.K[:, 1].max() == pytest.approx(0.98 * 0.13, rel=1e-4)
+    assert np.max(np.abs(m.tau_cog)) == pytest.approx(0.4, rel=1e-3)
+    for bad, field in (
+        ({**spec, "pole_pairs": 0}, "pole_pairs"),
+        ({**spec, "pole_pairs": "8"}, "pole_pairs"),
+        ({**spec, "encoder_states": 4000, "pole_pairs": 3}, "encoder_states"),
+        ({**spec, "back_emf": {"harmonics": [{"amplitude": 1}]}}, "order"),
+        ({**spec, "back_emf": {"harmonics": [[1, 1]], "scale": [1, 1]}}, "scale"),
+        ({**spec, "back_emf": {}}, "back_emf"),
+        ({**spec, "cogging": {"harmonics": [[6, 0.1]], "orders": "x"}}, "orders"),
+        ({"preset": "nope"}, "preset"),
+    ):
+        with pytest.raises(ValueError, match=field):
+            motor_from_spec(bad)
+
+
+def test_presets_and_missing_files(tmp_path):
+    assert motor_from_spec({"preset": "cdu"}).name == "cdu"
+    with pytest.raises(ValueError, match="not found"):
+        load_motor(tmp_path / "none.json")
+    (tmp_path / "bad.json").write_text("{")
+    with pytest.raises(ValueError, match="JSON"):
+        load_motor(tmp_path / "bad.json")
