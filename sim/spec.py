@@ -75,6 +75,8 @@ def _read_table(source, columns: tuple[str, ...], what: str) -> np.ndarray:
             f"{what}: missing column(s) {missing}; expected a header {','.join(columns)}"
         )
     idx = [header.index(c) for c in columns]
+    if len(lines) < 2:
+        raise ValueError(f"{what}: no data rows")
     try:
         data = np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2)
     except ValueError as e:
