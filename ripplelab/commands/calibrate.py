@@ -1,0 +1,137 @@
+"""``ripplelab calibrate``: PTD calibration of a real rig's log (§5.2–5.4)."""
+
+from __future__ import annotations
+
+import json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "calibrate",
+        help="PTD calibration of a rig log: alpha, beta, epsilon and the cogging estimate",
+        description="Decouple the pulsating torque of a rig log into current-scaling "
+        "(alpha) and offset (beta) errors and the cogging torque (Heins 2008, §5.2; a "
+        "dynamic sensor with the system gain epsilon, §5.3–5.4). Log CSV: "
+        "run,encoder,i_a,i_b,i_c,torque (reference currents in A, torque in Nm as scaled "
+        "with the sensor's datasheet gain, one row per encoder state); back-EMF CSV: "
+        "encoder,k_a,k_b,k_c (V·s/rad). See the README for the formats.",
+    )
+    p.add_argument("--log", required=True, metavar="LOG.csv", help="rig log CSV")
+    p.add_argument("--emf", required=True, metavar="EMF.csv", help="back-EMF CSV")
+    p.add_argument(
+        "--epsilon",
+        type=float,
+        default=None,
+        metavar="E",
+        help="system gain of a dynamic sensor (§5.4); estimated from injected "
+        "harmonics in the log when omitted",
+    )
+    p.add_argument(
+        "--sensor",
+        choices=("auto", "full", "dynamic"),
+        default="auto",
+        help="whether the torque sensor measures the average torque (full) or "
+        "not (dynamic); auto decides from the log",
+    )
+    p.add_argument(
+        "--model",
+        choices=("auto", "shared", "residual"),
+        default="auto",
+        help="one cogging for all runs (shared) or the thesis's residual per "
+        "set-point; auto: shared with two or more set-points",
+    )
+    p.add_argument(
+        "--pole-pairs",
+        type=int,
+        default=None,
+        metavar="P",
+        help="pole pairs (default: from the back EMF's fundamental)",
+    )
+    p.add_argument(
+        "--encoder-states",
+        type=int,
+        default=None,
+        metavar="N",
+        help="encoder states per revolution (default: the power of two above "
+        "the log's largest state)",
+    )
+    p.add_argument(
+        "--method",
+        default="tdm",
+        metavar="NAME",
+        help="PRCW method of the calibrated tables (tdm, fdm, plm; * for star)",
+    )
+    p.add_argument(
+        "--torque",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="NM",
+        help="set-points of the calibrated tables (default: the log's)",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="write the calibration file (JSON) for `ripplelab export`",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from sim.ptd.export import save_calibration
+    from sim.ptd.logs import calibrate_log, read_emf, read_log
+
+    log = read_log(args.log, encoder_states=args.encoder_states)
+    K = read_emf(args.emf)
+    method = args.method
+    res = calibrate_log(
+        log,
+        K,
+        P=args.pole_pairs,
+        sensor=args.sensor,
+        epsilon=args.epsilon,
+        model=args.model,
+        method=method.rstrip("*"),
+        star=method.endswith("*"),
+        tau_ref=args.torque,
+    )
+    if args.out:
+        save_calibration(res.calibration, args.out)
+    d = res.decoupling
+    if args.json:
+        out = res.summary()
+        out["runs"] = list(log.runs)
+        out["calibration_file"] = args.out
+        print(json.dumps(out))
+        return 0
+    print(
+        f"log {args.log}: {len(log.runs)} run(s), {log.n_enc} encoder states, "
+        f"{int(log.samples.min())}+ revolution(s) per run"
+    )
+    for note in res.notes:
+        print(f"  {note}")
+    print(f"sensor {d.sensor}, model {d.model}")
+    print("  alpha      " + "  ".join(f"{v:9.5f}" for v in d.alpha))
+    print("  beta (A)   " + "  ".join(f"{v:9.5f}" for v in d.beta))
+    print(f"  epsilon    {d.epsilon:9.5f} ({res.epsilon_source})")
+    cog = d.tau_cog
+    spec = np.abs(np.fft.rfft(cog)) * 2 / cog.size
+    top = np.argsort(-spec)[:4]
+    orders = ", ".join(f"{int(m)} ({spec[m]:.3g} Nm)" for m in top if spec[m] > 0)
+    print(
+        f"  cogging    {np.sqrt(np.mean(cog**2)):9.5f} Nm RMS, peak {np.max(np.abs(cog)):.4g} "
+        f"Nm; largest mechanical orders {orders}"
+    )
+    print(
+        f"  residual   {d.residual_rms:9.5f} Nm RMS after the cogging estimate "
+        f"('rest' {d.rest_rms:.4g} Nm RMS)"
+    )
+    if len(log.runs) > 1:
+        print(f"  cogging spread between set-points {d.cogging_spread_pct():.2f} % (fig. 7.22)")
+    if args.out:
+        print(f"calibration written to {args.out}")
+    return 0

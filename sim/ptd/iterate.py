@@ -1,0 +1,213 @@
+"""Iterated PTD calibration: calibrate, run, calibrate again (the adaptive idea of §9.1.3).
+
+Each round commands the tables compensated with the current estimates (eq. 5.15),
+measures them, decouples the measured torque (§5.2–5.3) and takes the new alpha, beta and
+cogging as the next estimates; it stops when the pulsating torque stops falling.
+
+From the second round on the tables compensate cogging, so the commanded torque is no
+longer constant and eq. 5.24 no longer holds (see :mod:`sim.ptd.decouple`): with the
+default shared-cogging model the compensation drops out, with the residual model the
+cogging part of each table is passed as ``I_cog`` so the residual is the cogging left
+after compensation and the estimate is updated incrementally. Each round estimates the
+plant's alpha and beta afresh (eq. 5.5 refers to the table as commanded); ``pool=True``
+decouples all rounds' runs together, which averages the noise down.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..evaluate import T_MAX_RIG
+from ..motor import Motor
+from .compensate import Calibration, build_calibration, compensate
+from .decouple import COGGING_STEP, Decoupling, decouple
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Round:
+    """One round: the estimates commanded, the pulsating torque measured with them and
+    the decoupling of that measurement.
+
+    Parameters
+    ----------
+    index : int
+        0 for the uncalibrated round.
+    alpha, beta : ndarray, shape (3,)
+        Estimates the round's tables were compensated with (beta in A).
+    tau_cog : ndarray, shape (n_enc,)
+        Cogging estimate compensated (Nm).
+    pulsating_pct : ndarray, shape (n_setpoints,)
+        RMS pulsating measured torque in % of ``full_scale`` (eq. 2.45).
+    mean_pulsating_pct : float
+        Its mean over the set-points.
+    decoupling : Decoupling
+        What the round's measurement decoupled into (the next round's estimates).
+    """
+
+    index: int
+    alpha: np.ndarray
+    beta: np.ndarray
+    tau_cog: np.ndarray
+    pulsating_pct: np.ndarray
+    mean_pulsating_pct: float
+    decoupling: Decoupling
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Iteration:
+    """The rounds of an iterated calibration and the calibration to keep.
+
+    Parameters
+    ----------
+    rounds : tuple of Round
+    best : int
+        Index of the round with the least pulsating torque.
+    calibration : Calibration
+        The estimates of the best round with their tables.
+    converged : bool
+        Whether it stopped because the pulsating torque stopped falling.
+    """
+
+    rounds: tuple[Round, ...]
+    best: int
+    calibration: Calibration
+    converged: bool
+
+    def table(self) -> list[dict]:
+        """One plain row per round (for reports)."""
+        return [
+            {
+                "round": r.index,
+                "mean_pulsating_pct": r.mean_pulsating_pct,
+                "alpha": r.alpha.tolist(),
+                "beta": r.beta.tolist(),
+                "cogging_rms": float(np.sqrt(np.mean(r.tau_cog**2))),
+            }
+            for r in self.rounds
+        ]
+
+
+def iterate_calibration(
+    measure: Callable[[np.ndarray], np.ndarray],
+    *,
+    K: np.ndarray,
+    P: int,
+    method: str = "tdm",
+    tau_ref: Sequence[float] = (1.0, 2.0, 3.0, 4.0, 5.0),
+    tau_cog0: np.ndarray | None = None,
+    alpha0=None,
+    beta0=None,
+    sensor: str = "full",
+    epsilon: float | None = None,
+    model: str = "shared",
+    star: bool = False,
+    max_rounds: int = 6,
+    min_improvement: float = 0.02,
+    pool: bool = False,
+    full_scale: float = T_MAX_RIG,
+    cogging_step: int | None = COGGING_STEP,
+) -> Iteration:
+    """Calibrate, run and calibrate again until the pulsating torque stops falling.
+
+    Parameters
+    ----------
+    measure : callable
+        ``measure(I_ref) -> tau_meas``: runs tables (n_setpoints, n_enc, 3) in A on the
+        rig (or a plant) and returns the measured torque per encoder state
+        (n_setpoints, n_enc) in Nm, revolutions averaged.
+    K : ndarray, shape (n_enc, 3)
+        Back EMF (V·s/rad).
+    P : int
+        Pole pairs.
+    tau_cog0, alpha0, beta0 : optional
+        Initial estimates (datasheet: alpha 1, beta 0; cogging from a separate
+        measurement, or none).
+    sensor, epsilon, model : as :func:`sim.ptd.decouple.decouple`.
+    max_rounds : int
+        Calibrations at most (rounds measured: ``max_rounds + 1``).
+    min_improvement : float
+        Stop when a round lowers the mean pulsating torque by less than this fraction.
+    pool : bool
+        Decouple the runs of all rounds so far together (shared model).
+    full_scale : float
+        Full scale of the pulsating torque (Nm; T_max of eq. 2.45).
+    """
+    K = np.asarray(K, dtype=float)
+    n = K.shape[0]
+    alpha = np.ones(3) if alpha0 is None else np.asarray(alpha0, dtype=float)
+    beta = np.zeros(3) if beta0 is None else np.asarray(beta0, dtype=float)
+    cog = np.zeros(n) if tau_cog0 is None else np.asarray(tau_cog0, dtype=float)
+    rounds: list[Round] = []
+    seen_I, seen_T = [], []
+    converged = False
+    for k in range(int(max_rounds) + 1):
+        est = Motor(P=P, K=K, tau_cog=cog)
+        tabs = [compensate(est, method, t, alpha=alpha, beta=beta, star=star) for t in tau_ref]
+        I = np.stack([t.I_ref for t in tabs])
+        Ic = np.stack([t.I_cog for t in tabs])
+        T = np.asarray(measure(I), dtype=float)
+        if T.shape != I.shape[:2]:
+            raise ValueError(f"measure() must return shape {I.shape[:2]}, got {T.shape}")
+        ripple = 100.0 * np.sqrt(np.mean((T - T.mean(axis=1, keepdims=True)) ** 2, axis=1))
+        ripple = ripple / full_scale  # eq. 2.45
+        if pool and model == "shared":
+            seen_I.append(I)
+            seen_T.append(T)
+            d = decouple(
+                np.concatenate(seen_I),
+                np.concatenate(seen_T),
+                K,
+                P=P,
+                sensor=sensor,
+                epsilon=epsilon,
+                model=model,
+                cogging_step=cogging_step,
+            )
+        else:
+            d = decouple(
+                I,
+                T,
+                K,
+                P=P,
+                sensor=sensor,
+                epsilon=epsilon,
+                model=model,
+                I_cog=Ic,
+                cogging_step=cogging_step,
+            )
+        rounds.append(
+            Round(
+                index=k,
+                alpha=alpha,
+                beta=beta,
+                tau_cog=cog,
+                pulsating_pct=ripple,
+                mean_pulsating_pct=float(np.mean(ripple)),
+                decoupling=d,
+            )
+        )
+        if k >= 1:
+            prev = rounds[-2].mean_pulsating_pct
+            if rounds[-1].mean_pulsating_pct >= prev * (1.0 - min_improvement):
+                converged = True
+                break
+        alpha, beta, cog = d.alpha, d.beta, d.tau_cog
+    best = int(np.argmin([r.mean_pulsating_pct for r in rounds]))
+    b = rounds[best]
+    cal = build_calibration(
+        K=K,
+        P=P,
+        alpha=b.alpha,
+        beta=b.beta,
+        tau_cog=b.tau_cog,
+        method=method,
+        tau_ref=tau_ref,
+        star=star,
+        sensor=sensor,
+        epsilon=epsilon,
+        residual_rms=rounds[best - 1].decoupling.residual_rms if best else float("nan"),
+    )
+    return Iteration(rounds=tuple(rounds), best=best, calibration=cal, converged=converged)

@@ -1,0 +1,357 @@
+"""Import of real-rig logs for PTD calibration.
+
+Log CSV — one row per encoder state visited, any number of revolutions and runs, rows of a
+run in the order they were logged (only needed to estimate epsilon)::
+
+    run,encoder,i_a,i_b,i_c,torque
+
+``run`` labels an operating point (any text or number); ``encoder`` is the mechanical
+encoder state (integer, 0 .. n_enc-1); ``i_a, i_b, i_c`` the reference currents (A);
+``torque`` the measured torque in Nm as scaled with the sensor's datasheet gain. Column
+order is free, names are case-insensitive, extra columns are ignored. Each run must visit
+every encoder state at least once; its samples are averaged per state (position-based
+logs need no time alignment). The encoder resolution is the smallest power of two above
+the largest state in the log, or given explicitly.
+
+Back-EMF CSV — one row per encoder state, each state exactly once::
+
+    encoder,k_a,k_b,k_c
+
+with the normalised back EMF in V·s/rad (eq. 2.2). When its resolution differs from the
+log's, it is resampled (band-limited) to the log's: the tables are indexed by the drive's
+encoder.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..motor import resample_periodic
+from .compensate import Calibration, build_calibration
+from .decouple import COGGING_STEP, Decoupling, decouple
+from .gain import SystemGain, system_gain
+
+LOG_COLUMNS = ("run", "encoder", "i_a", "i_b", "i_c", "torque")
+EMF_COLUMNS = ("encoder", "k_a", "k_b", "k_c")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class RigLog:
+    """A rig log averaged per encoder state, run by run.
+
+    Parameters
+    ----------
+    runs : tuple of str
+        Run labels in order of first appearance.
+    n_enc : int
+        Encoder states per revolution.
+    I_ref : ndarray, shape (n_runs, n_enc, 3)
+        Mean reference current per state (A).
+    tau_meas : ndarray, shape (n_runs, n_enc)
+        Mean measured torque per state (Nm).
+    samples : ndarray of int, shape (n_runs,)
+        Fewest samples of any state in each run (revolutions averaged).
+    revolutions : tuple of (ndarray (k, n_enc, 3), ndarray (k, n_enc))
+        Per run, the complete revolutions in logged order (for epsilon, §5.4).
+    """
+
+    runs: tuple[str, ...]
+    n_enc: int
+    I_ref: np.ndarray
+    tau_meas: np.ndarray
+    samples: np.ndarray
+    revolutions: tuple[tuple[np.ndarray, np.ndarray], ...]
+
+
+def _read_csv(path, required: Sequence[str], what: str) -> tuple[dict[str, list[str]], int]:
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{what} {path}: no such file")
+    with path.open(newline="") as f:
+        reader = csv.reader(f)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise ValueError(f"{what} {path}: the file is empty") from None
+        names = [h.strip().lower() for h in header]
+        missing = [c for c in required if c not in names]
+        if missing:
+            raise ValueError(
+                f"{what} {path}: missing column(s) {', '.join(missing)}; expected a header "
+                f"with {','.join(required)} (found {','.join(names) or 'nothing'})"
+            )
+        idx = {c: names.index(c) for c in required}
+        cols: dict[str, list[str]] = {c: [] for c in required}
+        n_rows = 0
+        for line, row in enumerate(reader, start=2):
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) < len(names):
+                raise ValueError(
+                    f"{what} {path} line {line}: {len(row)} fields, expected {len(names)}"
+                )
+            for c, i in idx.items():
+                cols[c].append(row[i].strip())
+            n_rows += 1
+    if n_rows == 0:
+        raise ValueError(f"{what} {path}: no data rows")
+    return cols, n_rows
+
+
+def _floats(values: list[str], name: str, where: str) -> np.ndarray:
+    out = np.empty(len(values))
+    bad = []
+    for i, v in enumerate(values):
+        try:
+            out[i] = float(v)
+        except ValueError:
+            out[i] = np.nan
+        if not np.isfinite(out[i]):
+            bad.append(i + 2)
+    if bad:
+        lines = ", ".join(str(b) for b in bad[:5]) + (" ..." if len(bad) > 5 else "")
+        raise ValueError(
+            f"{where}: column {name} has {len(bad)} NaN, empty or non-numeric "
+            f"value(s) (line {lines})"
+        )
+    return out
+
+
+def _encoder(values: list[str], where: str) -> np.ndarray:
+    e = _floats(values, "encoder", where)
+    if np.any(e < 0) or np.any(e != np.rint(e)):
+        raise ValueError(f"{where}: encoder states must be non-negative integers")
+    return e.astype(np.int64)
+
+
+def read_log(path, *, encoder_states: int | None = None) -> RigLog:
+    """Read a log CSV ``run,encoder,i_a,i_b,i_c,torque`` and average it per state."""
+    cols, _ = _read_csv(path, LOG_COLUMNS, "log")
+    where = f"log {path}"
+    enc = _encoder(cols["encoder"], where)
+    I = np.column_stack([_floats(cols[c], c, where) for c in ("i_a", "i_b", "i_c")])
+    tau = _floats(cols["torque"], "torque", where)
+    top = int(enc.max())
+    if encoder_states is None:
+        n = 1 << max(3, top.bit_length())  # smallest power of two above the top state
+    else:
+        n = int(encoder_states)
+        if n < 8 or top >= n:
+            raise ValueError(f"{where}: encoder state {top} does not fit {n} encoder states")
+    labels = cols["run"]
+    runs = tuple(dict.fromkeys(labels))
+    lab = np.array([runs.index(x) for x in labels]) if len(runs) < 1000 else None
+    if lab is None:
+        raise ValueError(f"{where}: more than 1000 runs")
+    I_mean = np.empty((len(runs), n, 3))
+    t_mean = np.empty((len(runs), n))
+    samples = np.empty(len(runs), dtype=int)
+    revs = []
+    for r, name in enumerate(runs):
+        sel = lab == r
+        e = enc[sel]
+        count = np.bincount(e, minlength=n)
+        if np.any(count == 0):
+            raise ValueError(
+                f"{where}: run {name!r} covers {int(np.count_nonzero(count))} of {n} encoder "
+                "states — shorter than a revolution (each run needs every state at least "
+                "once; give --encoder-states if the encoder has fewer states)"
+            )
+        samples[r] = int(count.min())
+        for p in range(3):
+            I_mean[r, :, p] = np.bincount(e, weights=I[sel, p], minlength=n) / count
+        t_mean[r] = np.bincount(e, weights=tau[sel], minlength=n) / count
+        revs.append(_revolutions(e, I[sel], tau[sel], n))
+    return RigLog(
+        runs=runs, n_enc=n, I_ref=I_mean, tau_meas=t_mean, samples=samples, revolutions=tuple(revs)
+    )
+
+
+def _revolutions(e, I, tau, n):
+    """Complete revolutions of a run in logged order (wraps of the encoder split them)."""
+    cuts = np.flatnonzero(np.diff(e) < 0) + 1
+    Is, ts = [], []
+    for seg in np.split(np.arange(e.size), cuts):
+        if seg.size == n and np.array_equal(np.sort(e[seg]), np.arange(n)):
+            order = seg[np.argsort(e[seg])]
+            Is.append(I[order])
+            ts.append(tau[order])
+    if not Is:
+        return np.empty((0, n, 3)), np.empty((0, n))
+    return np.stack(Is), np.stack(ts)
+
+
+def read_emf(path) -> np.ndarray:
+    """Read a back-EMF CSV ``encoder,k_a,k_b,k_c`` into K (n_enc, 3) V·s/rad."""
+    cols, n_rows = _read_csv(path, EMF_COLUMNS, "back EMF")
+    where = f"back EMF {path}"
+    enc = _encoder(cols["encoder"], where)
+    K = np.column_stack([_floats(cols[c], c, where) for c in ("k_a", "k_b", "k_c")])
+    n = n_rows
+    if n < 8:
+        raise ValueError(f"{where}: at least 8 encoder states are needed, got {n}")
+    count = np.bincount(enc, minlength=n)
+    if count.size != n or np.any(count != 1):
+        raise ValueError(
+            f"{where}: every encoder state 0 .. {n - 1} must appear exactly "
+            "once (one row per state)"
+        )
+    out = np.empty((n, 3))
+    out[enc] = K
+    return out
+
+
+def detect_pole_pairs(K: np.ndarray) -> int:
+    """Pole pairs from the back EMF: its strongest mechanical order (the fundamental)."""
+    A = np.abs(np.fft.rfft(np.asarray(K, dtype=float)[:, 0]))
+    return int(np.argmax(A[1:]) + 1)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class LogCalibration:
+    """PTD calibration of an imported log.
+
+    Parameters
+    ----------
+    calibration : Calibration
+    decoupling : Decoupling
+    gain : SystemGain or None
+        The epsilon estimate when it came from the log's injected harmonics.
+    epsilon_source : str
+        ``given``, ``estimated`` or ``not needed`` (full sensor).
+    notes : tuple of str
+        The automatic choices made (sensor, model, resampling, pole pairs).
+    """
+
+    calibration: Calibration
+    decoupling: Decoupling
+    gain: SystemGain | None
+    epsilon_source: str
+    notes: tuple[str, ...]
+
+    def summary(self) -> dict:
+        """Plain-dict summary (JSON-ready)."""
+        d = self.decoupling.summary()
+        d.update(
+            epsilon_source=self.epsilon_source,
+            P=self.calibration.P,
+            n_enc=self.calibration.n_enc,
+            method=self.calibration.method,
+            tau_ref=list(self.calibration.tau_ref),
+            notes=list(self.notes),
+            tau_cog=self.decoupling.tau_cog.tolist(),
+        )
+        return d
+
+
+def calibrate_log(
+    log: RigLog,
+    K: np.ndarray,
+    *,
+    P: int | None = None,
+    sensor: str = "auto",
+    epsilon: float | None = None,
+    model: str = "auto",
+    method: str = "tdm",
+    tau_ref: Sequence[float] | None = None,
+    star: bool = False,
+    cogging_step: int | None = COGGING_STEP,
+) -> LogCalibration:
+    """PTD calibration of an imported log (§5.2–5.4).
+
+    ``sensor="auto"``: dynamic when every run's measured torque averages to less than 5 %
+    of its commanded electromagnetic torque (or when epsilon is given), else full.
+    ``model="auto"``: shared cogging with two or more distinct set-points, else the
+    thesis's residual per set-point. A dynamic sensor without epsilon has it estimated
+    from the log's revolutions (§5.4): the runs must inject torque harmonics.
+    ``tau_ref`` (Nm) are the set-points of the calibrated tables (default: the runs'
+    mean commanded torques).
+    """
+    notes = []
+    K = np.asarray(K, dtype=float)
+    if K.shape[0] != log.n_enc:
+        notes.append(f"back EMF resampled from {K.shape[0]} to {log.n_enc} encoder states")
+        K = resample_periodic(K, log.n_enc)
+    if P is None:
+        P = detect_pole_pairs(K)
+        notes.append(f"pole pairs {P} from the back EMF's fundamental")
+    if log.n_enc % P:
+        raise ValueError(f"{log.n_enc} encoder states are not divisible by {P} pole pairs")
+    tau_em = np.sum(log.I_ref * K, axis=-1)  # eq. 2.3 without cogging
+    em_mean = tau_em.mean(axis=1)
+    if sensor == "auto":
+        if epsilon is not None:
+            sensor = "dynamic"
+        else:
+            dyn = np.all(np.abs(log.tau_meas.mean(axis=1)) <= 0.05 * np.abs(em_mean))
+            sensor = "dynamic" if dyn else "full"
+        notes.append(f"sensor {sensor}")
+    distinct = np.ptp(em_mean) > 0.05 * max(float(np.max(np.abs(em_mean))), 1e-12)
+    if model == "auto":
+        model = "shared" if distinct else "residual"
+        notes.append(f"model {model}" + ("" if distinct else " (one set-point)"))
+    gain = None
+    source = "not needed" if sensor == "full" else "given"
+    if sensor == "dynamic" and epsilon is None:
+        A = [np.sum(Ir * K, axis=-1) for Ir, _ in log.revolutions if len(Ir)]
+        B = [t for Ir, t in log.revolutions if len(Ir)]
+        if sum(len(a) for a in A) < 2:
+            raise ValueError(
+                "dynamic sensor: epsilon is needed (§5.3) and the log has fewer than two "
+                "complete revolutions to estimate it from; give epsilon"
+            )
+        gain = system_gain(np.concatenate(A), np.concatenate(B), n_enc=log.n_enc, P=P)
+        epsilon = gain.epsilon
+        source = "estimated"
+    d = decouple(
+        log.I_ref,
+        log.tau_meas,
+        K,
+        P=P,
+        sensor=sensor,
+        epsilon=epsilon,
+        model=model,
+        cogging_step=cogging_step,
+    )
+    if tau_ref is None:
+        tau_ref = sorted({round(float(t), 2) for t in em_mean})
+    cal = build_calibration(
+        K=K,
+        P=P,
+        alpha=d.alpha,
+        beta=d.beta,
+        tau_cog=d.tau_cog,
+        method=method,
+        tau_ref=tau_ref,
+        star=star,
+        sensor=sensor,
+        epsilon=d.epsilon,
+        residual_rms=d.residual_rms,
+    )
+    return LogCalibration(
+        calibration=cal, decoupling=d, gain=gain, epsilon_source=source, notes=tuple(notes)
+    )
+
+
+def write_log(path, runs: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]]) -> None:
+    """Write a log CSV from ``(run, encoder (m,), I_ref (m, 3), torque (m,))`` tuples."""
+    with Path(path).open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(LOG_COLUMNS)
+        for name, e, I, t in runs:
+            for k in range(len(e)):
+                w.writerow([name, int(e[k]), *(f"{x:.9g}" for x in I[k]), f"{t[k]:.9g}"])
+
+
+def write_emf(path, K: np.ndarray) -> None:
+    """Write a back-EMF CSV ``encoder,k_a,k_b,k_c``."""
+    with Path(path).open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(EMF_COLUMNS)
+        for k, row in enumerate(np.asarray(K)):
+            w.writerow([k, *(f"{x:.10g}" for x in row)])
