@@ -373,34 +373,40 @@ CDU_EMF_HARMONICS = (
     # (electrical order, relative amplitude, phase_deg): odd harmonics of a shape between a
     # sinusoid and a trapezoid, significant up to the 9th, ~0.2 % RMS beyond (figs 7.10, 7.11).
     (1, 1.0, 0.0),
-    (3, 0.115, 0.0),
-    (5, 0.034, 180.0),
+    (3, 0.09, 0.0),
+    (5, 0.03, 180.0),
     (7, 0.012, 0.0),
-    (9, 0.0055, 180.0),
-    (11, 0.0018, 0.0),
-    (13, 0.0010, 180.0),
+    (9, 0.008, 180.0),
+    (11, 0.0017, 0.0),
+    (13, 0.0009, 180.0),
 )
 CDU_COGGING_HARMONICS = (
-    # (electrical order, Nm, phase_deg): dominated by the 6th electrical (48 slots / 8 pole
-    # pairs, §3.2.1, §7.4.3), smaller multiples of the 2nd (fig. 7.16); peak about ±0.5 Nm.
-    (6, 0.36, 0.0),
-    (12, 0.075, 40.0),
-    (2, 0.045, 70.0),
-    (4, 0.035, -30.0),
-    (8, 0.025, 15.0),
-    (18, 0.02, 90.0),
-    (10, 0.012, -60.0),
+    # (electrical order, relative amplitude, phase_deg): dominated by the multiples of the
+    # 6th electrical (48 slots / 8 pole pairs, §3.2.1, §7.4.3, fig. 7.16), with smaller
+    # multiples of the 2nd. The 18th stays small: with the back EMF cut after the 9th
+    # (§7.4.2) the FDM can only cancel it through the 9th current and back-EMF harmonics
+    # (Table 2.1), and the thesis's FDM currents stayed inside the 25 A sensor range (§6.4.2).
+    (6, 1.0, 0.0),
+    (12, 0.18, 40.0),
+    (18, 0.015, 90.0),
+    (2, 0.08, 70.0),
+    (4, 0.06, -30.0),
+    (8, 0.05, 15.0),
+    (10, 0.03, -60.0),
 )
 
 
-def cdu_motor(*, n_enc: int = 4096, k_peak: float = 0.13, cog_peak: float = 0.5) -> Motor:
+def cdu_motor(*, n_enc: int = 4096, k_peak: float = 0.13, cog_peak: float = 0.6) -> Motor:
     """A motor resembling the thesis's test motor (§6.1, §7.4.2, §7.4.3).
 
     16 poles (P = 8), 48 slots, a 4096-state encoder; normalised back EMF of peak about
     0.13 V·s/rad (fig. 7.3) made of odd harmonics significant up to the 9th electrical
     (figs 7.10, 7.11), with a small per-phase imbalance that a real winding has; cogging of
-    about ±0.5 Nm dominated by the 6th electrical harmonic with smaller multiples of the
-    2nd (figs 7.12, 7.16). ``k_peak`` (V·s/rad) and ``cog_peak`` (Nm) set the peaks.
+    about ±0.5 Nm *as measured* dominated by the 6th electrical harmonic with smaller
+    multiples of the 2nd (figs 7.12, 7.16). Figs 7.12–7.16 are measured through the torque
+    sensor, whose overall gain §7.5.1 finds to be about 0.8, so the true cogging's peak is
+    ``cog_peak = 0.6`` Nm (0.48 Nm as measured). ``k_peak`` (V·s/rad) and ``cog_peak`` (Nm)
+    set the peaks.
     """
     P = 8
     fine = 8192  # peaks found on a fixed fine grid, so every resolution has the same motor

@@ -89,12 +89,13 @@ def test_cogging_orders_electrical_and_mechanical():
 
 def test_cdu_preset_resembles_the_thesis_test_motor():
     """§7.4.2, §7.4.3: 16 poles, 4096 states, k peak ~0.13 V·s/rad, significant harmonics
-    to the 9th with ~0.2 % truncation error, cogging ~±0.5 Nm dominated by the 6th."""
+    to the 9th with ~0.2 % truncation error, cogging ~±0.5 Nm as measured through a sensor
+    of gain ~0.8 (0.6 Nm true), dominated by the 6th."""
     m = cdu_motor()
     assert m.P == 8 and m.n_enc == 4096
     assert 0.12 < np.max(np.abs(m.K)) < 0.14
     assert 0.001 < truncation_error(m.K[:, 0], 8, 9) < 0.003
-    assert 0.4 < np.max(np.abs(m.tau_cog)) <= 0.5 + 1e-12
+    assert 0.45 < 0.8 * np.max(np.abs(m.tau_cog)) < 0.55
     order, amp = spectrum(m.tau_cog, 8)
     assert order[np.argmax(amp)] == 6
     assert np.all(amp[order % 2 == 1] < 1e-9)  # multiples of the 2nd electrical only
