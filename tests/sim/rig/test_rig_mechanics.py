@@ -1,0 +1,86 @@
+"""Shaft, brake, friction, external drive, and the energy balance (§6.3, §7.1.1, B.1)."""
+
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from sim.methods import reference_current
+from sim.rig import OperatingPoint, run, run_many, run_open_circuit
+
+
+def test_back_emf_power_equals_mechanical_power(motor, rig):
+    """sum_p e_p i_p = omega sum_p k_p i_p (eqs 2.2, 2.3): the electrical energy into the
+    back EMFs is the mechanical work of the electromagnetic torque, within 0.5 %."""
+    for method, tau, f in (("tdm", 3.0, 0.75), ("sin", 5.0, 1.0)):
+        r = run(
+            motor,
+            reference_current(motor, method, tau),
+            OperatingPoint(tau_ref=tau, f_hz=f),
+            rig,
+            revs=1,
+        )
+        assert r.energy_mech > 0
+        assert abs(r.energy_emf - r.energy_mech) <= 0.005 * r.energy_mech
+
+
+def test_speed_settles_where_motor_torque_meets_brake_and_friction(motor, rig):
+    """The set-point and brake strength fix the speed (eq. B.1): the run starts and stays
+    at the torque balance, and the speed comes out near the set speed."""
+    ops = [OperatingPoint(tau_ref=t, f_hz=f) for t, f in ((1.0, 0.5), (3.0, 0.75), (5.0, 1.0))]
+    runs = run_many(
+        motor, [reference_current(motor, "tdm", o.tau_ref) for o in ops], ops, rig, revs=1
+    )
+    for o, r in zip(ops, runs, strict=True):
+        assert_allclose(r.omega_mean, r.omega_settle, rtol=2e-3)
+        assert_allclose(r.f_hz_mean, o.f_hz, rtol=0.02)
+        # balance on the true torque: mean motor torque = c s omega + friction
+        load = r.strength * rig.brake.c * r.omega_mean + rig.mechanics.friction(r.omega_mean)
+        assert_allclose(r.tau_true.mean(), load, rtol=5e-3)
+
+
+def test_brake_strength_scales_with_torque_over_speed(motor, rig):
+    """Brake torque proportional to speed: holding twice the torque at the same speed
+    needs about twice the strength, and the same torque at twice the speed half."""
+    ops = [
+        OperatingPoint(tau_ref=2.0, f_hz=0.5),
+        OperatingPoint(tau_ref=4.0, f_hz=0.5),
+        OperatingPoint(tau_ref=2.0, f_hz=1.0),
+    ]
+    runs = run_many(
+        motor, [reference_current(motor, "tdm", o.tau_ref) for o in ops], ops, rig, revs=1
+    )
+    s = np.array([r.strength for r in runs])
+    fric = [rig.mechanics.friction(o.omega) for o in ops]
+    assert_allclose(
+        s * rig.brake.c * np.array([o.omega for o in ops]),
+        [o.tau_ref - f for o, f in zip(ops, fric, strict=True)],
+    )
+    assert_allclose(s[1] / s[0], (4.0 - fric[1]) / (2.0 - fric[0]))
+    assert_allclose(s[2] / s[0], 0.5 * (2.0 - fric[2]) / (2.0 - fric[0]))
+
+
+def test_external_drive_shows_the_speed_ripple_of_the_cogging(motor, rig):
+    """§7.1.1: the raw back EMF's shape varies because cogging makes the speed ripple."""
+    (with_cog,) = run_open_circuit(motor, 0.5, rig, revs=1)
+    (no_cog,) = run_open_circuit(motor.with_cogging(None), 0.5, rig, revs=1)
+    ripple = lambda r: float(np.ptp(r.omega) / r.omega.mean())  # noqa: E731
+    assert ripple(with_cog) > 0.02
+    assert ripple(no_cog) < 0.002
+    assert_allclose(with_cog.f_hz_mean, 0.5, rtol=0.01)
+    # the cogging ripple is at the cogging's harmonics: the 6th electrical dominates
+    spec = np.abs(np.fft.rfft(with_cog.omega[0] - with_cog.omega[0].mean()))
+    assert np.argmax(spec[1:200]) + 1 in (6 * motor.P, 2 * motor.P, 4 * motor.P)
+
+
+def test_open_circuit_currents_are_zero_and_the_voltage_is_the_back_emf(motor, quiet_rig):
+    (r,) = run_open_circuit(motor, 0.7, quiet_rig, revs=1)
+    assert np.all(r.i_true == 0.0)
+    k = r.v / r.omega[:, :, None]
+    assert_allclose(k[0], motor.K, atol=2e-4)
+
+
+def test_friction_only_opposes_motion(rig):
+    m = rig.mechanics
+    assert m.friction(1.0) > 0 > m.friction(-1.0)
+    assert_allclose(m.friction(2 * math.pi), m.T_c + m.b * 2 * math.pi)
