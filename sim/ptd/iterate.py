@@ -106,6 +106,7 @@ def iterate_calibration(
     star: bool = False,
     max_rounds: int = 6,
     min_improvement: float = 0.02,
+    floor_pct: float = 1e-9,
     pool: bool = False,
     full_scale: float = T_MAX_RIG,
     cogging_step: int | None = COGGING_STEP,
@@ -130,6 +131,9 @@ def iterate_calibration(
         Calibrations at most (rounds measured: ``max_rounds + 1``).
     min_improvement : float
         Stop when a round lowers the mean pulsating torque by less than this fraction.
+    floor_pct : float
+        Stop as soon as the mean pulsating torque is below this (% of full scale): there
+        is nothing left to calibrate, and relative changes of round-off are meaningless.
     pool : bool
         Decouple the runs of all rounds so far together (shared model).
     full_scale : float
@@ -191,7 +195,8 @@ def iterate_calibration(
         )
         if k >= 1:
             prev = rounds[-2].mean_pulsating_pct
-            if rounds[-1].mean_pulsating_pct >= prev * (1.0 - min_improvement):
+            now = rounds[-1].mean_pulsating_pct
+            if now >= prev * (1.0 - min_improvement) or now < floor_pct:
                 converged = True
                 break
         alpha, beta, cog = d.alpha, d.beta, d.tau_cog

@@ -38,7 +38,7 @@ def test_rounds_converge_from_a_cogging_compensating_start(motor, model):
 
 
 def test_noise_free_shared_rounds_stop_at_zero(motor):
-    """Noise-free, one calibration removes all the ripple; the next round cannot improve."""
+    """Noise-free, one calibration removes all the ripple, and the iteration stops there."""
     it = iterate_calibration(lambda I: measured_torque(motor, TRUTH, I), K=motor.K, P=8)
     assert it.rounds[1].mean_pulsating_pct < 1e-6
-    assert len(it.rounds) == 3 and it.converged
+    assert len(it.rounds) == 2 and it.converged
