@@ -133,8 +133,8 @@ class Waveform:
     increase_over_sin_pct: float
 
     def metrics(self) -> dict:
-        """The scalar metrics as a plain dict."""
-        return {
+        """The scalar metrics as a plain dict (undefined ones, NaN, as None)."""
+        d = {
             "method": self.method,
             "star": self.star,
             "tau_ref": self.tau_ref,
@@ -147,6 +147,13 @@ class Waveform:
             "increase_over_mcm_pct": self.increase_over_mcm_pct,
             "increase_over_sin_pct": self.increase_over_sin_pct,
         }
+        return {k: (None if isinstance(v, float) and v != v else v) for k, v in d.items()}
+
+
+def _increase_pct(i: float, base: float) -> float:
+    """RMS current increase over a baseline in %; NaN where the baseline draws no current
+    (a zero reference torque)."""
+    return 100.0 * (i / base - 1.0) if base > 0 else float("nan")
 
 
 def full_scale_value(kind: str, tau_ref: float) -> float:
@@ -213,6 +220,6 @@ def waveform(
         pulsating_pct=pulsating_pct(tau, fs),
         pulsating_rms=pulsating_rms(tau),
         rms_current=i_rms,
-        increase_over_mcm_pct=100.0 * (i_rms / i_mcm - 1.0),
-        increase_over_sin_pct=100.0 * (i_rms / i_sin - 1.0),
+        increase_over_mcm_pct=_increase_pct(i_rms, i_mcm),
+        increase_over_sin_pct=_increase_pct(i_rms, i_sin),
     )

@@ -285,9 +285,10 @@ def fdm_current(
 
     def khat(q: np.ndarray) -> np.ndarray:
         q = np.asarray(q)
-        v = Kc[np.abs(q)]
+        a = np.abs(q)
+        v = Kc[np.minimum(a, L)]  # L < n_enc / 2P is checked by fdm_limits
         v = np.where(q < 0, np.conj(v), v)
-        return np.where(np.abs(q) <= L, v, 0.0)
+        return np.where(a <= L, v, 0.0)
 
     n = np.arange(-N, N + 1)
     if star:

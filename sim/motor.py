@@ -253,8 +253,8 @@ def trapezoid_harmonics(
     Its Fourier series has only odd sine terms, ``b_n = 4 k_peak sin(n a) / (pi n^2 a)``
     with ``a`` the rise angle in rad; the series is cut after ``n_max``.
     """
-    if not 0.0 < rise_deg <= 90.0:
-        raise ValueError(f"rise_deg must be in (0, 90], got {rise_deg}")
+    if not 0.01 <= rise_deg <= 90.0:
+        raise ValueError(f"rise_deg must be in [0.01, 90] electrical degrees, got {rise_deg}")
     if n_max < 1:
         raise ValueError(f"n_max must be at least 1, got {n_max}")
     a = np.deg2rad(rise_deg)

@@ -177,3 +177,15 @@ def test_unknown_method_and_options_are_clear_errors():
 def test_trailing_star_in_the_name_means_star():
     m = trapezoidal(P=8, n_enc=1024)
     assert_allclose(reference_current(m, "tdm*", 1.0), reference_current(m, "tdm", 1.0, star=True))
+
+
+def test_fdm_on_a_coarse_encoder_and_zero_torque():
+    """Regression: FDM's coefficient lookup on a 512-state table; a zero reference gives
+    zero current and an undefined (None) current increase rather than a crash."""
+    from sim.evaluate import waveform
+    from sim.motor import cdu_motor
+
+    w = waveform(cdu_motor(n_enc=512), "fdm", 5.0, L=9, N=13)
+    assert np.isfinite(w.I_ref).all() and w.pulsating_pct < 2.0  # imbalance, L = 9 cut
+    z = waveform(cdu_motor(), "tdm", 0.0, cogging=False, full_scale="t_max")
+    assert np.abs(z.I_ref).max() == 0.0 and z.metrics()["increase_over_mcm_pct"] is None
