@@ -21,15 +21,17 @@ install: $(VENV)/.installed
 
 dev: $(VENV)/.dev-installed
 
-# The main job on embedded defaults (until the server lands: the chapter 4 study of Table 4.2).
+# The main job on embedded defaults: the experiment server on http://127.0.0.1:8000.
 run: install
-	$(VENV)/bin/ripplelab study table-4.2
+	$(VENV)/bin/ripplelab serve
 
 test: dev
 	$(PY) -m pytest -q
 
 bench: install
 	$(PY) benchmarks/methods.py
+	$(PY) benchmarks/rig.py
+	$(PY) benchmarks/server.py
 
 lint: dev
 	$(VENV)/bin/ruff check sim server ripplelab tests benchmarks

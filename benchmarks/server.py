@@ -1,0 +1,248 @@
+"""Speed of the experiment server, measured against a real ``ripplelab serve`` process.
+
+Prints three figures (targets from issue 5; benchmarks, not tests):
+
+- waveform endpoint latency at 4096 encoder states, per method (p50 <= 20 ms);
+- job listing latency with 10 000 jobs in the database under 20 concurrent clients
+  (p95 <= 50 ms);
+- the overhead of a trivial job from submission to succeeded (<= 100 ms), from the
+  server's own timestamps and as a polling client sees it.
+
+The server runs on a free loopback port with a temporary data directory and is stopped
+(by pid) at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+API = "/api/v1"
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(data: Path, workers: int = 2) -> tuple[subprocess.Popen, str]:
+    port = _port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RIPPLELAB_")}
+    env |= {
+        "RIPPLELAB_DATA": str(data),
+        "RIPPLELAB_WORKERS": str(workers),
+        "RIPPLELAB_LOG_LEVEL": "warning",
+        "PYTHONPATH": str(ROOT),
+    }
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ripplelab.cli", "serve", "--port", str(port)],
+        cwd=str(data.parent),
+        env=env,
+        stdout=subprocess.DEVNULL,
+    )
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(600):
+        try:
+            if httpx.get(f"{url}{API}/health", timeout=1).status_code == 200:
+                return proc, url
+        except httpx.HTTPError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("server did not start")
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    os.kill(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+def pct(xs: list[float], q: float) -> float:
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(round(q / 100 * (len(xs) - 1))))]
+
+
+def bench_waveforms(url: str, repeat: int = 100) -> None:
+    print("waveform endpoint, cdu motor, 4096 encoder states, tau_ref 5 Nm (ms)")
+    print(f"  {'case':<22}{'p50':>8}{'p95':>8}")
+    with httpx.Client(base_url=url, timeout=30) as c:
+        mid = c.post(f"{API}/motors", json={"preset": "cdu"}).json()["id"]
+        for method, star, tables in (
+            ("sin", False, True),
+            ("mcm", False, True),
+            ("fdm", True, True),
+            ("tdm", True, True),
+            ("plm", True, True),
+            ("tdm", True, False),
+        ):
+            body = {"motor_id": mid, "method": method, "star": star, "tau_ref": 5.0}
+            body["tables"] = tables
+            c.post(f"{API}/waveforms", json=body).raise_for_status()
+            times = []
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                r = c.post(f"{API}/waveforms", json=body)
+                r.content  # noqa: B018  (read the whole body)
+                times.append(1e3 * (time.perf_counter() - t0))
+                r.raise_for_status()
+            label = f"{method}{'*' if star else ''}{'' if tables else ' (no tables)'}"
+            print(f"  {label:<22}{statistics.median(times):8.1f}{pct(times, 95):8.1f}")
+
+
+def fill_jobs(data: Path, n: int = 10_000) -> None:
+    """Insert finished jobs with metrics directly (a server must not be running)."""
+    from server.db import init_db, make_engine, writing
+    from server.models import Job, JobState, Metric
+
+    engine = make_engine(data / "ripplelab.sqlite")
+    init_db(engine)
+    t0 = datetime.now(UTC) - timedelta(days=1)
+    states = [JobState.succeeded] * 8 + [JobState.failed, JobState.cancelled]
+    with writing(engine) as s:
+        for i in range(n):
+            t = t0 + timedelta(seconds=i)
+            job = Job(
+                kind="study" if i % 3 else "selftest",
+                params={"name": "table-4.2"} if i % 3 else {"n": 10},
+                seed=i,
+                state=states[i % len(states)],
+                progress=100.0,
+                message="done",
+                created_at=t,
+                started_at=t,
+                finished_at=t,
+                updated_at=t,
+            )
+            s.add(job)
+            if i % 100 == 0:
+                s.flush()
+        s.flush()
+        for job_id in range(1, n + 1, 10):
+            s.add(Metric(job_id=job_id, key="pulsating_pct", value=0.1 * job_id))
+    engine.dispose()
+
+
+LIST_QUERIES = (
+    {"limit": 100},
+    {"limit": 100, "state": "failed"},
+    {"limit": 50, "kind": "study", "offset": 5000},
+    {"limit": 100, "order": "oldest"},
+)
+
+
+def _list_client(args: tuple[str, int, int, float]) -> list[float]:
+    """One client process: ``n`` listing requests back to back from ``start_at`` on."""
+    url, k, n, start_at = args
+    times = []
+    with httpx.Client(base_url=url, timeout=30) as c:
+        c.get(f"{API}/jobs", params={"limit": 1})
+        time.sleep(max(0.0, start_at - time.time()))
+        for i in range(n):
+            t0 = time.perf_counter()
+            r = c.get(f"{API}/jobs", params=LIST_QUERIES[(i + k) % len(LIST_QUERIES)])
+            r.content  # noqa: B018  (read the whole body)
+            times.append(1e3 * (time.perf_counter() - t0))
+            r.raise_for_status()
+    return times
+
+
+def bench_listing(url: str, clients: int = 20, per_client: int = 50, busy: bool = False) -> None:
+    """Closed-loop clients, one process each (so that the load generator's own GIL does
+    not queue the requests). With ``busy``, jobs are submitted and run meanwhile, so the
+    listing changes all the time and most pages come from the database, not memory."""
+    import multiprocessing
+
+    stop = threading.Event()
+    submitted = [0]
+
+    def churn() -> None:
+        with httpx.Client(base_url=url, timeout=30) as c:
+            while not stop.is_set():
+                c.post(f"{API}/jobs", json={"kind": "selftest", "params": {"n": 1, "steps": 1}})
+                submitted[0] += 1
+                time.sleep(0.01)
+
+    churner = threading.Thread(target=churn)
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(clients) as pool:
+        start_at = time.time() + 3.0  # every client process is up and connected by then
+        if busy:
+            churner.start()
+        parts = pool.map(_list_client, [(url, k, per_client, start_at) for k in range(clients)])
+    stop.set()
+    if busy:
+        churner.join()
+    times = [t for part in parts for t in part]
+    with httpx.Client(base_url=url) as c:
+        count = c.get(f"{API}/jobs", params={"limit": 1}).json()["count"]
+    what = f"while {submitted[0]} jobs were submitted and run" if busy else "quiet database"
+    print(
+        f"job listing, {count} jobs, {clients} concurrent clients, {len(times)} requests "
+        f"of up to 100 jobs, {what} (ms): p50 {statistics.median(times):.1f}  "
+        f"p95 {pct(times, 95):.1f}"
+    )
+
+
+def bench_trivial_job(url: str, repeat: int = 50) -> None:
+    server_ms, client_ms = [], []
+    with httpx.Client(base_url=url, timeout=30) as c:
+        for i in range(repeat + 3):
+            t0 = time.perf_counter()
+            job = c.post(f"{API}/jobs", json={"kind": "selftest", "params": {"n": 1, "steps": 1}})
+            job_id = job.json()["id"]
+            while True:
+                j = c.get(f"{API}/jobs/{job_id}").json()
+                if j["state"] in ("succeeded", "failed", "cancelled"):
+                    break
+                time.sleep(0.002)
+            dt = 1e3 * (time.perf_counter() - t0)
+            assert j["state"] == "succeeded", j
+            if i < 3:
+                continue  # warm-up: workers importing
+            created = datetime.fromisoformat(j["created_at"])
+            finished = datetime.fromisoformat(j["finished_at"])
+            server_ms.append(1e3 * (finished - created).total_seconds())
+            client_ms.append(dt)
+    print(
+        f"trivial job, submit to succeeded (ms), process pool: server p50 "
+        f"{statistics.median(server_ms):.1f} p95 {pct(server_ms, 95):.1f}; "
+        f"polling client p50 {statistics.median(client_ms):.1f} p95 {pct(client_ms, 95):.1f}"
+    )
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory(prefix="ripplelab-bench-") as tmp:
+        data = Path(tmp) / "data"
+        data.mkdir()
+        print("filling the database with 10 000 jobs ...", flush=True)
+        fill_jobs(data)
+        proc, url = start_server(data)
+        try:
+            bench_waveforms(url)
+            bench_listing(url)
+            bench_listing(url, busy=True)
+            bench_trivial_job(url)
+        finally:
+            stop_server(proc)
+    print(f"(python {sys.version.split()[0]}, {os.cpu_count()} CPUs)")
+
+
+if __name__ == "__main__":
+    main()

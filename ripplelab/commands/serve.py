@@ -1,0 +1,74 @@
+"""``ripplelab serve``: the experiment server (FastAPI + uvicorn, SQLite, a job pool)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+
+class _HelpWithConfig(argparse.Action):
+    """``--help`` that lists the configuration (imported only when asked for)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, **kw):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from server.config import config_help
+
+        parser.epilog = config_help()
+        parser.print_help()
+        parser.exit()
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "serve",
+        help="run the experiment server (API, job pool, database)",
+        description="Start the experiment server on embedded defaults: uvicorn on "
+        "127.0.0.1:8000, SQLite and artifacts in ./ripplelab-data, a local process pool "
+        "for jobs. Every setting also comes from the environment or a .env file.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        add_help=False,
+    )
+    p.add_argument("-h", "--help", action=_HelpWithConfig, help="show this help and exit")
+    p.add_argument("--host", default=None, help="bind address (RIPPLELAB_HOST)")
+    p.add_argument("--port", type=int, default=None, help="HTTP port (RIPPLELAB_PORT)")
+    p.add_argument("--data", default=None, help="data directory (RIPPLELAB_DATA)")
+    p.add_argument("--workers", type=int, default=None, help="job pool size (RIPPLELAB_WORKERS)")
+    p.set_defaults(handler=serve)
+
+
+def serve(args: argparse.Namespace) -> int:
+    import uvicorn
+    from pydantic import ValidationError
+
+    from server.config import Settings
+    from server.main import create_app
+
+    overrides = {
+        k: v
+        for k, v in (
+            ("host", args.host),
+            ("port", args.port),
+            ("data_dir", args.data),
+            ("workers", args.workers),
+        )
+        if v is not None
+    }
+    try:
+        settings = Settings(**overrides)
+    except ValidationError as e:
+        raise ValueError(str(e)) from None
+    if settings.host not in ("127.0.0.1", "localhost", "::1") and not settings.token:
+        print(
+            f"ripplelab serve: warning: bound to {settings.host} without RIPPLELAB_TOKEN",
+            flush=True,
+        )
+    app = create_app(settings)
+    print(
+        f"ripplelab serve: http://{settings.host}:{settings.port}/docs  "
+        f"(data in {os.path.abspath(settings.data_dir)})",
+        flush=True,
+    )
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level=settings.log_level)
+    return 0

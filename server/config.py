@@ -1,0 +1,105 @@
+"""The server's configuration: one ``pydantic_settings.BaseSettings``.
+
+Every field is read from the environment as ``RIPPLELAB_<NAME>`` (or from a ``.env`` file
+in the working directory); the embedded defaults start a complete local server.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Literal
+
+from pydantic import AliasChoices, Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+ENV_PREFIX = "RIPPLELAB_"
+
+
+def _default_workers() -> int:
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+class Settings(BaseSettings):
+    """Configuration of ``ripplelab serve`` (environment variables ``RIPPLELAB_*``)."""
+
+    model_config = SettingsConfigDict(
+        env_prefix=ENV_PREFIX,
+        env_file=".env",
+        env_file_encoding="utf-8",
+        extra="ignore",
+        populate_by_name=True,
+    )
+
+    host: str = Field("127.0.0.1", description="Address uvicorn binds to (keep it loopback).")
+    port: int = Field(8000, ge=0, le=65535, description="HTTP port of the API.")
+    viser_port: int = Field(
+        8080, ge=0, le=65535, description="Port of the viser 3D server (dashboard issue)."
+    )
+    data_dir: Path = Field(
+        Path("./ripplelab-data"),
+        validation_alias=AliasChoices("data_dir", "RIPPLELAB_DATA"),
+        description="Directory of the SQLite database and the artifacts.",
+    )
+    token: str | None = Field(
+        None, description="API token that every mutating request must carry when it is set."
+    )
+    executor: Literal["process", "thread"] = Field(
+        "process", description="Job pool: a local process pool, or threads (tests)."
+    )
+    workers: int = Field(
+        default_factory=_default_workers, ge=1, le=64, description="Job pool size."
+    )
+    max_upload_bytes: int = Field(
+        10_000_000, ge=1024, description="Largest request body (uploads included), bytes."
+    )
+    max_encoder_states: int = Field(
+        65536, ge=8, description="Largest motor table (encoder states per revolution)."
+    )
+    cors_origins: list[str] = Field(
+        default_factory=list, description="Origins allowed by CORS (JSON list); closed if empty."
+    )
+    busy_timeout_ms: int = Field(5000, ge=0, description="SQLite busy timeout, ms.")
+    poll_interval_s: float = Field(
+        0.05, gt=0, le=5, description="How often job progress files are read, s."
+    )
+    log_level: Literal["critical", "error", "warning", "info", "debug"] = Field(
+        "info", description="uvicorn log level."
+    )
+
+    @property
+    def db_path(self) -> Path:
+        """The SQLite file."""
+        return self.data_dir / "ripplelab.sqlite"
+
+    @property
+    def artifacts_dir(self) -> Path:
+        """Root of every artifact file; artifact paths in the database are relative to it."""
+        return self.data_dir / "artifacts"
+
+    @property
+    def jobs_dir(self) -> Path:
+        """Per-job scratch: progress and cancel files of each attempt."""
+        return self.data_dir / "jobs"
+
+
+def env_name(field: str) -> str:
+    """The environment variable of a settings field."""
+    if field == "data_dir":
+        return ENV_PREFIX + "DATA"
+    return ENV_PREFIX + field.upper()
+
+
+def config_help() -> str:
+    """A table of the configuration for ``ripplelab serve --help``."""
+    lines = ["configuration (environment or .env file):"]
+    for name, info in Settings.model_fields.items():
+        if name == "workers":
+            default = "min(4, CPUs)"
+        elif info.default_factory is not None:
+            default = info.default_factory()
+        else:
+            default = info.default
+        default = "unset" if default is None else default
+        lines.append(f"  {env_name(name):<30} {info.description} (default: {default})")
+    return "\n".join(lines)

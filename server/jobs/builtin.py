@@ -1,0 +1,441 @@
+"""The built-in job kinds: thin adapters from job parameters to ``sim``.
+
+- ``selftest``: seeded noise after a delay; fails or crashes on request (pool tests).
+- ``study``: the chapter 4 studies (``sim.studies``).
+- ``rig``: one operating point on the simulated rig (``sim.rig``).
+- ``calibration``: PTD calibration of an uploaded log (``sim.ptd``).
+- ``sensitivity``: ripple against calibration errors (``sim.ptd.sensitivity``).
+
+A kind is registered only when its part of ``sim`` is there.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field, create_model
+
+from .kinds import JobKind, JobOutput, Params, Progress, RecordContext, register
+
+
+def _has(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+# ----------------------------------------------------------------------------------------
+# selftest: exercises the job machinery (seeded noise, optional delay, failure, crash)
+
+
+class SelftestParams(Params):
+    n: int = Field(1000, ge=1, le=1_000_000, description="Samples of seeded noise.")
+    duration_s: float = Field(0.0, ge=0.0, le=600.0, description="Time to spend, s.")
+    steps: int = Field(10, ge=1, le=10_000, description="Progress reports.")
+    fail: bool = Field(False, description="Raise an error at the end.")
+    crash: bool = Field(False, description="Kill the worker process (pool recovery test).")
+
+
+def run_selftest(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """Seeded normal noise after ``duration_s`` of reported progress (cancellable)."""
+    rng = np.random.default_rng(params["seed"])
+    steps, duration = params["steps"], params["duration_s"]
+    t0 = time.monotonic()
+    for k in range(steps):
+        progress(k / steps, f"step {k + 1} of {steps}")
+        end = t0 + duration * (k + 1) / steps
+        while (left := end - time.monotonic()) > 0:
+            time.sleep(min(left, 0.05))
+            progress(k / steps, f"step {k + 1} of {steps}")  # checks for a cancel
+    if params["crash"]:
+        import os
+
+        os._exit(70)
+    if params["fail"]:
+        raise RuntimeError("selftest: failure requested")
+    x = rng.normal(size=params["n"])
+    progress(1.0, "done")
+    return JobOutput(
+        metrics={"mean": float(x.mean()), "std": float(x.std()), "sum": float(x.sum())},
+        arrays={"noise": x},
+        summary={"n": params["n"], "seed": params["seed"]},
+    )
+
+
+register(
+    JobKind(
+        name="selftest",
+        title="Job machinery self-test",
+        params=SelftestParams,
+        run=run_selftest,
+        description="Seeded noise after an optional delay; can fail or crash on request. "
+        "For tests and benchmarks of the pool, not science.",
+    )
+)
+
+
+# ----------------------------------------------------------------------------------------
+# study: the chapter 4 studies (sim.studies)
+
+
+def _label(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def _flatten_rows(columns: list[str], rows: list[Any]) -> dict[str, float]:
+    """Numeric cells of a study table as ``"<row label>/<column>"`` metrics.
+
+    A study's row starts with its label or x value (``sim.studies.StudyResult``).
+    """
+    out: dict[str, float] = {}
+    for row in rows:
+        if not isinstance(row, list | tuple) or not row:
+            continue
+        label = _label(row[0])
+        for col, v in zip(columns[1:], row[1:], strict=False):
+            if isinstance(v, bool) or not isinstance(v, int | float | np.number):
+                continue
+            out[f"{label}/{col}"] = float(v)
+    return out
+
+
+def run_study(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """Run one of the chapter 4 studies (``sim.studies.run_study``).
+
+    The table goes to the summary and its cells to metrics; the plotted series become
+    ``.npy`` artifacts.
+    """
+    from sim.studies import run_study as run
+
+    progress(0.0, f"running {params['name']}")
+    result = run(params["name"])
+    progress(0.9, "storing")
+    summary = result.to_dict(series=False)
+    metrics = _flatten_rows(list(summary["columns"]), list(summary["rows"]))
+    arrays = {}
+    for k, v in (result.series or {}).items():
+        a = np.asarray(v)
+        if a.dtype != object and a.size:
+            arrays[str(k)] = a
+    return JobOutput(metrics=metrics, arrays=arrays, summary=summary)
+
+
+def _register_study() -> None:
+    if not _has("sim.studies"):
+        return
+    from sim.studies import STUDIES
+
+    names = tuple(STUDIES)
+    if not names:
+        return
+    study_params = create_model(
+        "StudyParams",
+        __base__=Params,
+        name=(Literal[names], Field(description="The study: " + ", ".join(names))),
+    )
+    register(
+        JobKind(
+            name="study",
+            title="Chapter 4 study",
+            params=study_params,
+            run=run_study,
+            description="A table or figure of chapter 4 (Table 4.1–4.3, Figs 4.3–4.7).",
+        )
+    )
+
+
+_register_study()
+
+
+# ----------------------------------------------------------------------------------------
+# rig: one operating point on the simulated test rig (sim.rig)
+
+
+def _motor_spec(d: dict[str, Any]) -> dict[str, Any]:
+    from ..schemas import MotorFromHarmonics, MotorFromPreset, spec_dict
+
+    model = MotorFromPreset if "preset" in d else MotorFromHarmonics
+    return spec_dict(model.model_validate(d))
+
+
+def run_rig(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.rig.run_method``: a method's reference on the simulated rig (§6.5)."""
+    from sim.rig import OperatingPoint, run_method
+    from sim.spec import motor_from_spec
+
+    progress(0.0, "building the motor")
+    motor = motor_from_spec(_motor_spec(params["motor"]))
+    estimate = motor_from_spec(_motor_spec(params["estimate"])) if params["estimate"] else None
+    options = {k: params[k] for k in ("L", "N") if params.get(k) is not None}
+    progress(0.1, "running the rig")
+    run = run_method(
+        motor,
+        params["method"],
+        OperatingPoint(tau_ref=params["tau_ref"], f_hz=params["f_hz"]),
+        star=params["star"],
+        estimate=estimate,
+        revs=params["revs"],
+        seed=params["seed"],
+        **options,
+    )
+    progress(0.9, "storing the logs")
+    raw = run.metrics()
+    metrics = {
+        k: float(v)
+        for k, v in raw.items()
+        if isinstance(v, int | float | np.number) and not isinstance(v, bool)
+    }
+    names = ("t", "omega", "tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "duty", "v")
+    arrays = {n: np.asarray(getattr(run, n)) for n in names if hasattr(run, n)}
+    return JobOutput(metrics=metrics, arrays=arrays, summary={"metrics": raw})
+
+
+def _register_rig() -> None:
+    if not _has("sim.rig"):
+        return
+    import sim.rig as rig_run
+
+    if not all(hasattr(rig_run, n) for n in ("run_method", "OperatingPoint", "F_HZ_MAX")):
+        return
+    from sim.methods import METHODS
+
+    from ..schemas import MotorFromHarmonics, MotorFromPreset
+
+    motor_type = MotorFromHarmonics | MotorFromPreset
+    rig_params = create_model(
+        "RigParams",
+        __base__=Params,
+        motor=(motor_type, Field(default_factory=lambda: MotorFromPreset(preset="cdu"))),
+        estimate=(motor_type | None, Field(None, description="Controller's estimate.")),
+        method=(Literal[tuple(METHODS)], Field(description="PRCW method.")),
+        star=(bool, False),
+        tau_ref=(float, Field(ge=-20.0, le=20.0, description="Torque set-point (Nm).")),
+        f_hz=(float, Field(gt=0.0, le=float(rig_run.F_HZ_MAX), description="Speed (Hz).")),
+        revs=(int, Field(2, ge=1, le=50, description="Logged revolutions.")),
+        L=(int | None, Field(None, ge=1, le=100)),
+        N=(int | None, Field(None, ge=1, le=100)),
+    )
+    register(
+        JobKind(
+            name="rig",
+            title="Rig run",
+            params=rig_params,
+            run=run_rig,
+            description="One operating point on the simulated test rig (sim.rig): "
+            "position-based logs of measured torque, currents and speed (§6.5).",
+        )
+    )
+
+
+_register_rig()
+
+
+# ----------------------------------------------------------------------------------------
+# calibration: PTD calibration of uploaded rig logs (sim.ptd)
+
+
+def run_calibration(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.ptd.calibrate_log`` on an uploaded log and back EMF (§5.2–5.4, §7.5)."""
+    import json
+
+    from sim.ptd import calibrate_log, read_emf, read_log
+    from sim.ptd.export import calibration_to_dict
+
+    files = params["files"]
+    progress(0.05, "reading the log")
+    log = read_log(files["log_artifact_id"], encoder_states=params["encoder_states"])
+    emf = files["emf_artifact_id"]
+    K = np.load(emf, allow_pickle=False) if emf.endswith(".npy") else read_emf(emf)
+    progress(0.3, "decoupling")
+    res = calibrate_log(
+        log,
+        K,
+        P=params["pole_pairs"],
+        sensor=params["sensor"],
+        epsilon=params["epsilon"],
+        model=params["model"],
+        method=params["method"],
+        tau_ref=params["tau_ref"],
+        star=params["star"],
+    )
+    cal = res.calibration
+    progress(0.9, "storing the calibration")
+    summary = res.summary()
+    summary.pop("tau_cog", None)  # an array: stored as tau_cog.npy
+    metrics: dict[str, float] = {}
+    for k, v in summary.items():
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            metrics[k] = float(v)
+    for p, phase in enumerate("abc"):
+        metrics[f"alpha_{phase}"] = float(cal.alpha[p])
+        metrics[f"beta_{phase}"] = float(cal.beta[p])
+    return JobOutput(
+        metrics=metrics,
+        arrays={"tau_cog": cal.tau_cog, "I_ref": cal.I_ref, "K": cal.K},
+        files={"calibration.json": json.dumps(calibration_to_dict(cal), allow_nan=False)},
+        summary=summary,
+    )
+
+
+def record_calibration(ctx: RecordContext) -> None:
+    """A ``Calibration`` row for a succeeded calibration job."""
+    from ..models import Calibration
+
+    params, summary = ctx.job.params, ctx.summary or {}
+    row = Calibration(
+        name=params.get("name") or "calibration",
+        source=params.get("source") or "upload",
+        job_id=ctx.job.id,
+        motor_id=params.get("motor_id"),
+        alpha=[float(x) for x in summary.get("alpha", [])],
+        beta=[float(x) for x in summary.get("beta", [])],
+        epsilon=summary.get("epsilon"),
+        metrics={k: v for k, v in summary.items() if k not in ("alpha", "beta")},
+        cogging_artifact_id=ctx.artifacts["tau_cog.npy"].id,
+        file_artifact_id=ctx.artifacts["calibration.json"].id,
+    )
+    ctx.session.add(row)
+    ctx.session.flush()
+    for a in ctx.artifacts.values():
+        a.calibration_id = row.id
+        ctx.session.add(a)
+
+
+def _register_calibration() -> None:
+    if not _has("sim.ptd"):
+        return
+    import sim.ptd as ptd
+
+    if not all(hasattr(ptd, n) for n in ("calibrate_log", "read_log", "read_emf")):
+        return
+    from sim.methods import METHODS
+
+    calibration_params = create_model(
+        "CalibrationParams",
+        __base__=Params,
+        name=(str, Field("calibration", min_length=1, max_length=100)),
+        source=(Literal["upload", "campaign"], "upload"),
+        log_artifact_id=(int, Field(ge=1, le=2**63 - 1, description="Artifact of the log CSV.")),
+        emf_artifact_id=(
+            int,
+            Field(ge=1, le=2**63 - 1, description="Artifact of the back EMF (CSV or K.npy)."),
+        ),
+        motor_id=(int | None, Field(None, ge=1, le=2**63 - 1)),
+        pole_pairs=(int | None, Field(None, ge=1, le=64)),
+        encoder_states=(int | None, Field(None, ge=8, le=65536)),
+        sensor=(Literal["auto", "full", "dynamic"], "auto"),
+        epsilon=(float | None, Field(None, gt=0.0, le=10.0, description="System gain.")),
+        model=(Literal["auto", "shared", "residual"], "auto"),
+        method=(Literal[tuple(METHODS)], "tdm"),
+        star=(bool, False),
+        tau_ref=(
+            list[Annotated[float, Field(ge=-1e3, le=1e3)]] | None,
+            Field(None, min_length=1, max_length=50, description="Set-points (Nm)."),
+        ),
+    )
+    register(
+        JobKind(
+            name="calibration",
+            title="PTD calibration",
+            params=calibration_params,
+            run=run_calibration,
+            description="Pulsating torque decoupling of a rig log: alpha, beta, epsilon, "
+            "the cogging estimate and the calibrated tables (chapter 5).",
+            file_params=("log_artifact_id", "emf_artifact_id"),
+            record=record_calibration,
+        )
+    )
+
+
+_register_calibration()
+
+
+# ----------------------------------------------------------------------------------------
+# sensitivity: ripple against calibration errors (sim.ptd.sensitivity)
+
+
+def run_sensitivity(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.ptd.sensitivity``: ripple against alpha, beta, cogging and epsilon errors
+    (§5.5, figs 7.28–7.31, appendix C.1)."""
+    from sim.ptd import sensitivity
+    from sim.spec import motor_from_spec
+
+    progress(0.0, "building the motor")
+    motor = motor_from_spec(_motor_spec(params["motor"]))
+    progress(0.1, "sweeping")
+    s = sensitivity(
+        motor,
+        method=params["method"],
+        star=params["star"],
+        tau_ref=params["tau_ref"],
+        threshold_pct=params["threshold_pct"],
+        n_points=params["n_points"],
+        grid_points=params["grid_points"],
+        grids=params["grids"],
+    )
+    progress(0.9, "storing")
+    metrics = {"nominal_pct": s.nominal_pct}
+    arrays = {}
+    for name, c in s.curves.items():
+        arrays[f"{name}_values"] = c.values
+        arrays[f"{name}_ripple_pct"] = c.ripple_pct
+        if c.band is not None:
+            metrics[f"{name}_band_low"], metrics[f"{name}_band_high"] = map(float, c.band)
+    for k, g in enumerate(s.grids):
+        arrays[f"grid_{k}_ripple_pct"] = g.ripple_pct
+    summary = {key: v for key, v in s.summary().items() if key not in ("curves", "grids")}
+    summary["grids"] = [
+        {"x": g.x, "y": g.y, "fixed": g.fixed, "array": f"grid_{k}_ripple_pct.npy"}
+        for k, g in enumerate(s.grids)
+    ]
+    return JobOutput(metrics=metrics, arrays=arrays, summary=summary)
+
+
+def _register_sensitivity() -> None:
+    if not _has("sim.ptd"):
+        return
+    import sim.ptd as ptd
+
+    if not hasattr(ptd, "sensitivity"):
+        return
+    from sim.methods import METHODS
+
+    from ..schemas import MotorFromHarmonics, MotorFromPreset
+
+    sensitivity_params = create_model(
+        "SensitivityParams",
+        __base__=Params,
+        motor=(
+            MotorFromHarmonics | MotorFromPreset,
+            Field(default_factory=lambda: MotorFromPreset(preset="cdu")),
+        ),
+        method=(Literal[tuple(METHODS)], "tdm"),
+        star=(bool, False),
+        tau_ref=(
+            list[Annotated[float, Field(gt=0.0, le=1e3)]],
+            Field([1.0, 2.0, 3.0, 4.0, 5.0], min_length=1, max_length=50),
+        ),
+        threshold_pct=(float, Field(1.0, gt=0.0, le=100.0)),
+        n_points=(int, Field(161, ge=3, le=2001)),
+        grid_points=(int, Field(25, ge=3, le=201)),
+        grids=(bool, True),
+    )
+    register(
+        JobKind(
+            name="sensitivity",
+            title="Calibration sensitivity sweep",
+            params=sensitivity_params,
+            run=run_sensitivity,
+            description="RMS pulsating torque against errors in alpha, beta, the cogging "
+            "estimate and epsilon, with the tolerance bands (§5.5, appendix C.1).",
+        )
+    )
+
+
+_register_sensitivity()

@@ -1,0 +1,118 @@
+"""The job-kind registry: kind name -> a function run in a pool worker.
+
+A kind is a :class:`JobKind`: a pydantic model that validates its parameters at
+submission (a bad parameter is a 422 before any row is written) and a function
+``run(params: dict, progress: Progress) -> JobOutput`` that runs headless in a worker.
+``params`` are the validated parameters plus ``params["seed"]``, the job's seed (always
+present: the server draws one when the client gives none, so a rerun repeats the run).
+``progress(fraction, message)`` reports 0 <= fraction <= 1 and raises
+:class:`JobCancelled` when the job was cancelled; call it now and then.
+
+The function returns scalar ``metrics`` (stored as rows), named numpy ``arrays`` (stored
+as ``.npy`` artifacts), text ``files`` (a calibration file, an export) and an optional
+JSON-able ``summary`` (stored as ``summary.json``). It must not know the database or the
+request: kinds are thin adapters over ``sim``.
+
+Inputs that are files (an uploaded log) are named by artifact id in the parameters
+listed in ``file_params``; the API process resolves them and the kind finds the paths in
+``params["files"][name]`` — a client never names a path. A kind may also ``record``
+domain rows (a calibration) from its output, in the API process, in the transaction that
+marks the job succeeded.
+
+The built-in kinds live in :mod:`server.jobs.builtin`; kinds whose science has not
+landed are not registered (never a fake result).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+Progress = Callable[[float, str], None]
+"""``progress(fraction 0..1, message)``; raises :class:`JobCancelled` on cancel."""
+
+
+class JobCancelled(Exception):
+    """Raised by ``progress`` inside a kind when its job was cancelled."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class JobOutput:
+    """What a kind returns.
+
+    Parameters
+    ----------
+    metrics : mapping str -> float
+        Scalar metrics, one row each (NaN and infinities are stored as null).
+    arrays : mapping str -> ndarray
+        Named arrays, each stored as ``<name>.npy`` with its sha256, dtype and shape.
+    summary : mapping, optional
+        A small JSON-able document (a study's table), stored as ``summary.json``.
+    """
+
+    metrics: Mapping[str, float] = field(default_factory=dict)
+    arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
+    summary: Mapping[str, Any] | None = None
+    files: Mapping[str, str] = field(default_factory=dict)
+    """Text files by name (``"calibration.json"``), stored as artifacts."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class RecordContext:
+    """What a kind's ``record`` hook gets (API process, inside the job's transaction).
+
+    ``artifacts`` are the job's artifact rows by file name, flushed (they have ids).
+    """
+
+    session: Any
+    job: Any
+    artifacts: Mapping[str, Any]
+    metrics: Mapping[str, float | None]
+    summary: Mapping[str, Any] | None
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class JobKind:
+    """A registered job kind."""
+
+    name: str
+    title: str
+    params: type[BaseModel]
+    run: Callable[[dict[str, Any], Progress], JobOutput]
+    description: str = ""
+    file_params: tuple[str, ...] = ()
+    """Parameters that hold artifact ids of input files."""
+    record: Callable[[RecordContext], None] | None = None
+    """Creates domain rows from a succeeded job's output (API process)."""
+
+
+KINDS: dict[str, JobKind] = {}
+
+
+def register(kind: JobKind) -> JobKind:
+    """Add a kind to the registry (a later registration of the same name replaces it)."""
+    if not kind.name or not kind.name.replace("-", "").replace("_", "").isalnum():
+        raise ValueError(f"kind name {kind.name!r} must be alphanumeric with - or _")
+    KINDS[kind.name] = kind
+    return kind
+
+
+def get_kind(name: str) -> JobKind:
+    """The registered kind ``name``; ValueError naming the known kinds otherwise."""
+    try:
+        return KINDS[name]
+    except KeyError:
+        raise ValueError(f"unknown job kind {name!r}; registered: {sorted(KINDS)}") from None
+
+
+class Params(BaseModel):
+    """Base of the parameter models: unknown keys and coercions are errors."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+from . import builtin  # noqa: E402, F401  (registers the built-in kinds)

@@ -1,0 +1,484 @@
+"""The job manager: one ``concurrent.futures.Executor`` and the only writer of job rows.
+
+Submission inserts a queued row (the route) and hands the job to :meth:`JobManager.submit`.
+A single monitor thread in the API process then does every state change: it polls the
+progress files of active jobs (queued -> running, progress %, message) and finishes jobs
+whose futures are done (metrics and artifact rows in the same transaction as the final
+state). Workers never write SQLite.
+
+Reliability:
+
+- at start, jobs left queued or running by a dead server are requeued with a new attempt
+  number (their partial files are deleted) and run again with their stored seed;
+- a job that raises is failed with its error and traceback and the pool keeps serving;
+- a worker process that dies breaks a process pool: the pool is rebuilt, the job that was
+  running is failed, jobs that had not started are resubmitted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import multiprocessing
+import os
+import queue
+import shutil
+import threading
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+from sqlalchemy import update
+from sqlalchemy.engine import Engine
+from sqlmodel import select
+
+from .. import artifacts
+from ..config import Settings
+from ..db import read_session, writing
+from ..models import ACTIVE_STATES, Artifact, Job, JobState, Metric, utcnow
+from .kinds import KINDS, RecordContext, get_kind
+from .worker import Outcome, Task, execute, init_worker, read_progress, warm_up
+
+log = logging.getLogger("ripplelab.jobs")
+
+ExecutorFactory = Callable[[], Executor]
+
+
+def default_executor_factory(settings: Settings) -> ExecutorFactory:
+    """The pool of the settings: a spawn-context process pool, or threads."""
+    if settings.executor == "thread":
+        return lambda: ThreadPoolExecutor(settings.workers, thread_name_prefix="job")
+    parent = os.getpid()
+    return lambda: ProcessPoolExecutor(
+        settings.workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=init_worker,
+        initargs=(parent,),
+    )
+
+
+@dataclass(slots=True)
+class _Active:
+    task: Task
+    future: Future | None = None
+    generation: int = 0
+    progress_mtime: float = 0.0
+    started: bool = False
+
+
+def job_artifact_dir(job_id: int, attempt: int) -> str:
+    """An attempt's artifact directory, relative to the artifact root."""
+    return f"jobs/{job_id}/{attempt}"
+
+
+class JobManager:
+    """Runs jobs in an executor and keeps their rows up to date."""
+
+    def __init__(
+        self,
+        *,
+        engine: Engine,
+        settings: Settings,
+        executor_factory: ExecutorFactory | None = None,
+    ) -> None:
+        self.engine = engine
+        self.settings = settings
+        self._factory = executor_factory or default_executor_factory(settings)
+        self._executor: Executor | None = None
+        self._generation = 0
+        self._lock = threading.RLock()
+        self._active: dict[int, _Active] = {}
+        self._done: queue.Queue[tuple[int, Future]] = queue.Queue()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._version = 0
+        self._version_lock = threading.Lock()
+        self.boot_id = os.urandom(4).hex()
+
+    # ------------------------------------------------------------------ change counter
+
+    @property
+    def version(self) -> int:
+        """Bumped after every committed change of job rows (this process is the only
+        writer), so a page of jobs read at one version stays valid until the next."""
+        return self._version
+
+    def touch(self) -> None:
+        with self._version_lock:
+            self._version += 1
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def start(self) -> None:
+        """Create the pool, requeue jobs a dead server left behind, start the monitor."""
+        self.settings.artifacts_dir.mkdir(parents=True, exist_ok=True)
+        self.settings.jobs_dir.mkdir(parents=True, exist_ok=True)
+        artifacts.remove_partial(self.settings.artifacts_dir)
+        with self._lock:
+            self._executor = self._factory()
+            self._generation += 1
+        if isinstance(self._executor, ProcessPoolExecutor):
+            for _ in range(self.settings.workers):
+                self._executor.submit(warm_up)
+        for job_id in self.recover():
+            self.submit(job_id)
+        self._thread = threading.Thread(target=self._monitor, name="job-monitor", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the monitor and the pool; running jobs stay active and rerun at restart."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+        with self._lock:
+            ex, self._executor = self._executor, None
+            acts = list(self._active.values())
+            self._active.clear()
+        for act in acts:  # thread workers cannot be killed: ask them to stop early
+            try:
+                Path(act.task.cancel_path).touch()
+            except OSError:
+                pass
+        if ex is not None:
+            _shutdown(ex)
+
+    def recover(self) -> list[int]:
+        """Requeue every job left queued or running; returns their ids in order."""
+        with writing(self.engine) as session:
+            jobs = session.exec(
+                select(Job).where(Job.state.in_(ACTIVE_STATES)).order_by(Job.id)
+            ).all()
+            ids = []
+            for job in jobs:
+                if job.cancel_requested:
+                    job.state = JobState.cancelled
+                    job.finished_at = utcnow()
+                    job.message = "cancelled"
+                else:
+                    job.attempt += 1
+                    job.state = JobState.queued
+                    job.progress = 0.0
+                    job.started_at = None
+                    job.message = "requeued after a server restart"
+                    ids.append(job.id)
+                job.updated_at = utcnow()
+                session.add(job)
+        self.touch()
+        for job in jobs:
+            self._clean_attempts(job.id, keep=None)
+        if ids:
+            log.info("requeued %d job(s) left by a previous server: %s", len(ids), ids)
+        return ids
+
+    # ------------------------------------------------------------------ API
+
+    def submit(self, job_id: int) -> None:
+        """Queue a job whose row exists (state queued)."""
+        with read_session(self.engine) as session:
+            job = session.get(Job, job_id)
+            if job is None or job.state not in ACTIVE_STATES:
+                return
+            scratch = self.settings.jobs_dir / str(job_id) / str(job.attempt)
+            scratch.mkdir(parents=True, exist_ok=True)
+            task = Task(
+                job_id=job_id,
+                attempt=job.attempt,
+                kind=job.kind,
+                params=dict(job.params),
+                seed=int(job.seed or 0),
+                artifacts_root=str(self.settings.artifacts_dir),
+                rel_dir=job_artifact_dir(job_id, job.attempt),
+                progress_path=str(scratch / "progress.json"),
+                cancel_path=str(scratch / "cancel"),
+            )
+            if job.cancel_requested:
+                Path(task.cancel_path).touch()
+            try:
+                files = self._input_files(session, job)
+            except ValueError as e:
+                files = None
+                error = str(e)
+        if files is None:
+            self._final(job_id, JobState.failed, message="an input file is missing", error=error)
+            return
+        task = dataclasses.replace(task, files=files)
+        self.touch()  # the row was just created (or requeued)
+        self._dispatch(_Active(task=task))
+
+    def _input_files(self, session, job: Job) -> dict[str, str]:
+        """Absolute paths of a job's input artifacts (``JobKind.file_params``)."""
+        try:
+            kind = get_kind(job.kind)
+        except ValueError:
+            return {}  # the worker reports the unknown kind
+        out = {}
+        for name in kind.file_params:
+            art = session.get(Artifact, job.params.get(name))
+            if art is None:
+                raise ValueError(f"{name}: artifact {job.params.get(name)} does not exist")
+            try:
+                out[name] = str(artifacts.resolve(self.settings.artifacts_dir, art.path))
+            except (PermissionError, FileNotFoundError):
+                raise ValueError(f"{name}: the file of artifact {art.id} is gone") from None
+        return out
+
+    def cancel(self, job_id: int) -> bool:
+        """Ask a job to stop; True when it was active. The row is finished by the monitor."""
+        with writing(self.engine) as session:
+            n = session.exec(
+                update(Job)
+                .where(Job.id == job_id, Job.state.in_(ACTIVE_STATES))
+                .values(cancel_requested=True, updated_at=utcnow())
+            ).rowcount
+        if not n:
+            return False
+        self.touch()
+        with self._lock:
+            act = self._active.get(job_id)
+        if act is not None:
+            Path(act.task.cancel_path).parent.mkdir(parents=True, exist_ok=True)
+            Path(act.task.cancel_path).touch()
+            if act.future is not None:
+                act.future.cancel()  # succeeds only while it waits in the pool's queue
+        return True
+
+    def active_ids(self) -> list[int]:
+        with self._lock:
+            return sorted(self._active)
+
+    # ------------------------------------------------------------------ internals
+
+    def _dispatch(self, act: _Active) -> None:
+        with self._lock:
+            if self._executor is None or self._stop.is_set():
+                return
+            act.generation = self._generation
+            try:
+                fut = self._executor.submit(execute, act.task)
+            except (BrokenProcessPool, RuntimeError):
+                self._rebuild_locked(act.generation)
+                fut = self._executor.submit(execute, act.task)
+                act.generation = self._generation
+            act.future = fut
+            self._active[act.task.job_id] = act
+        job_id = act.task.job_id
+        fut.add_done_callback(lambda f: self._done.put((job_id, f)))
+
+    def _rebuild_locked(self, generation: int) -> None:
+        if generation != self._generation or self._executor is None:
+            return
+        log.warning("job pool broken: building a new one")
+        old = self._executor
+        self._executor = self._factory()
+        self._generation += 1
+        threading.Thread(target=_shutdown, args=(old,), daemon=True).start()
+
+    def _monitor(self) -> None:
+        interval = self.settings.poll_interval_s
+        while not self._stop.is_set():
+            try:
+                events = [self._done.get(timeout=interval)]
+            except queue.Empty:
+                events = []
+            while True:
+                try:
+                    events.append(self._done.get_nowait())
+                except queue.Empty:
+                    break
+            try:
+                self._poll_progress()
+                for job_id, fut in events:
+                    self._finish(job_id, fut)
+            except Exception:  # the monitor must outlive any one bad write
+                log.exception("job monitor")
+
+    def _poll_progress(self) -> None:
+        with self._lock:
+            acts = list(self._active.values())
+        updates = []
+        for act in acts:
+            try:
+                mtime = os.stat(act.task.progress_path).st_mtime_ns
+            except OSError:
+                continue
+            if mtime == act.progress_mtime:
+                continue
+            p = read_progress(act.task.progress_path)
+            if not p or p.get("attempt") != act.task.attempt:
+                continue
+            act.progress_mtime = mtime
+            first = not act.started
+            act.started = True
+            updates.append((act.task.job_id, p, first))
+        if not updates:
+            return
+        with writing(self.engine) as session:
+            for job_id, p, first in updates:
+                values = {
+                    "progress": float(p.get("progress", 0.0)),
+                    "message": str(p.get("message", ""))[:500],
+                    "updated_at": utcnow(),
+                    "state": JobState.running,
+                }
+                if first:
+                    values["started_at"] = datetime.fromtimestamp(float(p.get("started", 0)), UTC)
+                session.exec(
+                    update(Job)
+                    .where(Job.id == job_id, Job.state.in_(ACTIVE_STATES))
+                    .values(**values)
+                )
+        self.touch()
+
+    def _finish(self, job_id: int, fut: Future) -> None:
+        with self._lock:
+            act = self._active.get(job_id)
+            if act is None or act.future is not fut:
+                return  # a superseded future (resubmitted after a broken pool)
+        if fut.cancelled():
+            self._final(job_id, JobState.cancelled, message="cancelled before it started")
+            return
+        exc = fut.exception()
+        if exc is not None:
+            if isinstance(exc, BrokenProcessPool) and not self._stop.is_set():
+                with self._lock:
+                    self._rebuild_locked(act.generation)
+                if not act.started and read_progress(act.task.progress_path) is None:
+                    self._dispatch(_Active(task=act.task))  # innocent: it never started
+                    return
+            self._final(
+                job_id,
+                JobState.failed,
+                message="the worker process died",
+                error=f"{type(exc).__name__}: {exc}",
+            )
+            return
+        outcome: Outcome = fut.result()
+        if outcome.status == "succeeded":
+            self._succeed(job_id, act, outcome)
+        elif outcome.status == "cancelled":
+            self._final(job_id, JobState.cancelled, message="cancelled")
+        else:
+            self._final(
+                job_id,
+                JobState.failed,
+                message="failed",
+                error=outcome.error,
+                traceback=outcome.traceback,
+            )
+
+    def _succeed(self, job_id: int, act: _Active, outcome: Outcome) -> None:
+        try:
+            with writing(self.engine) as session:
+                job = session.get(Job, job_id)
+                if job is None or job.state not in ACTIVE_STATES:
+                    raise _Gone()
+                if job.attempt != outcome.attempt:
+                    raise _Gone()
+                rows = {f.name: Artifact(job_id=job_id, **f.row_fields()) for f in outcome.files}
+                for row in rows.values():
+                    session.add(row)
+                for key, value in outcome.metrics.items():
+                    session.add(Metric(job_id=job_id, key=key, value=value))
+                kind = KINDS.get(job.kind)
+                if kind is not None and kind.record is not None:
+                    session.flush()
+                    summary = None
+                    if "summary.json" in rows:
+                        summary = artifacts.load_json(
+                            self.settings.artifacts_dir, rows["summary.json"].path
+                        )
+                    kind.record(
+                        RecordContext(
+                            session=session,
+                            job=job,
+                            artifacts=rows,
+                            metrics=outcome.metrics,
+                            summary=summary,
+                        )
+                    )
+                now = utcnow()
+                job.state = JobState.succeeded
+                job.progress = 100.0
+                job.message = "succeeded"
+                job.finished_at = now
+                job.updated_at = now
+                job.started_at = job.started_at or now
+                session.add(job)
+            self.touch()
+        except _Gone:
+            artifacts.remove_dir(self.settings.artifacts_dir, act.task.rel_dir)
+            self._forget(job_id)
+            return
+        except Exception as e:
+            log.exception("recording job %s", job_id)
+            artifacts.remove_dir(self.settings.artifacts_dir, act.task.rel_dir)
+            self._final(
+                job_id, JobState.failed, message="could not record the result", error=repr(e)
+            )
+            return
+        self._forget(job_id)
+
+    def _final(
+        self,
+        job_id: int,
+        state: JobState,
+        *,
+        message: str,
+        error: str | None = None,
+        traceback: str | None = None,
+    ) -> None:
+        now = utcnow()
+        with writing(self.engine) as session:
+            session.exec(
+                update(Job)
+                .where(Job.id == job_id, Job.state.in_(ACTIVE_STATES))
+                .values(
+                    state=state,
+                    message=message,
+                    error=error,
+                    traceback=traceback,
+                    finished_at=now,
+                    updated_at=now,
+                )
+            )
+        self.touch()
+        self._forget(job_id)
+
+    def _forget(self, job_id: int) -> None:
+        with self._lock:
+            self._active.pop(job_id, None)
+        shutil.rmtree(self.settings.jobs_dir / str(job_id), ignore_errors=True)
+
+    def _clean_attempts(self, job_id: int, keep: int | None) -> None:
+        root = self.settings.artifacts_dir / "jobs" / str(job_id)
+        if root.is_dir():
+            for d in root.iterdir():
+                if keep is None or d.name != str(keep):
+                    shutil.rmtree(d, ignore_errors=True)
+        shutil.rmtree(self.settings.jobs_dir / str(job_id), ignore_errors=True)
+
+
+class _Gone(Exception):
+    """The job row changed under us (another attempt, or finished)."""
+
+
+def _shutdown(ex: Executor) -> None:
+    """Shut a pool down without waiting for running jobs; stop its worker processes."""
+    proc_objs = list((getattr(ex, "_processes", None) or {}).values())
+    try:
+        ex.shutdown(wait=False, cancel_futures=True)
+    except Exception:
+        pass
+    for p in proc_objs:
+        try:
+            p.terminate()
+        except Exception:
+            pass
+    for p in proc_objs:
+        try:
+            p.join(timeout=5)
+        except Exception:
+            pass

@@ -1,0 +1,99 @@
+"""The FastAPI application: ``create_app(settings)``.
+
+The lifespan opens the SQLite database (WAL, busy timeout), creates the tables, starts the
+job manager (which requeues jobs a killed server left behind) and stops it at shutdown.
+"""
+
+from __future__ import annotations
+
+import re
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.exception_handlers import http_exception_handler
+from fastapi.middleware.cors import CORSMiddleware
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from . import __version__
+from .config import Settings
+from .db import init_db, make_engine
+from .jobs.manager import ExecutorFactory, JobManager
+from .limits import BodyLimitMiddleware
+from .motors import MotorStore
+from .pagecache import PageCache
+from .routes import api_router
+
+
+def create_app(
+    settings: Settings | None = None, *, executor_factory: ExecutorFactory | None = None
+) -> FastAPI:
+    """The application on ``settings`` (default: from the environment / ``.env``).
+
+    ``executor_factory`` replaces the pool of the settings (any
+    ``concurrent.futures.Executor``).
+    """
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        engine = make_engine(settings.db_path, busy_timeout_ms=settings.busy_timeout_ms)
+        init_db(engine)
+        manager = JobManager(engine=engine, settings=settings, executor_factory=executor_factory)
+        app.state.engine = engine
+        app.state.motors = MotorStore(engine=engine, root=settings.artifacts_dir)
+        app.state.manager = manager
+        app.state.job_pages = PageCache()
+        manager.start()
+        try:
+            yield
+        finally:
+            manager.stop()
+            engine.dispose()
+
+    app = FastAPI(
+        title="ripplelab",
+        version=__version__,
+        summary="Experiment server for smooth-torque control of PMAC motors (Heins 2008).",
+        lifespan=lifespan,
+        docs_url="/docs",
+        openapi_url="/openapi.json",
+    )
+    app.state.settings = settings
+    app.add_middleware(BodyLimitMiddleware, max_body_size=settings.max_upload_bytes)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST"],
+            allow_headers=["Authorization", "Content-Type", "Idempotency-Key"],
+        )
+    app.include_router(api_router)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
+    return app
+
+
+async def _http_error(request: Request, exc: StarletteHTTPException):
+    """FastAPI's JSON errors; a 405 lists every method the schema has for the path."""
+    if exc.status_code == 405:
+        allowed = _allowed_methods(request.app, request.url.path)
+        if allowed:
+            exc = StarletteHTTPException(
+                405, detail=exc.detail, headers={"Allow": ", ".join(allowed)}
+            )
+    return await http_exception_handler(request, exc)
+
+
+def _allowed_methods(app: FastAPI, path: str) -> list[str]:
+    table = getattr(app.state, "allowed_methods", None)
+    if table is None:
+        table = []
+        for template, ops in app.openapi().get("paths", {}).items():
+            pattern = re.sub(r"\\{[^}]+\\}", r"\\d+", re.escape(template))
+            table.append((re.compile(f"^{pattern}$"), sorted(m.upper() for m in ops)))
+        app.state.allowed_methods = table
+    out: set[str] = set()
+    for rx, methods in table:
+        if rx.match(path):
+            out.update(methods)
+    return sorted(out)

@@ -1,0 +1,11 @@
+"""Thin routers under ``/api/v1``; database logic lives in :mod:`server.crud`."""
+
+from fastapi import APIRouter
+
+from . import artifacts, calibrations, health, jobs, motors, results, waveforms
+
+api_router = APIRouter(prefix="/api/v1")
+for _module in (health, motors, waveforms, jobs, results, calibrations, artifacts):
+    api_router.include_router(_module.router)
+
+__all__ = ["api_router"]

@@ -1,0 +1,27 @@
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from ..db import pragma
+from ..deps import EngineDep, ManagerDep, SettingsDep
+from ..jobs.kinds import KINDS
+from ..schemas import HealthPublic
+
+router = APIRouter(prefix="/health", tags=["health"])
+
+
+@router.get("", response_model=HealthPublic)
+def health(settings: SettingsDep, engine: EngineDep, manager: ManagerDep) -> HealthPublic:
+    """Liveness and configuration summary (the container health check calls it)."""
+    from .. import __version__
+
+    return HealthPublic(
+        status="ok",
+        version=__version__,
+        database="sqlite",
+        journal_mode=str(pragma(engine, "journal_mode")),
+        executor=settings.executor,
+        workers=settings.workers,
+        active_jobs=len(manager.active_ids()),
+        kinds=sorted(KINDS),
+    )

@@ -1,0 +1,207 @@
+from __future__ import annotations
+
+import asyncio
+import json
+import zlib
+from typing import Annotated, Literal
+
+import pydantic_core
+from fastapi import APIRouter, Header, HTTPException, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import StreamingResponse
+from pydantic import ValidationError
+
+from .. import crud
+from ..db import read_session
+from ..deps import EngineDep, ManagerDep, Mutating, SessionDep, WriteSessionDep
+from ..errors import from_validation_error, not_found, unprocessable
+from ..jobs.kinds import KINDS, get_kind
+from ..models import FINAL_STATES, Artifact, JobCreate, JobPublic, JobsPublic, JobState
+from ..pagecache import PageCache
+from ..schemas import KindPublic, KindsPublic
+from ._responses import IdPath, errors
+
+router = APIRouter(prefix="/jobs", tags=["jobs"], responses=errors(400, 404, 413))
+
+
+@router.get("/kinds", response_model=KindsPublic)
+def list_kinds() -> KindsPublic:
+    """The registered job kinds and the JSON schema of their parameters."""
+    return KindsPublic(
+        data=[
+            KindPublic(
+                name=k.name,
+                title=k.title,
+                description=k.description,
+                params_schema=k.params.model_json_schema(),
+            )
+            for k in sorted(KINDS.values(), key=lambda k: k.name)
+        ]
+    )
+
+
+@router.post(
+    "",
+    response_model=JobPublic,
+    status_code=201,
+    dependencies=Mutating,
+    responses={200: {"model": JobPublic, "description": "Known idempotency key"}}
+    | errors(401, 409),
+)
+def submit_job(
+    job_in: JobCreate,
+    response: Response,
+    session: WriteSessionDep,
+    manager: ManagerDep,
+    idempotency_key: Annotated[
+        str | None, Header(alias="Idempotency-Key", min_length=1, max_length=200)
+    ] = None,
+) -> JobPublic:
+    """Queue a job. With an idempotency key (body or header) a resubmission returns the
+    first job (200) instead of creating another."""
+    try:
+        kind = get_kind(job_in.kind)
+    except ValueError as e:
+        raise unprocessable(str(e), ("body", "kind")) from None
+    try:
+        params = kind.params.model_validate(job_in.params).model_dump(mode="json")
+    except ValidationError as e:
+        raise from_validation_error(e, ("body", "params")) from None
+    for name in kind.file_params:  # input files are artifacts, named by id only
+        if session.get(Artifact, params[name]) is None:
+            session.rollback()
+            raise unprocessable(f"artifact {params[name]} does not exist", ("body", "params", name))
+    session.rollback()  # end the read: create_job takes the write lock first
+    key = job_in.idempotency_key or idempotency_key
+    try:
+        job, created = crud.create_job(
+            session=session, kind=kind.name, params=params, seed=job_in.seed, idempotency_key=key
+        )
+    except crud.Conflict as e:
+        raise HTTPException(status_code=409, detail=str(e)) from None
+    if created:
+        manager.submit(job.id)
+    else:
+        response.status_code = 200
+    return JobPublic.model_validate(job)
+
+
+def _jobs_page(engine, state, kind, offset, limit, newest_first) -> bytes:
+    with read_session(engine) as session:
+        rows, count = crud.list_jobs(
+            session=session,
+            state=state,
+            kind=kind,
+            offset=offset,
+            limit=limit,
+            newest_first=newest_first,
+        )
+    # the rows are the table's own columns: serialise them as they are (JobsPublic shape)
+    return pydantic_core.to_json({"data": rows, "count": count})
+
+
+@router.get(
+    "",
+    response_model=JobsPublic,
+    responses={304: {"description": "Not modified since the ETag in If-None-Match"}},
+)
+async def list_jobs(
+    request: Request,
+    state: Annotated[list[JobState] | None, Query(max_length=5)] = None,
+    kind: Annotated[str | None, Query(max_length=40)] = None,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    order: Literal["newest", "oldest"] = "newest",
+    if_none_match: Annotated[str | None, Header(max_length=200)] = None,
+) -> Response:
+    """Jobs, newest first, filtered by state(s) and kind, with the total count.
+
+    The API process is the only writer of job rows and counts its changes, so a page is
+    served from memory until the next change, with an ``ETag``; a poller that sends it
+    back in ``If-None-Match`` gets ``304 Not Modified`` while nothing changed.
+    """
+    manager = request.app.state.manager
+    cache: PageCache = request.app.state.job_pages
+    version = manager.version  # read before the query: a page is never newer-labelled
+    key = (tuple(sorted(set(state or ()))), kind, offset, limit, order)
+    etag = f'W/"{manager.boot_id}-{version}-{zlib.crc32(repr(key).encode()):08x}"'
+    if if_none_match == etag:
+        return Response(status_code=304, headers={"ETag": etag})
+    engine = request.app.state.engine
+    body = await cache.get(
+        version,
+        key,
+        lambda: run_in_threadpool(
+            _jobs_page, engine, list(key[0]), kind, offset, limit, order == "newest"
+        ),
+    )
+    return Response(body, media_type="application/json", headers={"ETag": etag})
+
+
+@router.get("/{job_id:int}", response_model=JobPublic)
+def get_job(job_id: IdPath, session: SessionDep) -> JobPublic:
+    job = crud.get_job(session=session, job_id=job_id)
+    if job is None:
+        raise not_found("job", job_id)
+    return JobPublic.model_validate(job)
+
+
+@router.post(
+    "/{job_id:int}/cancel",
+    response_model=JobPublic,
+    status_code=202,
+    dependencies=Mutating,
+    responses=errors(401, 409),
+)
+def cancel_job(job_id: IdPath, engine: EngineDep, manager: ManagerDep) -> JobPublic:
+    """Ask a queued or running job to stop (kinds check between progress reports)."""
+    with read_session(engine) as session:
+        job = crud.get_job(session=session, job_id=job_id)
+        if job is None:
+            raise not_found("job", job_id)
+    if not manager.cancel(job_id):
+        raise HTTPException(status_code=409, detail=f"job {job_id} has already finished")
+    with read_session(engine) as session:
+        return JobPublic.model_validate(crud.get_job(session=session, job_id=job_id))
+
+
+def _snapshot(engine, job_id: int) -> JobPublic | None:
+    with read_session(engine) as session:
+        job = crud.get_job(session=session, job_id=job_id)
+        return None if job is None else JobPublic.model_validate(job)
+
+
+@router.get(
+    "/{job_id:int}/events",
+    response_class=StreamingResponse,
+    responses={200: {"content": {"text/event-stream": {}}, "description": "Progress events"}},
+)
+async def job_events(job_id: IdPath, request: Request, engine: EngineDep) -> StreamingResponse:
+    """Server-sent events: a ``progress`` event with the job at every change, then
+    ``end`` when it is finished."""
+    first = await run_in_threadpool(_snapshot, engine, job_id)
+    if first is None:
+        raise not_found("job", job_id)
+
+    async def stream():
+        job, last, idle = first, None, 0.0
+        while True:
+            key = (job.state, job.progress, job.message)
+            if key != last:
+                last, idle = key, 0.0
+                yield f"event: progress\ndata: {job.model_dump_json()}\n\n"
+            if job.state in FINAL_STATES:
+                yield f"event: end\ndata: {json.dumps({'state': job.state})}\n\n"
+                return
+            if await request.is_disconnected():
+                return
+            await asyncio.sleep(0.2)
+            idle += 0.2
+            if idle >= 15:
+                idle = 0.0
+                yield ": keep-alive\n\n"
+            job = await run_in_threadpool(_snapshot, engine, job_id) or job
+
+    return StreamingResponse(
+        stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"}
+    )

@@ -1,0 +1,81 @@
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Query
+
+from .. import artifacts, crud
+from ..deps import SessionDep, SettingsDep
+from ..errors import not_found
+from ..models import (
+    ComparisonPublic,
+    JobPublic,
+    MetricPublic,
+    MetricsPublic,
+    ResultPublic,
+    artifact_public,
+)
+from ._responses import IdItem, IdPath, errors
+
+router = APIRouter(prefix="/results", tags=["results"], responses=errors(400, 404, 413))
+
+
+@router.get("", response_model=MetricsPublic)
+def list_results(
+    session: SessionDep,
+    job_id: Annotated[list[IdItem] | None, Query(max_length=1000)] = None,
+    kind: Annotated[str | None, Query(max_length=40)] = None,
+    key: Annotated[str | None, Query(max_length=200)] = None,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+    limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
+) -> MetricsPublic:
+    """Scalar metrics in rows (job, kind, key, value), for comparison tables."""
+    rows, count = crud.list_metrics(
+        session=session, job_id=job_id, kind=kind, key=key, offset=offset, limit=limit
+    )
+    return MetricsPublic(
+        data=[MetricPublic(job_id=m.job_id, kind=k, key=m.key, value=m.value) for m, k in rows],
+        count=count,
+    )
+
+
+@router.get("/compare", response_model=ComparisonPublic)
+def compare(
+    session: SessionDep,
+    job_id: Annotated[list[IdItem], Query(min_length=1, max_length=100)],
+    key: Annotated[list[str] | None, Query(max_length=200)] = None,
+) -> ComparisonPublic:
+    """Metrics of several jobs side by side: a row per job, a column per metric key."""
+    rows, _ = crud.list_metrics(session=session, job_id=job_id, limit=100_000)
+    keys = list(dict.fromkeys(m.key for m, _ in rows))
+    if key:
+        keys = [k for k in keys if k in set(key)]
+    table: dict[int, dict] = {j: {"job_id": j} for j in dict.fromkeys(job_id)}
+    for m, kind in rows:
+        r = table[m.job_id]
+        r["kind"] = kind
+        if m.key in keys:
+            r[m.key] = m.value
+    return ComparisonPublic(columns=["job_id", "kind", *keys], rows=list(table.values()))
+
+
+@router.get("/{job_id:int}", response_model=ResultPublic)
+def job_result(job_id: IdPath, session: SessionDep, settings: SettingsDep) -> ResultPublic:
+    """One job's metrics, artifacts and summary document."""
+    job = crud.get_job(session=session, job_id=job_id)
+    if job is None:
+        raise not_found("job", job_id)
+    files, _ = crud.list_artifacts(session=session, job_id=job_id, limit=10_000)
+    summary = None
+    for a in files:
+        if a.name == "summary.json":
+            try:
+                summary = artifacts.load_json(settings.artifacts_dir, a.path)
+            except (OSError, ValueError, PermissionError):
+                summary = None
+    return ResultPublic(
+        job=JobPublic.model_validate(job),
+        metrics=crud.job_metrics(session=session, job_id=job_id),
+        artifacts=[artifact_public(a) for a in files],
+        summary=summary,
+    )

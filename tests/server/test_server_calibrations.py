@@ -1,0 +1,130 @@
+"""Calibrations: uploaded rig logs -> a PTD calibration job -> alpha, beta, cogging, exports."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from srvkit import API, wait_job
+
+from sim.methods import reference_current
+from sim.motor import cdu_motor
+from sim.ptd import CurrentScaling, measured_torque
+from sim.ptd.logs import write_emf, write_log
+
+N_ENC = 512
+TRUTH = CurrentScaling(alpha=[0.8, 1.118, 1.118], beta=[1.0, -0.5, -0.5])  # Table 7.1
+
+
+@pytest.fixture(scope="module")
+def log_files(tmp_path_factory):
+    """A full-sensor log of TDM tables at 1–5 Nm on a plant with Table 7.1's errors."""
+    d = tmp_path_factory.mktemp("ptd")
+    motor = cdu_motor(n_enc=N_ENC)
+    est = motor.with_cogging(None)
+    I = np.stack([reference_current(est, "tdm", t) for t in (1.0, 2.0, 3.0, 4.0, 5.0)])
+    T = measured_torque(motor, TRUTH, I, sensor="full", n_rev=2, revolutions=True)
+    runs = []
+    for k, (Ik, Tk) in enumerate(zip(I, T, strict=True)):
+        n_rev = Tk.shape[0]
+        enc = np.tile(np.arange(N_ENC), n_rev)
+        runs.append((f"{k + 1}Nm", enc, np.tile(Ik, (n_rev, 1)), Tk.reshape(-1)))
+    write_log(d / "log.csv", runs)
+    write_emf(d / "emf.csv", motor.K)
+    return (d / "log.csv").read_bytes(), (d / "emf.csv").read_bytes(), motor
+
+
+def _post(client, log: bytes, emf: bytes | None, **form):
+    files = {"log": ("log.csv", log, "text/csv")}
+    if emf is not None:
+        files["emf"] = ("emf.csv", emf, "text/csv")
+    return client.post(
+        f"{API}/calibrations", files=files, data={k: str(v) for k, v in form.items()}
+    )
+
+
+def test_uploaded_logs_calibrate_to_the_induced_errors(client, log_files):
+    log, emf, motor = log_files
+    r = _post(client, log, emf, name="bench 1")
+    assert r.status_code == 202, r.text
+    job = wait_job(client, r.json()["id"], timeout=60)
+    assert job["state"] == "succeeded", job
+    cals = client.get(f"{API}/calibrations").json()
+    assert cals["count"] == 1
+    cal = cals["data"][0]
+    assert cal["name"] == "bench 1" and cal["job_id"] == job["id"]
+    assert_allclose(cal["alpha"], TRUTH.alpha, rtol=1e-4)
+    assert_allclose(cal["beta"], TRUTH.beta, atol=1e-4)
+    cog = client.get(f"{API}/artifacts/{cal['cogging_artifact_id']}").content
+    tau_cog = np.load(io.BytesIO(cog))
+    assert tau_cog.shape == (N_ENC,)
+    rel = np.sqrt(np.mean((tau_cog - motor.tau_cog) ** 2) / np.mean(motor.tau_cog**2))
+    assert rel < 1e-3
+    metrics = client.get(f"{API}/results/{job['id']}").json()["metrics"]
+    assert_allclose(metrics["alpha_a"], 0.8, rtol=1e-4)
+
+
+def test_calibration_exports_download_in_every_format(client, log_files):
+    log, emf, _ = log_files
+    job = wait_job(client, _post(client, log, emf).json()["id"], timeout=60)
+    assert job["state"] == "succeeded"
+    cid = client.get(f"{API}/calibrations").json()["data"][0]["id"]
+    doc = client.get(f"{API}/calibrations/{cid}/export/calibration")
+    assert doc.status_code == 200 and json.loads(doc.content)["format"] == "ripplelab-calibration"
+    for fmt, needle in (
+        ("currents-csv", b"tau_ref,encoder,i_a"),
+        ("currents-h", b"N_ENC"),
+        ("odrive", b"cogging_map"),
+        ("moteus", b"cogging_dq_scale"),
+        ("ax8000", b"order,amplitude_Nm,phase_deg"),
+    ):
+        r = client.get(f"{API}/calibrations/{cid}/export/{fmt}")
+        assert r.status_code == 200, (fmt, r.text)
+        assert needle in r.content
+        assert "attachment" in r.headers["content-disposition"]
+    assert client.get(f"{API}/calibrations/{cid}/export/pdf").status_code == 422
+    assert client.get(f"{API}/calibrations/999/export/odrive").status_code == 404
+
+
+def test_a_stored_motor_can_supply_the_back_emf(client, log_files):
+    log, _, _ = log_files
+    mid = client.post(f"{API}/motors", json={"preset": "cdu", "encoder_states": N_ENC}).json()
+    r = _post(client, log, None, motor_id=mid["id"])
+    assert r.status_code == 202, r.text
+    assert wait_job(client, r.json()["id"], timeout=60)["state"] == "succeeded"
+    cal = client.get(f"{API}/calibrations").json()["data"][0]
+    assert cal["motor_id"] == mid["id"]
+
+
+@pytest.mark.parametrize(
+    "mangle, needle",
+    [
+        (lambda t: t.replace("torque", "torq", 1), "missing column"),
+        (lambda t: t.replace(",", ",nan,", 1), ""),
+        (lambda t: "\n".join(t.splitlines()[:200]), "covers"),
+        (lambda t: "run,encoder,i_a,i_b,i_c,torque\n", "no data"),
+    ],
+    ids=["missing-column", "nan", "short-run", "empty"],
+)
+def test_malformed_logs_are_400_and_leave_nothing(client, settings, log_files, mangle, needle):
+    log, emf, _ = log_files
+    r = _post(client, mangle(log.decode()).encode(), emf)
+    assert r.status_code == 400, r.text
+    assert needle in r.json()["detail"]
+    assert str(settings.data_dir) not in r.json()["detail"]  # no server paths in messages
+    assert client.get(f"{API}/jobs").json()["count"] == 0
+    assert client.get(f"{API}/artifacts").json()["count"] == 0
+    uploads = settings.artifacts_dir / "uploads"
+    assert not uploads.exists() or not any(uploads.rglob("*.csv"))
+
+
+def test_binary_and_missing_inputs(client, log_files):
+    log, emf, _ = log_files
+    assert _post(client, bytes(range(256)) * 10, emf).status_code == 400
+    assert _post(client, log, None).status_code == 422  # neither emf nor motor_id
+    assert _post(client, log, emf, motor_id=1).status_code == 422  # both
+    assert _post(client, log, None, motor_id=77).status_code == 404
+    assert _post(client, log, emf, sensor="magic").status_code == 422
