@@ -1,0 +1,159 @@
+"""``ripplelab campaign``: the comparison of PRCW methods of chapter 7 on the simulated rig.
+
+``ripplelab campaign [--json] [--revs N] [--seed S] [--speeds HZ ..] [--torques NM ..]
+[--sensitivity] [--floor]`` runs the
+uncalibrated and PTD-calibrated series of SIN, FDM, TDM, PLM, FDM*, TDM* over 0.5–1.0 Hz
+× 1–5 Nm (fig. 7.23), with Table 7.1's induced-error check; ``--sensitivity`` adds the rig
+sensitivity of figs 7.28–7.31 and ``--floor`` the ripple floor of §9.1.1. A progress bar
+is drawn on stderr when it is a terminal.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "campaign",
+        help="the chapter 7 campaign: PRCW methods uncalibrated and PTD-calibrated on the rig",
+        description=__doc__,
+    )
+    p.add_argument("--revs", type=int, default=2, help="logged revolutions per set-point (2)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument(
+        "--speeds", type=float, nargs="+", default=None, metavar="HZ", help="set speeds (Hz)"
+    )
+    p.add_argument(
+        "--torques", type=float, nargs="+", default=None, metavar="NM", help="set-points (Nm)"
+    )
+    p.add_argument(
+        "--sensitivity", action="store_true", help="also the rig sensitivity (figs 7.28-7.31)"
+    )
+    p.add_argument("--floor", action="store_true", help="also the ripple floor (§9.1.1)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=run)
+
+
+class _Bar:
+    def __init__(self, stream, width: int = 30):
+        self.stream, self.width, self.on = stream, width, stream.isatty()
+
+    def __call__(self, fraction: float, message: str) -> None:
+        if not self.on:
+            return
+        n = int(round(self.width * fraction))
+        line = f"\r[{'#' * n}{'.' * (self.width - n)}] {100 * fraction:5.1f} % {message[:60]}"
+        self.stream.write(line.ljust(self.width + 72))
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.on:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run(args) -> int:
+    from sim.campaign import CampaignSettings, rig_sensitivity, ripple_floor, run_campaign
+
+    grid = {}
+    if args.speeds:
+        grid["speeds_hz"] = tuple(args.speeds)
+    if args.torques:
+        grid["torques"] = tuple(args.torques)
+    settings = CampaignSettings(revs=args.revs, seed=args.seed, **grid)
+    bar = _Bar(sys.stderr)
+    parts = 1 + int(args.sensitivity) + int(args.floor)
+
+    def stage(k: int, label: str):
+        return lambda f, m: bar((k + f) / parts, f"{label}: {m}")
+
+    try:
+        res = run_campaign(settings=settings, progress=stage(0, "campaign"))
+        k = 1
+        sens = floor = None
+        if args.sensitivity:
+            sens = rig_sensitivity(
+                res,
+                speeds_hz=settings.speeds_hz[:: max(1, len(settings.speeds_hz) - 1)],
+                torques=settings.torques,
+                progress=stage(k, "sensitivity"),
+            )
+            k += 1
+        if args.floor:
+            floor = ripple_floor(settings=settings, progress=stage(k, "floor"))
+    finally:
+        bar.close()
+    if args.json:
+        out = res.to_dict()
+        out["sensitivity"] = None if sens is None else sens.to_dict()
+        out["floor"] = None if floor is None else floor.to_dict()
+        print(json.dumps(out))
+        return 0
+    _print(res, sens, floor)
+    return 0
+
+
+def _print(res, sens, floor) -> None:
+    print(
+        f"campaign: {len(res.configurations)} configurations x {res.ripple_pct[0, 0].size} "
+        f"set-points ({res.speeds_hz[0]:g}-{res.speeds_hz[-1]:g} Hz x "
+        f"{res.torques[0]:g}-{res.torques[-1]:g} Nm), {res.settings.revs} rev each, "
+        f"{res.wall_s:.1f} s"
+    )
+    print("pulsating torque, % RMS of T_max = 5 Nm (measured, datasheet units; true in brackets)")
+    print(f"  {'':6s} {'uncalibrated':>26s} {'calibrated':>26s}  current +% vs SIN (cal)")
+    for row in res.table():
+        print(
+            f"  {row['configuration']:6s} "
+            f"{row['uncalibrated_mean_pct']:6.2f} ± {row['uncalibrated_std_pct']:4.2f} "
+            f"[{row['uncalibrated_true_mean_pct']:5.2f}]      "
+            f"{row['calibrated_mean_pct']:6.2f} ± {row['calibrated_std_pct']:4.2f} "
+            f"[{row['calibrated_true_mean_pct']:5.2f}]      "
+            f"{row.get('calibrated_current_increase_pct', float('nan')):6.2f}"
+        )
+    print("against the thesis (fig. 7.23, §7.6.1, fig. 8.1):")
+    for k, b in res.bands().items():
+        if "thesis" in b and isinstance(b["thesis"], list):
+            print(f"  {k:24s} {b['value']:7.3f}  thesis {b['thesis']}  {b['side']}")
+        elif k == "tdm_lowest_or_tied":
+            print(f"  {k:24s} {b['value']!s:>7s}  (lowest: {b['lowest']})")
+        else:
+            print(f"  {k:24s} {b['value']:7.3f}  thesis {b['thesis']}")
+    c = res.calibrated
+    print(
+        f"PTD: epsilon {res.epsilon:.4f}; alpha/eps "
+        + " ".join(f"{a / res.epsilon:.4f}" for a in c.alpha)
+        + "; beta/eps "
+        + " ".join(f"{b / res.epsilon:+.3f}" for b in c.beta)
+        + " A; rig truth alpha "
+        + " ".join(f"{a:.4f}" for a in res.rig_alpha)
+        + ", beta "
+        + " ".join(f"{b:+.3f}" for b in res.rig_beta)
+        + f" A; FDM N = {res.uncalibrated.fdm_N}/{c.fdm_N}"
+    )
+    if res.induced is not None:
+        d = res.induced
+        print("Table 7.1 (induced -> calculated, error %, ripple % if used):")
+        for name, ind, calc, err, rip in (
+            ("alpha", d.induced_alpha, d.calculated_alpha, d.alpha_error_pct, d.alpha_ripple_pct),
+            ("beta", d.induced_beta, d.calculated_beta, d.beta_error_pct, d.beta_ripple_pct),
+        ):
+            for p, ph in enumerate("abc"):
+                print(
+                    f"  {name}_{ph} {ind[p]:7.4f} -> {calc[p]:7.4f}  {err[p]:+6.1f} %  "
+                    f"{rip[p]:6.3f} %"
+                )
+    if sens is not None:
+        print(f"rig sensitivity ({sens.method}, ripple < {sens.threshold_pct:g} %):")
+        for k, b in sens.bands().items():
+            band = "none" if b["band"] is None else f"{b['band'][0]:.3f} .. {b['band'][1]:.3f}"
+            print(f"  {k:10s} {band:22s} thesis: {b['thesis']}")
+    if floor is not None:
+        print(f"ripple floor ({floor.method} calibrated, target {floor.target_pct:g} %):")
+        for r in floor.to_dict()["rows"]:
+            print(
+                f"  {r['step']:26s} {r['calibrated_pct']:6.3f} % "
+                f"(true {r['calibrated_true_pct']:.3f} %)"
+            )

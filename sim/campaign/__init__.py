@@ -1,0 +1,69 @@
+"""The experimental campaign of chapter 7 on the simulated rig (§7.4–7.7, §8.3.1, §9.1.1).
+
+Wiring: :func:`run_campaign` (uncalibrated and PTD-calibrated series of six PRCW
+configurations over the operating range, Table 7.1's induced errors) returns a
+:class:`CampaignResult`; :func:`rig_sensitivity` varies the calibrated estimates on the rig
+(figs 7.28–7.31); :func:`ripple_floor` repeats the calibration with a better current path
+(§9.1.1). Every result has ``to_dict()`` (JSON-ready) and ``arrays()`` (named arrays).
+"""
+
+from .campaign import (
+    STAGES,
+    CampaignResult,
+    CampaignSettings,
+    InducedCheck,
+    Progress,
+    StageEstimates,
+    run_campaign,
+    stage_tables,
+)
+from .induced import estimate_error_ripple, induced_error_check
+from .sensitivity import (
+    FLOOR_STEPS,
+    FloorResult,
+    RigCurve,
+    RigSensitivity,
+    dead_time_compensated,
+    exact_sensor,
+    floating_point_pi,
+    rig_sensitivity,
+    ripple_floor,
+)
+from .setup import (
+    CONFIGURATIONS,
+    FDM_L,
+    SPEEDS_HZ,
+    THESIS,
+    TORQUES_NM,
+    Configuration,
+    fdm_harmonic_limit,
+)
+
+__all__ = [
+    "CONFIGURATIONS",
+    "FDM_L",
+    "FLOOR_STEPS",
+    "SPEEDS_HZ",
+    "STAGES",
+    "THESIS",
+    "TORQUES_NM",
+    "CampaignResult",
+    "CampaignSettings",
+    "Configuration",
+    "FloorResult",
+    "InducedCheck",
+    "Progress",
+    "RigCurve",
+    "RigSensitivity",
+    "StageEstimates",
+    "dead_time_compensated",
+    "estimate_error_ripple",
+    "exact_sensor",
+    "fdm_harmonic_limit",
+    "floating_point_pi",
+    "induced_error_check",
+    "rig_sensitivity",
+    "ripple_floor",
+    "run_campaign",
+    "stage_tables",
+]

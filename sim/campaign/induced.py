@@ -1,0 +1,133 @@
+"""The induced-error check of Table 7.1 (§7.5.2): does the PTD find errors put in on purpose?
+
+Two series over the operating range with the uncalibrated tables: one with a scaling error
+induced in the commanded current (``alpha = 0.8, 1.118, 1.118``: phase a down, b and c up
+so that the product stays one, §5.5), one with an offset error (``beta = 1, -0.5, -0.5``
+A). The rig's controller is given the modified tables; the decoupling is given the
+unmodified ones and the epsilon measured before (§7.5.1), as the thesis did. The values
+found are referred to the current (divided by epsilon, the torque sensor's part of eqs
+5.1–5.2) and compared with the induced ones (the thesis's columns 2 and 3) and with what
+the rig really had: the induced errors on top of its own current-chain errors.
+
+The last column of Table 7.1 is the ripple each estimate error would leave if the
+estimate were used: eq. 5.5 on the true motor with a TDM table compensated (eq. 5.15) with
+that one phase's error, the others exact, RMS about the mean in % of T_max averaged over
+the torques.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..evaluate import T_MAX_RIG, pulsating_pct
+from ..methods import reference_current
+from ..motor import Motor
+from ..ptd import decouple
+from ..rig import OperatingPoint, Rig, run_many
+from .setup import THESIS
+
+INDUCED_ALPHA = THESIS["table_7_1"]["induced_alpha"]
+INDUCED_BETA = THESIS["table_7_1"]["induced_beta"]
+
+
+def estimate_error_ripple(
+    motor: Motor,
+    *,
+    phase: int,
+    alpha_error: float = 0.0,
+    beta_error: float = 0.0,
+    torques: Sequence[float] = (1.0, 2.0, 3.0, 4.0, 5.0),
+    method: str = "tdm",
+    full_scale: float = T_MAX_RIG,
+) -> float:
+    """Ripple (% of full scale, mean over torques) that one phase's estimate error leaves.
+
+    With the estimate ``alpha* = alpha (1 + alpha_error)`` the compensated current of eq.
+    5.15 gives ``i_p / (1 + alpha_error)`` of the intended; with ``beta* = beta +
+    beta_error`` (A) it gives ``-beta_error`` more current (eq. 5.5). Cogging is cancelled
+    exactly, every other estimate exact.
+    """
+    out = []
+    for t in torques:
+        I = reference_current(motor, method, t)
+        I[:, phase] = I[:, phase] / (1.0 + alpha_error) - beta_error
+        tau = np.sum(I * motor.K, axis=1) + motor.tau_cog  # eq. 5.5
+        out.append(pulsating_pct(tau, full_scale))
+    return float(np.mean(out))
+
+
+def induced_error_check(
+    motor: Motor,
+    rig: Rig,
+    *,
+    estimate: Motor,
+    epsilon: float,
+    ops: Sequence[OperatingPoint],
+    alpha: Sequence[float] = INDUCED_ALPHA,
+    beta: Sequence[float] = INDUCED_BETA,
+    revs: int = 2,
+    seed: int = 0,
+    parallel: bool = True,
+    method: str = "tdm",
+):
+    """Induce Table 7.1's errors on the rig and decouple them (§7.5.2).
+
+    Parameters
+    ----------
+    motor, rig
+        The true motor and the rig.
+    estimate : Motor
+        The uncalibrated estimate the tables are computed from (§7.4).
+    epsilon : float
+        The system gain measured before (§7.5.1).
+    ops : OperatingPoints
+        The operating range.
+    alpha, beta : 3 floats
+        Induced scaling (1) and offset (A) errors.
+
+    Returns
+    -------
+    InducedCheck
+    """
+    from .campaign import InducedCheck
+
+    a_ind = np.asarray(alpha, dtype=float)
+    b_ind = np.asarray(beta, dtype=float)
+    ops = list(ops)
+    I0 = [reference_current(estimate, method, o.tau_ref) for o in ops]
+    found = {}
+    for k, (name, cmd) in enumerate(
+        (("alpha", [I * a_ind for I in I0]), ("beta", [I + b_ind for I in I0]))
+    ):
+        runs = run_many(motor, cmd, ops, rig, revs=revs, seeds=seed + 1000 * k, parallel=parallel)
+        T = np.stack([r.tau_meas_avg for r in runs])
+        d = decouple(np.stack(I0), T, estimate.K, P=motor.P, sensor="dynamic", epsilon=epsilon)
+        found[name] = d
+    calc_a = found["alpha"].alpha / epsilon  # referred to the current (eq. 5.1)
+    calc_b = found["beta"].beta / epsilon  # A (eq. 5.2)
+    exp_a = np.asarray(rig.alpha) * a_ind
+    exp_b = np.asarray(rig.alpha) * b_ind + np.asarray(rig.beta)
+    a_err = 100.0 * (calc_a / a_ind - 1.0)
+    b_err = 100.0 * (calc_b - b_ind) / np.abs(b_ind)
+    a_rip = np.array(
+        [estimate_error_ripple(motor, phase=p, alpha_error=a_err[p] / 100.0) for p in range(3)]
+    )
+    b_rip = np.array(
+        [estimate_error_ripple(motor, phase=p, beta_error=calc_b[p] - b_ind[p]) for p in range(3)]
+    )
+    return InducedCheck(
+        induced_alpha=a_ind,
+        induced_beta=b_ind,
+        calculated_alpha=calc_a,
+        calculated_beta=calc_b,
+        expected_alpha=exp_a,
+        expected_beta=exp_b,
+        alpha_error_pct=a_err,
+        beta_error_pct=b_err,
+        alpha_error_true_pct=100.0 * (calc_a / exp_a - 1.0),
+        beta_error_true_A=calc_b - exp_b,
+        alpha_ripple_pct=a_rip,
+        beta_ripple_pct=b_rip,
+    )
