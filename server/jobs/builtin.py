@@ -439,3 +439,137 @@ def _register_sensitivity() -> None:
 
 
 _register_sensitivity()
+
+
+# ----------------------------------------------------------------------------------------
+# campaign: chapter 7 on the simulated rig (sim.campaign), and the calibration it yields
+
+
+def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.campaign.run_campaign``: uncalibrated and PTD-calibrated PRCW configurations
+    over the operating range (§7.4–7.6, fig. 7.23, Tables 7.1, 7.2)."""
+    import json
+
+    from sim.campaign import CampaignSettings, run_campaign
+    from sim.motor import cdu_motor
+    from sim.ptd import build_calibration
+    from sim.ptd.export import calibration_to_dict
+
+    settings = CampaignSettings(
+        speeds_hz=tuple(params["speeds_hz"]),
+        torques=tuple(params["torques"]),
+        configurations=tuple(params["configurations"]),
+        revs=params["revs"],
+        seed=params["seed"] % 2**31,
+        induced=params["induced"],
+        parallel=False,  # one pool worker, one core
+    )
+    res = run_campaign(settings=settings, progress=lambda f, m: progress(0.95 * f, m))
+    progress(0.96, "building the calibration")
+    cal_stage = res.calibrated
+    motor = cdu_motor()
+    cal = build_calibration(
+        K=cal_stage.K,
+        P=motor.P,
+        alpha=cal_stage.alpha,
+        beta=cal_stage.beta,
+        tau_cog=cal_stage.tau_cog,
+        method="tdm",
+        tau_ref=settings.torques,
+        sensor="dynamic",
+        epsilon=res.epsilon,
+    )
+    metrics: dict[str, float] = {"epsilon": float(res.epsilon), "wall_s": float(res.wall_s)}
+    for row in res.table():
+        cfg = row["configuration"]
+        for k, v in row.items():
+            if k != "configuration" and isinstance(v, int | float):
+                metrics[f"{cfg}_{k}"] = float(v)
+    for name, b in res.bands().items():
+        v = b.get("value")
+        if isinstance(v, bool):
+            metrics[name] = float(v)
+        elif isinstance(v, int | float):
+            metrics[name] = float(v)
+    for p, phase in enumerate("abc"):
+        metrics[f"alpha_{phase}"] = float(cal_stage.alpha[p])
+        metrics[f"beta_{phase}"] = float(cal_stage.beta[p])
+    summary = res.to_dict()
+    summary["calibration"] = {
+        "alpha": cal_stage.alpha.tolist(),
+        "beta": cal_stage.beta.tolist(),
+        "epsilon": float(res.epsilon),
+    }
+    return JobOutput(
+        metrics=metrics,
+        arrays={**res.arrays(), "tau_cog": cal_stage.tau_cog},
+        files={"calibration.json": json.dumps(calibration_to_dict(cal), allow_nan=False)},
+        summary=summary,
+    )
+
+
+def record_campaign_calibration(ctx: RecordContext) -> None:
+    """A ``Calibration`` row (source ``campaign``) for a succeeded campaign job."""
+    from ..models import Calibration
+
+    cal = (ctx.summary or {}).get("calibration", {})
+    row = Calibration(
+        name=ctx.job.params.get("name") or f"campaign {ctx.job.id}",
+        source="campaign",
+        job_id=ctx.job.id,
+        alpha=[float(x) for x in cal.get("alpha", [])],
+        beta=[float(x) for x in cal.get("beta", [])],
+        epsilon=cal.get("epsilon"),
+        metrics={"bands": (ctx.summary or {}).get("bands", {})},
+        cogging_artifact_id=ctx.artifacts["tau_cog.npy"].id,
+        file_artifact_id=ctx.artifacts["calibration.json"].id,
+    )
+    ctx.session.add(row)
+    ctx.session.flush()
+    for name in ("tau_cog.npy", "calibration.json"):
+        a = ctx.artifacts[name]
+        a.calibration_id = row.id
+        ctx.session.add(a)
+
+
+def _register_campaign() -> None:
+    if not (_has("sim.campaign") and _has("sim.ptd")):
+        return
+    from sim.campaign import CONFIGURATIONS, SPEEDS_HZ, TORQUES_NM
+    from sim.rig import F_HZ_MAX
+
+    labels = tuple(c.name for c in CONFIGURATIONS)
+    campaign_params = create_model(
+        "CampaignParams",
+        __base__=Params,
+        name=(str, Field("campaign", min_length=1, max_length=100)),
+        speeds_hz=(
+            list[Annotated[float, Field(ge=0.1, le=float(F_HZ_MAX))]],
+            Field(list(SPEEDS_HZ), min_length=2, max_length=12, description="Speeds (Hz)."),
+        ),
+        torques=(
+            list[Annotated[float, Field(gt=0.0, le=5.0)]],
+            Field(list(TORQUES_NM), min_length=2, max_length=10, description="Set-points (Nm)."),
+        ),
+        configurations=(
+            list[Literal[labels]],
+            Field(list(labels), min_length=1, max_length=len(labels)),
+        ),
+        revs=(int, Field(2, ge=1, le=10, description="Logged revolutions per set-point.")),
+        induced=(bool, Field(True, description="Also run Table 7.1's induced-error check.")),
+    )
+    register(
+        JobKind(
+            name="campaign",
+            title="Chapter 7 campaign",
+            params=campaign_params,
+            run=run_campaign_job,
+            description="The PRCW configurations uncalibrated and PTD-calibrated over the "
+            "operating range on the simulated rig (fig. 7.23, Tables 7.1, 7.2); makes a "
+            "calibration.",
+            record=record_campaign_calibration,
+        )
+    )
+
+
+_register_campaign()

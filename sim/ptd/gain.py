@@ -146,7 +146,7 @@ def system_gain(
     P: int,
     exclude_multiple: int | None = None,
     orders: Sequence[int] | None = None,
-    min_coherence: float = 0.5,
+    min_coherence: float = 0.9,
     fit: str = "real",
 ) -> SystemGain:
     """Estimate the system gain from commanded and measured torque (§5.4, §7.5.1).
@@ -166,7 +166,9 @@ def system_gain(
     orders : ints, optional
         Orders to consider (default: those where the input has power).
     min_coherence : float
-        Kept orders need at least this coherence.
+        Kept orders need at least this coherence (fig. 7.17: "very close to 1"; at 0.5 a
+        single order dominated by cogging slipped in on the simulated rig and gave
+        epsilon = 1.03 instead of 0.80).
     fit : {"real", "magnitude"}
         Least-squares real gain through complex H, or through |H|.
     """

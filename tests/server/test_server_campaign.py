@@ -1,0 +1,51 @@
+"""The campaign job: chapter 7 on the rig through the API, and the calibration it makes."""
+
+from __future__ import annotations
+
+import json
+
+from srvkit import API, wait_job
+
+SMALL = {
+    "speeds_hz": [0.5, 1.0],
+    "torques": [1.0, 3.0],
+    "configurations": ["SIN", "TDM"],
+    "revs": 1,
+    "induced": False,
+    "name": "small campaign",
+}
+
+
+def test_campaign_job_ranks_the_methods_and_makes_a_calibration(client):
+    r = client.post(f"{API}/jobs", json={"kind": "campaign", "params": SMALL, "seed": 3})
+    assert r.status_code in (200, 201, 202), r.text
+    job = wait_job(client, r.json()["id"], timeout=180)
+    assert job["state"] == "succeeded", job
+    res = client.get(f"{API}/results/{job['id']}").json()
+    m = res["metrics"]
+    # PRCW with cogging compensation beats the sinusoid; calibration improves the TDM
+    assert m["TDM_uncalibrated_mean_pct"] < m["SIN_uncalibrated_mean_pct"]
+    assert m["TDM_calibrated_mean_pct"] < m["TDM_uncalibrated_mean_pct"]
+    assert 0.7 < m["epsilon"] < 0.9  # the torque sensor's overall gain (§7.5.1)
+    cals = client.get(f"{API}/calibrations").json()["data"]
+    cal = [c for c in cals if c["job_id"] == job["id"]]
+    assert len(cal) == 1 and cal[0]["source"] == "campaign"
+    assert cal[0]["name"] == "small campaign" and len(cal[0]["alpha"]) == 3
+    exp = client.get(f"{API}/calibrations/{cal[0]['id']}/export/ax8000")
+    assert exp.status_code == 200 and exp.text.startswith("order,amplitude_Nm,phase_deg")
+    f = client.get(f"{API}/calibrations/{cal[0]['id']}/export/calibration")
+    assert json.loads(f.content)["format"] == "ripplelab-calibration"
+
+
+def test_campaign_parameters_are_checked_before_any_row(client):
+    before = client.get(f"{API}/jobs").json()["count"]
+    for bad in (
+        {"torques": [3.0]},  # one set-point cannot be decoupled (§5.2.2)
+        {"torques": [1.0, 9.0]},  # beyond the brake's 5 Nm (§7.3)
+        {"configurations": ["XYZ"]},
+        {"speeds_hz": [0.0, 1.0]},
+        {"revs": 0},
+    ):
+        r = client.post(f"{API}/jobs", json={"kind": "campaign", "params": {**SMALL, **bad}})
+        assert r.status_code == 422, (bad, r.text)
+    assert client.get(f"{API}/jobs").json()["count"] == before
