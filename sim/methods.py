@@ -137,8 +137,13 @@ def mcm_current(
     """
     K = np.asarray(motor.K)
     shape = K - K.mean(axis=1, keepdims=True) if star else K
-    c = _mean_em_torque(tau_ref, tau_cog) / np.mean(np.sum(shape * K, axis=1))
-    return c * shape
+    den = np.mean(np.sum(shape * K, axis=1))
+    if not den > 1e-300:
+        raise ValueError(
+            "K: the MCM needs a back EMF that makes torque"
+            + (" under the star constraint (phases not all equal)" if star else "")
+        )
+    return (_mean_em_torque(tau_ref, tau_cog) / den) * shape
 
 
 def tdm_current(
@@ -212,34 +217,57 @@ def electrical_coefficients(x: np.ndarray, P: int) -> np.ndarray:
 
 
 def truncation_error(k: np.ndarray, P: int, L: int) -> float:
-    """RMS error of cutting the back EMF's series after electrical order L, relative to
-    the RMS of the back EMF (§7.4.2, fig. 7.11)."""
+    """RMS error of cutting the back EMF's electrical series after order L, relative to
+    the RMS of its electrical content (§7.4.2, fig. 7.11).
+
+    Only electrical harmonics (mechanical orders that are multiples of P) count on both
+    sides: once-per-revolution content and noise are outside the FDM's model (§2.5.1) and
+    no choice of L removes them.
+    """
     k = np.asarray(k, dtype=float)
     c = electrical_coefficients(k, P)
-    total = float(np.mean(k * k))  # Parseval
-    kept = float(np.abs(c[0]) ** 2 + 2.0 * np.sum(np.abs(c[1 : L + 1]) ** 2))
+    power = np.abs(c) ** 2
+    total = float(power[0] + 2.0 * np.sum(power[1:]))
+    kept = float(power[0] + 2.0 * np.sum(power[1 : L + 1]))
     return float(np.sqrt(max(total - kept, 0.0) / total)) if total > 0 else 0.0
 
 
-def harmonic_limit(k: np.ndarray, P: int, tol: float = 1e-4, l_max: int = 60) -> int:
-    """Smallest electrical harmonic limit L whose truncation error is at most ``tol``."""
-    n_top = min(l_max, k.shape[0] // (2 * P) - 1)
+SENSOR_ACCURACY = 0.007
+"""LEM LTS 25-NP accuracy over its range (0.7 %, §6.4.2): §7.4.2 cuts the back EMF where
+the truncation error falls below it (0.2 % after the 9th on the test motor)."""
+
+
+def harmonic_limit(
+    k: np.ndarray, P: int, tol: float = SENSOR_ACCURACY, l_max: int | None = None
+) -> int:
+    """Smallest electrical harmonic limit L whose truncation error is at most ``tol``
+    (§7.4.2's rule), capped at ``l_max`` (default: the largest L for which the FDM's
+    M = 2L + 1 stays below the encoder's electrical limit)."""
+    nyq = np.asarray(k).shape[0] // (2 * P)
+    n_top = max(1, (nyq - 2) // 2) if l_max is None else min(int(l_max), nyq - 1)
     for L in range(1, n_top + 1):
         if truncation_error(k, P, L) <= tol:
             return L
     return n_top
 
 
+def _limit(name: str, v) -> int:
+    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+        raise ValueError(f"{name}: FDM harmonic limit must be a positive integer, got {v!r}")
+    if not np.isfinite(v) or int(v) != v or v < 1:
+        raise ValueError(f"{name}: FDM harmonic limit must be a positive integer, got {v!r}")
+    return int(v)
+
+
 def fdm_limits(L: int | None, N: int | None, motor: Motor) -> tuple[int, int, int]:
-    """Check and complete the FDM's harmonic limits (L, N, M = N + L), §2.5.3."""
-    if L is None:
-        L = harmonic_limit(motor.K[:, 0], motor.P)
-    if N is None:
-        N = L + 1 if L % 3 == 0 else L
-    for name, v in (("L", L), ("N", N)):
-        if isinstance(v, bool) or int(v) != v or v < 1:
-            raise ValueError(f"{name}: FDM harmonic limit must be a positive integer, got {v!r}")
-    L, N = int(L), int(N)
+    """Check and complete the FDM's harmonic limits (L, N, M = N + L), §2.5.3.
+
+    Defaults: L by :func:`harmonic_limit` (§7.4.2's rule), N = L, or L + 1 when L is a
+    multiple of three.
+    """
+    auto = L is None
+    L = harmonic_limit(motor.K[:, 0], motor.P) if auto else _limit("L", L)
+    N = (L + 1 if L % 3 == 0 else L) if N is None else _limit("N", N)
     if N < L:
         raise ValueError(
             f"N: the current harmonic limit ({N}) must be at least the back-EMF limit L "
@@ -253,9 +281,10 @@ def fdm_limits(L: int | None, N: int | None, motor: Motor) -> tuple[int, int, in
     M = N + L
     nyq = motor.n_enc // (2 * motor.P)
     if M >= nyq:
+        how = " (L chosen from the back EMF's truncation error)" if auto else ""
         raise ValueError(
-            f"L, N: the torque harmonic limit M = N + L = {M} must stay below the encoder's "
-            f"electrical limit {nyq} (n_enc / 2P)"
+            f"L, N: the torque harmonic limit M = N + L = {M}{how} must stay below the "
+            f"encoder's electrical limit {nyq} (n_enc / 2P)"
         )
     return L, N, M
 
@@ -410,13 +439,25 @@ def reference_current(
     info = get_method(method)
     if str(method).endswith("*"):
         star = True
-    if not np.isfinite(tau_ref):
-        raise ValueError(f"tau_ref must be finite, got {tau_ref!r}")
+    if (
+        isinstance(tau_ref, bool)
+        or not isinstance(tau_ref, int | float | np.integer | np.floating)
+        or not np.isfinite(tau_ref)
+    ):
+        raise ValueError(f"tau_ref must be a finite number (Nm), got {tau_ref!r}")
     comp = None
     if cogging:
-        comp = motor.tau_cog if tau_cog is None else np.asarray(tau_cog, dtype=float)
+        try:
+            comp = motor.tau_cog if tau_cog is None else np.asarray(tau_cog, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("tau_cog must be an array of numbers (Nm)") from None
         if comp.shape != (motor.n_enc,):
             raise ValueError(f"tau_cog must have shape ({motor.n_enc},), got {comp.shape}")
-    if options and info.name != "fdm":
-        raise ValueError(f"options {sorted(options)} are not known to method {info.name!r}")
+        if not np.all(np.isfinite(comp)):
+            raise ValueError("tau_cog: NaN or infinite values")
+    known = {"L", "N"} if info.name == "fdm" else set()
+    if set(options) - known:
+        raise ValueError(
+            f"options {sorted(set(options) - known)} are not known to method {info.name!r}"
+        )
     return info.func(motor, float(tau_ref), star=bool(star), tau_cog=comp, **options)

@@ -144,30 +144,52 @@ class Harmonic:
     phase_deg: float = 0.0
 
 
+def _number(v, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+        raise ValueError(f"{what} must be a number, got {v!r}")
+    if not np.isfinite(v):
+        raise ValueError(f"{what} must be finite, got {v!r}")
+    return float(v)
+
+
+def _order(v, what: str) -> int:
+    x = _number(v, what)
+    if x != int(x) or x < 0:
+        raise ValueError(f"{what} must be a non-negative integer, got {v!r}")
+    return int(x)
+
+
+HARMONIC_KEYS = {"order", "amplitude", "phase_deg"}
+
+
 def _harmonics(terms: Iterable[Harmonic | Sequence[float] | dict], name: str) -> list[Harmonic]:
+    if isinstance(terms, str | bytes | dict) or not isinstance(terms, Iterable):
+        raise ValueError(f"{name}: expected a list of harmonics, got {terms!r}")
     out = []
     for i, t in enumerate(terms):
         if isinstance(t, Harmonic):
-            h = t
+            raw = (t.order, t.amplitude, t.phase_deg)
         elif isinstance(t, dict):
-            try:
-                h = Harmonic(
-                    order=t["order"],
-                    amplitude=t["amplitude"],
-                    phase_deg=t.get("phase_deg", 0.0),
+            unknown = set(t) - HARMONIC_KEYS
+            if unknown:
+                raise ValueError(
+                    f"{name}[{i}]: unknown key(s) {sorted(unknown)}; use {sorted(HARMONIC_KEYS)}"
                 )
+            try:
+                raw = (t["order"], t["amplitude"], t.get("phase_deg", 0.0))
             except KeyError as e:
                 raise ValueError(f"{name}[{i}]: missing key {e.args[0]!r}") from None
+        elif isinstance(t, Sequence) and not isinstance(t, str) and len(t) in (2, 3):
+            raw = (t[0], t[1], t[2] if len(t) == 3 else 0.0)
         else:
-            t = tuple(t)
-            if len(t) not in (2, 3):
-                raise ValueError(f"{name}[{i}]: expected (order, amplitude[, phase_deg])")
-            h = Harmonic(order=t[0], amplitude=t[1], phase_deg=t[2] if len(t) == 3 else 0.0)
-        if isinstance(h.order, bool) or int(h.order) != h.order or h.order < 0:
-            raise ValueError(f"{name}[{i}].order must be a non-negative integer, got {h.order!r}")
-        if not (np.isfinite(h.amplitude) and np.isfinite(h.phase_deg)):
-            raise ValueError(f"{name}[{i}]: amplitude and phase must be finite")
-        out.append(h)
+            raise ValueError(f"{name}[{i}]: expected (order, amplitude[, phase_deg]), got {t!r}")
+        out.append(
+            Harmonic(
+                order=_order(raw[0], f"{name}[{i}].order"),
+                amplitude=_number(raw[1], f"{name}[{i}].amplitude"),
+                phase_deg=_number(raw[2], f"{name}[{i}].phase_deg"),
+            )
+        )
     if not out:
         raise ValueError(f"{name}: at least one harmonic is needed")
     return out
@@ -183,7 +205,10 @@ def _series(angle: np.ndarray, terms: list[Harmonic]) -> np.ndarray:
 def _per_phase(value, name: str, default: float) -> np.ndarray:
     if value is None:
         return np.full(3, default)
-    v = np.asarray(value, dtype=float)
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numbers, one per phase, got {value!r}") from None
     if v.shape == ():
         v = np.full(3, float(v))
     if v.shape != (3,):
@@ -223,15 +248,16 @@ def emf_from_harmonics(
     ndarray, shape (n_enc, 3)
     """
     terms = _harmonics(harmonics, "harmonics")
-    if isinstance(P, bool) or int(P) != P or P <= 0:
+    if _order(P, "P (pole pairs)") <= 0:
         raise ValueError(f"P (pole pairs) must be a positive integer, got {P!r}")
-    if int(n_enc) != n_enc or n_enc < 8:
+    if _order(n_enc, "n_enc") < 8:
         raise ValueError(f"n_enc must be an integer of at least 8, got {n_enc!r}")
+    P, n_enc = int(P), int(n_enc)
     nyq = n_enc // (2 * P)
     too_high = [h.order for h in terms if h.order >= nyq]
     if too_high:
         raise ValueError(
-            f"harmonics: electrical orders {too_high} are at or above the encoder's limit "
+            f"harmonics: electrical orders {too_high[:5]} are at or above the encoder's limit "
             f"{nyq} (n_enc / 2P)"
         )
     sc = _per_phase(scale, "scale", 1.0)
@@ -255,8 +281,8 @@ def trapezoid_harmonics(
     """
     if not 0.01 <= rise_deg <= 90.0:
         raise ValueError(f"rise_deg must be in [0.01, 90] electrical degrees, got {rise_deg}")
-    if n_max < 1:
-        raise ValueError(f"n_max must be at least 1, got {n_max}")
+    if not 1 <= _order(n_max, "n_max") <= 199:
+        raise ValueError(f"n_max must be an integer in 1..199, got {n_max!r}")
     a = np.deg2rad(rise_deg)
     return [
         Harmonic(order=n, amplitude=4.0 * k_peak * np.sin(n * a) / (np.pi * n**2 * a))
@@ -287,6 +313,8 @@ def cogging_from_harmonics(
     revolution (§3.2.1: the test motor's fundamental is the 6th electrical, 48th mechanical).
     """
     terms = _harmonics(harmonics, "cogging harmonics")
+    if _order(P, "P (pole pairs)") <= 0:
+        raise ValueError(f"P (pole pairs) must be a positive integer, got {P!r}")
     if orders not in ("electrical", "mechanical"):
         raise ValueError(f"orders must be 'electrical' or 'mechanical', got {orders!r}")
     angle = encoder_angle(int(n_enc)) * (P if orders == "electrical" else 1)
@@ -294,7 +322,7 @@ def cogging_from_harmonics(
     too_high = [h.order for h in terms if h.order >= limit]
     if too_high:
         raise ValueError(
-            f"cogging harmonics: {orders} orders {too_high} are at or above the encoder's "
+            f"cogging harmonics: {orders} orders {too_high[:5]} are at or above the encoder's "
             f"limit {limit}"
         )
     return _series(angle, terms)

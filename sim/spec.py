@@ -63,6 +63,8 @@ def _read_table(source, columns: tuple[str, ...], what: str) -> np.ndarray:
             raise ValueError(f"{what}: file not found: {source}") from None
         except UnicodeDecodeError:
             raise ValueError(f"{what}: the file is not UTF-8 text") from None
+        except (OSError, TypeError) as e:
+            raise ValueError(f"{what}: cannot read {source!r} ({e})") from None
     if "\x00" in text:
         raise ValueError(f"{what}: the file is binary, expected CSV text")
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
@@ -133,13 +135,35 @@ def write_cogging_csv(tau_cog: np.ndarray) -> str:
     return "\n".join(rows) + "\n"
 
 
+MAX_ENCODER_STATES = 1 << 20
+
+TOP_KEYS = {"name", "pole_pairs", "encoder_states", "back_emf", "cogging", "preset"}
+EMF_KEYS = {"harmonics", "trapezoidal", "sinusoidal", "table", "scale", "shift_deg"}
+COG_KEYS = {"harmonics", "orders", "table"}
+
+
 def _int(spec: Mapping, key: str, default=None) -> int:
     v = spec.get(key, default)
     if v is None:
         raise ValueError(f"{key}: required")
-    if isinstance(v, bool) or not isinstance(v, int | float) or int(v) != v:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or int(v) != v:
         raise ValueError(f"{key}: must be an integer, got {v!r}")
     return int(v)
+
+
+def _keys(d: Mapping, allowed: set, where: str) -> None:
+    unknown = set(d) - allowed
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; known: {sorted(allowed)}")
+
+
+def _table_path(base_dir, p, where: str) -> Path:
+    if not isinstance(p, str) or not p:
+        raise ValueError(f"{where}.table: a CSV file path is needed, got {p!r}")
+    path = _path(base_dir, p)
+    if path.is_dir():
+        raise ValueError(f"{where}.table: {path} is a folder, not a CSV file")
+    return path
 
 
 def _path(base_dir, p) -> Path:
@@ -157,20 +181,27 @@ def motor_from_spec(spec: Mapping, base_dir: str | os.PathLike | None = None) ->
     """
     if not isinstance(spec, Mapping):
         raise ValueError("motor: the description must be a JSON object")
+    _keys(spec, TOP_KEYS, "motor")
     if "preset" in spec:
         name = spec["preset"]
-        if name not in PRESETS:
+        if not isinstance(name, str) or name not in PRESETS:
             raise ValueError(f"preset: unknown preset {name!r}; known: {sorted(PRESETS)}")
         kw = {}
         if "encoder_states" in spec:
-            kw["n_enc"] = _int(spec, "encoder_states")
+            n = _int(spec, "encoder_states")
+            if not 64 <= n <= MAX_ENCODER_STATES or n % 8:
+                raise ValueError(
+                    f"encoder_states: the {name} preset (8 pole pairs) needs a multiple of 8 "
+                    f"between 64 and {MAX_ENCODER_STATES}, got {n}"
+                )
+            kw["n_enc"] = n
         return PRESETS[name](**kw)
     P = _int(spec, "pole_pairs")
     if P <= 0:
         raise ValueError(f"pole_pairs: must be positive, got {P}")
     n_enc = _int(spec, "encoder_states", 4096)
-    if n_enc < 8:
-        raise ValueError(f"encoder_states: at least 8 are needed, got {n_enc}")
+    if not 8 <= n_enc <= MAX_ENCODER_STATES:
+        raise ValueError(f"encoder_states: must be in 8..{MAX_ENCODER_STATES}, got {n_enc}")
     if n_enc % P:
         raise ValueError(f"encoder_states: {n_enc} states are not divisible by the {P} pole pairs")
     emf = spec.get("back_emf")
@@ -178,9 +209,12 @@ def motor_from_spec(spec: Mapping, base_dir: str | os.PathLike | None = None) ->
         raise ValueError(
             "back_emf: required, an object with harmonics, trapezoidal, sinusoidal or table"
         )
+    _keys(emf, EMF_KEYS, "back_emf")
     scale, shift = emf.get("scale"), emf.get("shift_deg")
     if "table" in emf:
-        K = read_emf_csv(_path(base_dir, emf["table"]))
+        if scale is not None or shift is not None:
+            raise ValueError("back_emf: scale and shift_deg apply to harmonics, not to a table")
+        K = read_emf_csv(_table_path(base_dir, emf["table"], "back_emf"))
         if K.shape[0] != n_enc:
             K = resample_periodic(K, n_enc)
     elif "harmonics" in emf:
@@ -198,7 +232,7 @@ def motor_from_spec(spec: Mapping, base_dir: str | os.PathLike | None = None) ->
             h = trapezoid_harmonics(
                 k_peak=float(t.get("k_peak", 1.0)),
                 rise_deg=float(t.get("rise_deg", 30.0)),
-                n_max=int(t.get("n_max", 17)),
+                n_max=t.get("n_max", 17),
             )
             K = emf_from_harmonics(P=P, harmonics=h, n_enc=n_enc, scale=scale, shift_deg=shift)
         except (TypeError, ValueError) as e:
@@ -215,11 +249,12 @@ def motor_from_spec(spec: Mapping, base_dir: str | os.PathLike | None = None) ->
         raise ValueError("back_emf: give one of harmonics, trapezoidal, sinusoidal or table")
     cog = spec.get("cogging")
     tau_cog = None
-    if cog:
+    if cog is not None:
         if not isinstance(cog, Mapping):
             raise ValueError("cogging: must be an object with harmonics or table")
+        _keys(cog, COG_KEYS, "cogging")
         if "table" in cog:
-            tau_cog = read_cogging_csv(_path(base_dir, cog["table"]))
+            tau_cog = read_cogging_csv(_table_path(base_dir, cog["table"], "cogging"))
             if tau_cog.shape[0] != n_enc:
                 tau_cog = resample_periodic(tau_cog, n_enc)
         elif "harmonics" in cog:

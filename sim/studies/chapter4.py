@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..evaluate import harmonics_above, waveform
+from ..evaluate import harmonics_above, pulsating_pct, torque, waveform
 from ..motor import Motor, cogging_from_harmonics, ideal_trapezoid, sinusoidal, trapezoidal
 from .result import StudyResult
 
@@ -25,6 +25,15 @@ N_ENC = 4096
 TAU_REF = 5.0
 METHODS = ("fdm", "tdm", "plm", "sin", "mcm")
 PRCW = ("fdm", "tdm", "plm")
+FDM_LIMITS = {"L": 17, "N": 17}
+"""§4.3.2, §4.4: the trapezoid's series ends at the 17th, and so does the FDM's current
+(it 'could only compensate up to the 33rd', M = N + L = 34)."""
+
+
+def _w(motor: Motor, method: str, star: bool):
+    """One method on the chapter's motor, the FDM with the chapter's limits (§4.1)."""
+    opts = FDM_LIMITS if method == "fdm" else {}
+    return waveform(motor, method, TAU_REF, star=star, **opts)
 
 
 def sinusoidal_motor() -> Motor:
@@ -38,7 +47,7 @@ def trapezoidal_motor(**kw) -> Motor:
 
 
 def _performance(motor: Motor, name: str, title: str, thesis: dict, section: str) -> StudyResult:
-    ws = {m: waveform(motor, m, TAU_REF, star=m != "mcm") for m in METHODS}
+    ws = {m: _w(motor, m, m != "mcm") for m in METHODS}
     cols = ["quantity"] + [m.upper() for m in METHODS]
     rows = [
         ["% pulsating torque"] + [ws[m].pulsating_pct for m in METHODS],
@@ -98,13 +107,20 @@ def table_4_3() -> StudyResult:
     """Table 4.3 / fig. 4.6: current increase with and without the star constraint."""
     m = trapezoidal_motor()
     cols = ["quantity"] + [x.upper() for x in PRCW]
+    ws = {(x, s): _w(m, x, s) for x in PRCW for s in (True, False)}
     rows = [
         ["% current increase (with star constraint)"]
-        + [waveform(m, x, TAU_REF, star=True).increase_over_mcm_pct for x in PRCW],
+        + [ws[x, True].increase_over_mcm_pct for x in PRCW],
         ["% current increase (without star constraint)"]
-        + [waveform(m, x, TAU_REF, star=False).increase_over_mcm_pct for x in PRCW],
+        + [ws[x, False].increase_over_mcm_pct for x in PRCW],
     ]
-    ws = {x: waveform(m, x, TAU_REF, star=s) for x in PRCW for s in (True,)}
+    rev = slice(0, N_ENC // P)
+    series = {
+        f"i_{x}_{'star' if s else 'free'}_{p}": ws[x, s].I_ref[rev, i].tolist()
+        for (x, s) in ws
+        for i, p in enumerate("abc")
+    }
+    series |= {f"sum_{x}": np.sum(ws[x, True].I_ref[rev], axis=1).tolist() for x in PRCW}
     return StudyResult(
         name="table-4.3",
         title="Current increase with and without the star constraint (Table 4.3)",
@@ -117,15 +133,7 @@ def table_4_3() -> StudyResult:
         },
         full_scale="the 5 Nm reference torque",
         notes=["The PLM has i_0 = 0 by construction, so the star flag does not change it."],
-        series={
-            f"i_{x}_{'star' if s else 'free'}_{p}": waveform(m, x, TAU_REF, star=s)
-            .I_ref[: N_ENC // P, i]
-            .tolist()
-            for x in PRCW
-            for s in (True, False)
-            for i, p in enumerate("abc")
-        }
-        | {"sum_" + x: np.sum(ws[x].I_ref[: N_ENC // P], axis=1).tolist() for x in PRCW},
+        series=series,
     )
 
 
@@ -136,7 +144,7 @@ def _sweep(name, title, section, xs, x_label, make_motor, thesis_note, notes) ->
     rows = []
     for x in xs:
         motor = make_motor(x)
-        ws = [waveform(motor, m, TAU_REF, star=True) for m in PRCW]
+        ws = [_w(motor, m, True) for m in PRCW]
         rows.append(
             [x]
             + [100.0 * w.tau_mean / TAU_REF for w in ws]
@@ -174,7 +182,7 @@ def fig_4_3() -> StudyResult:
 
 def fig_4_4() -> StudyResult:
     """Fig. 4.4: phase B shifted −3° to +3° (mechanical degrees, 8x in electrical)."""
-    res = _sweep(
+    return _sweep(
         "fig-4.4",
         "Performance when phase B's phase varies (fig. 4.4)",
         "§4.3.3",
@@ -190,7 +198,6 @@ def fig_4_4() -> StudyResult:
             "to ~3.5–5 %. Read as 3 electrical degrees the FDM ripple would be 0.6 %.",
         ],
     )
-    return res
 
 
 def fig_4_5() -> StudyResult:
@@ -201,8 +208,8 @@ def fig_4_5() -> StudyResult:
     cols += [f"{m.upper()} current increase %" for m in PRCW]
     rows = []
     for h in range(1, 41):
-        motor = base.with_cogging(cogging_from_harmonics(P=P, harmonics=[(h, 1.0, 0.0)]))
-        ws = [waveform(motor, m, TAU_REF, star=True) for m in PRCW]
+        cog = cogging_from_harmonics(P=P, harmonics=[(h, 1.0, 0.0)], n_enc=N_ENC)
+        ws = [_w(base.with_cogging(cog), m, True) for m in PRCW]
         rows.append([h] + [w.pulsating_pct for w in ws] + [w.increase_over_mcm_pct for w in ws])
     return StudyResult(
         name="fig-4.5",
@@ -223,17 +230,13 @@ def fig_4_5() -> StudyResult:
 def fig_4_7() -> StudyResult:
     """Fig. 4.7: current harmonics above the 17th for the trapezoidal back EMF."""
     m = trapezoidal_motor()
-    orders = None
     cols = ["harmonic"] + [x.upper() for x in PRCW]
+    ws = {x: _w(m, x, True) for x in PRCW}
     amps = {}
     for x in PRCW:
-        o, a = harmonics_above(waveform(m, x, TAU_REF, star=True).I_ref, P, 17, up_to=35)
-        orders, amps[x] = o, a
+        orders, amps[x] = harmonics_above(ws[x].I_ref, P, 17, up_to=35)
     rows = [[int(o)] + [float(amps[x][i]) for x in PRCW] for i, o in enumerate(orders)]
-    tdm = waveform(m, "tdm", TAU_REF, star=True)
-    cut = _lowpass_electrical(tdm.I_ref, P, 17)
-    from ..evaluate import pulsating_pct, torque
-
+    cut = _lowpass_electrical(ws["tdm"].I_ref, P, 17)
     ripple_cut = pulsating_pct(torque(m, cut), TAU_REF)
     return StudyResult(
         name="fig-4.7",

@@ -7,12 +7,15 @@ from dataclasses import dataclass, field
 
 
 def _plain(x):
+    """JSON-able copy: arrays to lists, numpy scalars to Python, NaN/inf to None."""
     if isinstance(x, dict):
         return {str(k): _plain(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
         return [_plain(v) for v in x]
-    if hasattr(x, "item") and not isinstance(x, str):
-        return x.item()
+    if hasattr(x, "tolist") and not isinstance(x, str):
+        return _plain(x.tolist())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
     return x
 
 

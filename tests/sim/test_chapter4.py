@@ -15,17 +15,20 @@ def t42():
 
 
 @pytest.mark.parametrize(
-    ("method", "thesis"), [("FDM", 3.6), ("TDM", 2.7), ("PLM", 2.7), ("SIN", 2.5), ("MCM", 0.0)]
+    ("method", "thesis"), [("FDM", 3.6), ("TDM", 2.7), ("PLM", 2.7), ("SIN", 2.5)]
 )
 def test_table_4_2_current_increase_over_mcm(t42, method, thesis):
     assert close(t42.cell("% current increase", method), thesis)
 
 
-@pytest.mark.parametrize(
-    ("method", "thesis"), [("FDM", 0.0), ("TDM", 0.0), ("PLM", 0.0), ("SIN", 4.3), ("MCM", 11.5)]
-)
-def test_table_4_2_pulsating_torque(t42, method, thesis):
+@pytest.mark.parametrize(("method", "thesis"), [("SIN", 4.3), ("MCM", 11.5)])
+def test_table_4_2_pulsating_torque_of_the_baselines(t42, method, thesis):
     assert close(t42.cell("% pulsating torque", method), thesis)
+
+
+@pytest.mark.parametrize("method", ["FDM", "TDM", "PLM"])
+def test_table_4_2_prcw_methods_remove_all_ripple(t42, method):
+    assert t42.cell("% pulsating torque", method) < 1e-9
 
 
 def test_table_4_1_sinusoidal_emf_all_zero():

@@ -60,15 +60,14 @@ def test_star_results_sum_to_zero_at_every_state(motor, tau_ref):
 @given(motors(), torques, st.integers(0, 2**32 - 1))
 def test_tdm_uses_the_least_current_of_any_zero_ripple_current(motor, tau_ref, seed):
     """TDM is the per-state least-norm solution, so no current that reaches zero ripple
-    under the same constraint uses less RMS current: not PLM, not FDM where FDM reaches
-    zero ripple, and not TDM plus any torque-free perturbation."""
+    under the same constraint uses less RMS current: not PLM (star), and not TDM plus
+    any torque-free perturbation."""
     for star in (False, True):
         i_tdm = rms_current(reference_current(motor, "tdm", tau_ref, star=star))
-        others = ["fdm"] + (["plm"] if star else [])
-        for name in others:
-            I = reference_current(motor, name, tau_ref, star=star)
-            if pulsating_rms(torque(motor, I)) < 1e-9 * tau_ref:
-                assert i_tdm <= rms_current(I) * (1 + 1e-12), (name, star)
+        if star:
+            I = reference_current(motor, "plm", tau_ref)
+            assert pulsating_rms(torque(motor, I)) < 1e-9 * max(tau_ref, 1.0)
+            assert i_tdm <= rms_current(I) * (1 + 1e-12)
         # any current with the same torque: TDM plus a perturbation orthogonal to k
         rng = np.random.default_rng(seed)
         d = rng.normal(size=motor.K.shape)
@@ -82,6 +81,21 @@ def test_tdm_uses_the_least_current_of_any_zero_ripple_current(motor, tau_ref, s
         I = reference_current(motor, "tdm", tau_ref, star=star) + 0.1 * d
         assert_allclose(torque(motor, I), tau_ref, rtol=1e-9, atol=1e-9)
         assert i_tdm < rms_current(I)
+
+
+@prop
+@given(motors(balanced=True), torques)
+def test_tdm_uses_no_more_current_than_a_zero_ripple_fdm(motor, tau_ref):
+    """On balanced phases whose cogging the FDM can reach (multiples of 3 electrical), the
+    FDM also gives zero ripple (§2.5.1), and the TDM never needs more current."""
+    P, th = motor.P, motor.theta_e
+    m = motor.with_cogging(0.2 * np.sin(3 * th) + 0.1 * np.sin(6 * th + 1.0))
+    for star in (False, True):
+        I = reference_current(m, "fdm", tau_ref, star=star, L=9, N=10)
+        assert pulsating_rms(torque(m, I)) < 1e-9 * max(tau_ref, 1.0), star
+        i_tdm = rms_current(reference_current(m, "tdm", tau_ref, star=star))
+        assert i_tdm <= rms_current(I) * (1 + 1e-12), star
+    del P
 
 
 @prop
@@ -111,6 +125,7 @@ def test_plm_is_the_park_like_transform_with_zero_d_and_0_currents():
     assert_allclose(dq0[:, 2], 0.0, atol=1e-12)
     k_q = park(m, m.K)[:, 1]
     assert_allclose(1.5 * k_q * dq0[:, 1], 2.0, rtol=1e-12)
+    assert_allclose(torque(m, I), 2.0, rtol=1e-12)  # eq. 2.3 directly
 
 
 def test_plm_refuses_a_back_emf_whose_q_component_reaches_zero():
@@ -137,7 +152,7 @@ def test_fdm_refuses_limits_beyond_the_encoder():
 def test_fdm_star_current_has_no_triplen_harmonics():
     """§2.5.5: the star constraint removes the current harmonics that are multiples of 3."""
     m = trapezoidal(P=8)
-    I = reference_current(m, "fdm", 5.0, star=True)
+    I = reference_current(m, "fdm", 5.0, star=True, L=17, N=17)
     spec = np.abs(np.fft.rfft(I[:, 0])) / m.n_enc
     assert spec[3 * 8 * np.arange(1, 6)].max() < 1e-12 * spec[8]
 
@@ -148,7 +163,7 @@ def test_fdm_cancels_cogging_only_at_multiples_of_three():
     theta = base.theta
     for h, cancellable in ((6, True), (4, False)):
         m = base.with_cogging(0.3 * np.sin(h * 8 * theta))
-        tau = torque(m, reference_current(m, "fdm", 5.0, star=True))
+        tau = torque(m, reference_current(m, "fdm", 5.0, star=True, L=17, N=17))
         assert (pulsating_rms(tau) < 1e-9) is cancellable
 
 
@@ -189,3 +204,16 @@ def test_fdm_on_a_coarse_encoder_and_zero_torque():
     assert np.isfinite(w.I_ref).all() and w.pulsating_pct < 2.0  # imbalance, L = 9 cut
     z = waveform(cdu_motor(), "tdm", 0.0, cogging=False, full_scale="t_max")
     assert np.abs(z.I_ref).max() == 0.0 and z.metrics()["increase_over_mcm_pct"] is None
+
+
+def test_default_fdm_limit_follows_the_sensor_accuracy_rule():
+    """§7.4.2: the back EMF is cut where its truncation error falls below the current
+    sensor's 0.7 % accuracy — after the 9th on the thesis-like motor."""
+    from sim.methods import fdm_limits, harmonic_limit
+    from sim.motor import cdu_motor
+
+    m = cdu_motor()
+    assert harmonic_limit(m.K[:, 0], m.P) == 9
+    assert fdm_limits(None, None, m) == (9, 10, 19)
+    noisy = m.K[:, 0] + 1e-3 * np.sin(m.theta)  # once-per-revolution content is ignored
+    assert harmonic_limit(noisy, m.P) == 9

@@ -98,3 +98,36 @@ def test_presets_and_missing_files(tmp_path):
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(ValueError, match="JSON"):
         load_motor(tmp_path / "bad.json")
+
+
+@pytest.mark.parametrize(
+    ("spec", "field"),
+    [
+        ({"preset": ["cdu"]}, "preset"),
+        ({"pole_pairs": 1e400, "back_emf": {"harmonics": [[1, 1]]}}, "pole_pairs"),
+        ({"pole_pairs": 8, "back_emf": {"table": None}}, "table"),
+        (
+            {"pole_pairs": 8, "encoder_states": 10**12, "back_emf": {"harmonics": [[1, 1]]}},
+            "encoder_states",
+        ),
+        ({"pole_pairs": 8, "back_emf": {"trapezoidal": {"n_max": 10**6}}}, "n_max"),
+        ({"pole_pairs": 8, "back_emf": {"harmonics": [[1, "0.1"]]}}, "amplitude"),
+        ({"pole_pairs": 8, "back_emf": {"harmonics": 5}}, "list of harmonics"),
+        (
+            {
+                "pole_pairs": 8,
+                "back_emf": {"harmonics": [{"order": 1, "amplitude": 1, "phase": 3}]},
+            },
+            "unknown key",
+        ),
+        (
+            {"pole_pairs": 8, "encoder_state": 4096, "back_emf": {"harmonics": [[1, 1]]}},
+            "unknown key",
+        ),
+        ({"pole_pairs": 8, "back_emf": {"harmonics": [[1, 1]], "scale": ["a", "b", "c"]}}, "scale"),
+        ({"pole_pairs": 8, "back_emf": {"table": "emf.csv", "scale": [1, 1, 1]}}, "scale"),
+    ],
+)
+def test_malformed_specs_are_value_errors_naming_the_field(spec, field):
+    with pytest.raises(ValueError, match=field):
+        motor_from_spec(spec)
