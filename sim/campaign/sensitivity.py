@@ -23,7 +23,7 @@ import numpy as np
 
 from ..motor import Motor, cdu_motor
 from ..ptd import decouple
-from ..ptd.sensitivity import RANGES, ripple_with_errors
+from ..ptd.sensitivity import RANGES, ripple_with_errors, tolerance_band
 from ..rig import OperatingPoint, Rig, cdu_rig, run_many
 from .campaign import CampaignResult, CampaignSettings, Progress, run_campaign, stage_tables
 from .setup import THESIS, TORQUES_NM, Configuration
@@ -36,26 +36,6 @@ DEFAULT_VALUES = {
     "epsilon": tuple(np.round(np.linspace(*RANGES["epsilon"], 9), 4)),  # fig. 7.31
 }
 NOMINAL = {"alpha_a": 1.0, "beta_a": 0.0, "cog_scale": 1.0, "epsilon": 1.0}
-
-
-def _band(values: np.ndarray, ripple: np.ndarray, nominal: float, thr: float):
-    """Interval about the nominal value where the ripple stays below thr (linear
-    crossings); None when the nominal point is already above it."""
-    i0 = int(np.argmin(np.abs(values - nominal)))
-    if ripple[i0] >= thr:
-        return None
-
-    def edge(step: int) -> float:
-        i = i0
-        while 0 <= i + step < values.size and ripple[i + step] < thr:
-            i += step
-        j = i + step
-        if not 0 <= j < values.size:
-            return float(values[i])
-        f = (thr - ripple[i]) / (ripple[j] - ripple[i])
-        return float(values[i] + f * (values[j] - values[i]))
-
-    return edge(-1), edge(+1)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -263,8 +243,8 @@ def rig_sensitivity(
             ripple_true_pct=tm,
             ripple_pct_by_op=meas,
             theoretical_pct=np.array(theo),
-            band=_band(v, mm, NOMINAL[name], threshold_pct),
-            band_true=_band(v, tm, NOMINAL[name], threshold_pct),
+            band=tolerance_band(v, mm, NOMINAL[name], threshold_pct),
+            band_true=tolerance_band(v, tm, NOMINAL[name], threshold_pct),
         )
     return RigSensitivity(
         method=cfg.name,

@@ -214,7 +214,9 @@ class _Model:
         return (100.0 * rms / self.fs).reshape(*shape, self.tau.size)
 
 
-def _band(values: np.ndarray, ripple: np.ndarray, nominal: float, thr: float):
+def tolerance_band(values: np.ndarray, ripple: np.ndarray, nominal: float, thr: float):
+    """Interval about the nominal value where the ripple stays below ``thr`` (linear
+    crossings); None when the nominal point is already above it."""
     i0 = int(np.argmin(np.abs(values - nominal)))
     if ripple[i0] >= thr:
         return None
@@ -290,7 +292,7 @@ def sensitivity(
             values=v,
             ripple_pct=mean,
             ripple_pct_by_torque=by,
-            band=_band(v, mean, NOMINAL[name], threshold_pct),
+            band=tolerance_band(v, mean, NOMINAL[name], threshold_pct),
         )
     out_grids = []
     if grids:
