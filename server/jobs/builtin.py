@@ -491,6 +491,9 @@ def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
             metrics[name] = float(v)
         elif isinstance(v, int | float):
             metrics[name] = float(v)
+    # rows hold alpha, beta and the cogging as eqs 5.1-5.3 define them (referred to the
+    # torque sensor's datasheet scaling, like an uploaded calibration); the calibration
+    # file is in true units (build_calibration divides by epsilon for a dynamic sensor)
     for p, phase in enumerate("abc"):
         metrics[f"alpha_{phase}"] = float(cal_stage.alpha[p])
         metrics[f"beta_{phase}"] = float(cal_stage.beta[p])

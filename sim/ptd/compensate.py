@@ -127,13 +127,14 @@ class Calibration:
     K : ndarray, shape (n_enc, 3)
         Back EMF used (V·s/rad).
     alpha : ndarray, shape (3,)
-        Current-scaling error per phase (eq. 5.1).
+        Current-scaling error per phase (eq. 5.1); for a dynamic sensor divided by
+        epsilon (the current chain's own error, see :func:`build_calibration`).
     beta : ndarray, shape (3,)
-        Current-offset error per phase (A, eq. 5.2).
+        Current-offset error per phase (A, eq. 5.2); likewise.
     epsilon : float or None
         System gain used for a dynamic sensor (§5.4), else the measured one.
     tau_cog : ndarray, shape (n_enc,)
-        Cogging estimate ``tau_cog*`` (Nm, eq. 5.3).
+        Cogging estimate (Nm): ``tau_cog*`` of eq. 5.3, in true Nm for a dynamic sensor.
     method : str
         PRCW method of the tables (``tdm``, ...; star as ``star``).
     star : bool
@@ -195,9 +196,29 @@ def build_calibration(
     sensor: str = "full",
     epsilon: float | None = None,
     residual_rms: float = float("nan"),
+    true_units: bool | None = None,
     **options,
 ) -> Calibration:
-    """Compute the calibrated tables (eq. 5.15) for each set-point and bundle them."""
+    """Compute the calibrated tables (eq. 5.15) for each set-point and bundle them.
+
+    The decoupling finds alpha, beta and the cogging estimate referred to the torque
+    sensor's datasheet scaling (eqs 5.1–5.3), and eq. 5.15 then makes the *measured*
+    torque equal the set-point (eq. 5.21). For a dynamic sensor the system gain epsilon
+    is the torque sensor's own error (§7.5.1: the procedure "calibrates the torque
+    sensors"), so those tables would give 1/epsilon times the set-point in true torque.
+    With ``true_units`` (default: a dynamic sensor with epsilon) alpha, beta and the
+    cogging estimate are divided by epsilon first: the Calibration then holds the
+    current chain's own errors (alpha ≈ 1, beta in A) and the cogging in true Nm, and its
+    tables deliver the set-point as true torque — what firmware needs.
+    """
+    if true_units is None:
+        true_units = sensor == "dynamic" and epsilon is not None
+    if true_units:
+        if epsilon is None or not epsilon > 0:
+            raise ValueError("true_units needs a positive epsilon (the torque sensor's gain)")
+        alpha = np.asarray(alpha, dtype=float) / epsilon
+        beta = np.asarray(beta, dtype=float) / epsilon
+        tau_cog = np.asarray(tau_cog, dtype=float) / epsilon
     est = Motor(P=P, K=K, tau_cog=tau_cog, name="calibrated")
     tables = [
         compensate(est, method, t, alpha=alpha, beta=beta, star=star, **options).I_ref

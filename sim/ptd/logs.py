@@ -245,6 +245,14 @@ class LogCalibration:
             tau_ref=list(self.calibration.tau_ref),
             notes=list(self.notes),
             tau_cog=self.decoupling.tau_cog.tolist(),
+            # what the calibration file hands on: true units for a dynamic sensor
+            calibration={
+                "alpha": self.calibration.alpha.tolist(),
+                "beta": self.calibration.beta.tolist(),
+                "units": "true"
+                if self.calibration.sensor == "dynamic" and self.calibration.epsilon is not None
+                else "sensor",
+            },
         )
         return d
 

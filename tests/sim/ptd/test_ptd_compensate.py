@@ -54,3 +54,40 @@ def test_calibration_tables_and_torque_constant(motor, table71):
     assert_allclose(tau, np.broadcast_to(np.array(cal.tau_ref)[:, None], tau.shape), atol=1e-9)
     assert cal.adc_counts().shape == cal.I_ref.shape
     assert_allclose(torque_constant(motor.K, 8), 1.5 * 0.13, rtol=0.1)
+
+
+def test_dynamic_sensor_tables_deliver_the_true_torque():
+    """A dynamic sensor of gain eps reads eps times the true torque (§7.5.1). Decoupled
+    in its units, the calibration is handed on in true units, so the tables make the
+    *true* torque equal the set-point at every state, not 1/eps of it."""
+    from sim.methods import reference_current
+    from sim.motor import cdu_motor
+    from sim.ptd import CurrentScaling, build_calibration, decouple, measured_torque
+
+    motor = cdu_motor(n_enc=512)
+    eps = 0.8
+    a_c, b_c = np.array([0.98, 1.02, 1.0]), np.array([0.2, -0.1, 0.05])  # current chain
+    seen = motor.with_cogging(eps * motor.tau_cog)  # the sensor's view of the cogging
+    plant = CurrentScaling(alpha=eps * a_c, beta=eps * b_c)
+    est = motor.with_cogging(None)
+    I = np.stack([reference_current(est, "tdm", t) for t in (1.0, 3.0, 5.0)])
+    T = measured_torque(seen, plant, I, sensor="dynamic")
+    d = decouple(I, T, motor.K, P=8, sensor="dynamic", epsilon=eps)
+    cal = build_calibration(
+        K=motor.K,
+        P=8,
+        alpha=d.alpha,
+        beta=d.beta,
+        tau_cog=d.tau_cog,
+        tau_ref=(2.0, 4.0),
+        sensor="dynamic",
+        epsilon=eps,
+    )
+    # a dynamic sensor sees no common mode of alpha: epsilon fixes it through the phases'
+    # torque shares (eq. 5.27), so the current chain's gains come back to ~1e-4
+    np.testing.assert_allclose(cal.alpha, a_c, rtol=1e-3)
+    np.testing.assert_allclose(cal.beta, b_c, atol=1e-3)
+    for t, table in zip(cal.tau_ref, cal.I_ref, strict=True):
+        true = np.sum((table * a_c + b_c) * motor.K, axis=1) + motor.tau_cog
+        np.testing.assert_allclose(true, true.mean(), atol=1e-4)  # ripple < 0.002 % of 5 Nm
+        assert abs(true.mean() / t - 1) < 1e-3  # the set-point, not 1/eps of it

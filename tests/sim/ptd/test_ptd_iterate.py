@@ -34,7 +34,8 @@ def test_rounds_converge_from_a_cogging_compensating_start(motor, model):
     assert min(ripple) < 1.2 * floor
     assert it.converged
     assert len(it.table()) == len(it.rounds)
-    np.testing.assert_allclose(it.calibration.alpha, TRUTH.alpha, rtol=0.01)
+    # the calibration hands on the current chain's own errors: alpha / epsilon (true units)
+    np.testing.assert_allclose(it.calibration.alpha * EPS, TRUTH.alpha, rtol=0.01)
 
 
 def test_noise_free_shared_rounds_stop_at_zero(motor):
