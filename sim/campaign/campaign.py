@@ -40,6 +40,7 @@ import numpy as np
 from ..evaluate import T_MAX_RIG, pulsating_pct, spectrum
 from ..methods import reference_current
 from ..motor import Motor, cdu_motor
+from ..plain import plain as _plain
 from ..ptd import compensate, decouple, injection_tables, system_gain
 from ..rig import OperatingPoint, Rig, cdu_rig, open_circuit_tests, run_many
 from .setup import (
@@ -58,20 +59,6 @@ Progress = Callable[[float, str], None]
 STAGES = ("uncalibrated", "calibrated")
 N_ORDERS = 21
 """Electrical harmonics 0..20 of the harmonic comparison (figs C.10, C.11)."""
-
-
-def _plain(v):
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items()}
-    if isinstance(v, tuple | list):
-        return [_plain(x) for x in v]
-    return v
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

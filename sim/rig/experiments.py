@@ -22,6 +22,7 @@ import numpy as np
 
 from ..methods import electrical_coefficients, reference_current, truncation_error
 from ..motor import Motor, cdu_motor
+from ..plain import plain as _plain
 from .params import CurrentController, Rig, cdu_rig
 from .run import OperatingPoint, run_locked, run_many, run_open_circuit
 
@@ -47,18 +48,6 @@ THESIS = {
     "brake_max_torque_05hz": 5.0,  # §7.3
 }
 """The thesis's numbers the experiments are compared with."""
-
-
-def _plain(v):
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    if isinstance(v, tuple | list):
-        return [_plain(x) for x in v]
-    return v
 
 
 class _Result:

@@ -5,18 +5,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..plain import plain
+
 
 def _plain(x):
     """JSON-able copy: arrays to lists, numpy scalars to Python, NaN/inf to None."""
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_plain(v) for v in x]
-    if hasattr(x, "tolist") and not isinstance(x, str):
-        return _plain(x.tolist())
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+    return plain(x, finite=True)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
