@@ -76,8 +76,9 @@ def q_axis(motor: Motor, al: Alignment | None = None) -> np.ndarray:
 def park(motor: Motor, x: np.ndarray, al: Alignment | None = None) -> np.ndarray:
     """Park-like transform of eqs 2.40–2.41 (d, q, 0) of a per-phase table (n_enc, 3).
 
-    The rotating frame is referred to the back EMF's fundamental so that q carries the
-    torque-producing component (§2.7.1).
+    The rotating frame is referred to the back EMF's positive-sequence fundamental so that
+    q carries the torque-producing component whatever the encoder's zero (a choice:
+    eq. 2.41 is written with θ itself, which assumes the encoder zero at the d axis).
     """
     al = alignment(motor) if al is None else al
     ang = motor.theta_e[:, None] - al.shifts[None, :] - al.phi
