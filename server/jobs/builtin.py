@@ -164,13 +164,31 @@ def _motor_spec(d: dict[str, Any]) -> dict[str, Any]:
     return spec_dict(model.model_validate(d))
 
 
+def _job_motor(params: dict[str, Any], name: str = "motor"):
+    """The job's motor: a stored one (``<name>_id``, tables resolved by the API process)
+    or the inline description ``<name>``."""
+    from sim.motor import Motor
+    from sim.spec import motor_from_spec
+
+    files = params.get("files") or {}
+    key = f"{name}_id"
+    if params.get(key) is not None:
+        return Motor(
+            P=int(files[f"{key}.P"]),
+            K=np.load(files[f"{key}.K"], allow_pickle=False),
+            tau_cog=np.load(files[f"{key}.tau_cog"], allow_pickle=False),
+            name=f"motor {params[key]}",
+        )
+    return motor_from_spec(_motor_spec(params[name]))
+
+
 def run_rig(params: dict[str, Any], progress: Progress) -> JobOutput:
     """``sim.rig.run_method``: a method's reference on the simulated rig (§6.5)."""
     from sim.rig import OperatingPoint, run_method
     from sim.spec import motor_from_spec
 
     progress(0.0, "building the motor")
-    motor = motor_from_spec(_motor_spec(params["motor"]))
+    motor = _job_motor(params)
     estimate = motor_from_spec(_motor_spec(params["estimate"])) if params["estimate"] else None
     options = {k: params[k] for k in ("L", "N") if params.get(k) is not None}
     progress(0.1, "running the rig")
@@ -212,6 +230,10 @@ def _register_rig() -> None:
         "RigParams",
         __base__=Params,
         motor=(motor_type, Field(default_factory=lambda: MotorFromPreset(preset="cdu"))),
+        motor_id=(
+            int | None,
+            Field(None, ge=1, le=2**63 - 1, description="A stored motor (instead of motor)."),
+        ),
         estimate=(motor_type | None, Field(None, description="Controller's estimate.")),
         method=(Literal[tuple(METHODS)], Field(description="PRCW method.")),
         star=(bool, False),
@@ -229,6 +251,7 @@ def _register_rig() -> None:
             run=run_rig,
             description="One operating point on the simulated test rig (sim.rig): "
             "position-based logs of measured torque, currents and speed (§6.5).",
+            motor_params=("motor_id",),
         )
     )
 
@@ -364,10 +387,9 @@ def run_sensitivity(params: dict[str, Any], progress: Progress) -> JobOutput:
     """``sim.ptd.sensitivity``: ripple against alpha, beta, cogging and epsilon errors
     (§5.5, figs 7.28–7.31, appendix C.1)."""
     from sim.ptd import sensitivity
-    from sim.spec import motor_from_spec
 
     progress(0.0, "building the motor")
-    motor = motor_from_spec(_motor_spec(params["motor"]))
+    motor = _job_motor(params)
     progress(0.1, "sweeping")
     s = sensitivity(
         motor,
@@ -415,6 +437,10 @@ def _register_sensitivity() -> None:
             MotorFromHarmonics | MotorFromPreset,
             Field(default_factory=lambda: MotorFromPreset(preset="cdu")),
         ),
+        motor_id=(
+            int | None,
+            Field(None, ge=1, le=2**63 - 1, description="A stored motor (instead of motor)."),
+        ),
         method=(Literal[tuple(METHODS)], "tdm"),
         star=(bool, False),
         tau_ref=(
@@ -434,6 +460,7 @@ def _register_sensitivity() -> None:
             run=run_sensitivity,
             description="RMS pulsating torque against errors in alpha, beta, the cogging "
             "estimate and epsilon, with the tolerance bands (§5.5, appendix C.1).",
+            motor_params=("motor_id",),
         )
     )
 

@@ -86,6 +86,10 @@ class JobKind:
     description: str = ""
     file_params: tuple[str, ...] = ()
     """Parameters that hold artifact ids of input files."""
+    motor_params: tuple[str, ...] = ()
+    """Parameters that may hold the id of a stored motor; the API process resolves it to
+    ``params["files"]["<name>.K"]``, ``["<name>.tau_cog"]`` (``.npy`` paths) and
+    ``["<name>.P"]`` (the pole pairs)."""
     record: Callable[[RecordContext], None] | None = None
     """Creates domain rows from a succeeded job's output (API process)."""
 

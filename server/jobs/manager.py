@@ -38,7 +38,7 @@ from sqlmodel import select
 from .. import artifacts
 from ..config import Settings
 from ..db import read_session, writing
-from ..models import ACTIVE_STATES, Artifact, Job, JobState, Metric, utcnow
+from ..models import ACTIVE_STATES, Artifact, Job, JobState, Metric, Motor, utcnow
 from .kinds import KINDS, RecordContext, get_kind
 from .worker import Outcome, Task, execute, init_worker, read_progress, warm_up
 
@@ -215,6 +215,27 @@ class JobManager:
         except ValueError:
             return {}  # the worker reports the unknown kind
         out = {}
+        for name in kind.motor_params:
+            motor_id = job.params.get(name)
+            if motor_id is None:
+                continue
+            motor = session.get(Motor, motor_id)
+            if motor is None:
+                raise ValueError(f"{name}: motor {motor_id} does not exist")
+            for part, art_id in (
+                ("K", motor.emf_artifact_id),
+                ("tau_cog", motor.cogging_artifact_id),
+            ):
+                art = session.get(Artifact, art_id)
+                try:
+                    out[f"{name}.{part}"] = str(
+                        artifacts.resolve(self.settings.artifacts_dir, art.path)
+                    )
+                except (AttributeError, PermissionError, FileNotFoundError):
+                    raise ValueError(
+                        f"{name}: the {part} table of motor {motor_id} is gone"
+                    ) from None
+            out[f"{name}.P"] = str(motor.pole_pairs)
         for name in kind.file_params:
             art = session.get(Artifact, job.params.get(name))
             if art is None:

@@ -136,7 +136,7 @@ def execute(task: Task) -> Outcome:
         progress(0.0, "running")
         kind = get_kind(task.kind)
         params = {**task.params, "seed": task.seed}
-        if kind.file_params:
+        if kind.file_params or kind.motor_params:
             params["files"] = dict(task.files)
         output = kind.run(params, progress)
         if isinstance(output, dict):

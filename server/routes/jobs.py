@@ -16,7 +16,7 @@ from ..db import read_session
 from ..deps import EngineDep, ManagerDep, Mutating, SessionDep, WriteSessionDep
 from ..errors import from_validation_error, not_found, unprocessable
 from ..jobs.kinds import KINDS, get_kind
-from ..models import FINAL_STATES, Artifact, JobCreate, JobPublic, JobsPublic, JobState
+from ..models import FINAL_STATES, Artifact, JobCreate, JobPublic, JobsPublic, JobState, Motor
 from ..pagecache import PageCache
 from ..schemas import KindPublic, KindsPublic
 from ._responses import IdPath, errors
@@ -67,6 +67,10 @@ def submit_job(
         params = kind.params.model_validate(job_in.params).model_dump(mode="json")
     except ValidationError as e:
         raise from_validation_error(e, ("body", "params")) from None
+    for name in kind.motor_params:  # a stored motor, named by id
+        if params.get(name) is not None and session.get(Motor, params[name]) is None:
+            session.rollback()
+            raise unprocessable(f"motor {params[name]} does not exist", ("body", "params", name))
     for name in kind.file_params:  # input files are artifacts, named by id only
         if session.get(Artifact, params[name]) is None:
             session.rollback()

@@ -49,3 +49,37 @@ def test_campaign_parameters_are_checked_before_any_row(client):
         r = client.post(f"{API}/jobs", json={"kind": "campaign", "params": {**SMALL, **bad}})
         assert r.status_code == 422, (bad, r.text)
     assert client.get(f"{API}/jobs").json()["count"] == before
+
+
+def test_rig_and_sensitivity_jobs_run_on_a_stored_motor(client):
+    """A motor stored once (here from harmonic lists) is named by id in later jobs."""
+    spec = {
+        "name": "bench motor",
+        "pole_pairs": 8,
+        "encoder_states": 4096,
+        "back_emf": {
+            "harmonics": [{"order": 1, "amplitude": 0.13}, {"order": 5, "amplitude": 0.004}]
+        },
+        "cogging": {"harmonics": [{"order": 6, "amplitude": 0.3}], "orders": "electrical"},
+    }
+    r = client.post(f"{API}/motors", json=spec)
+    assert r.status_code in (200, 201), r.text
+    mid = r.json()["id"]
+    rig = {"method": "tdm", "tau_ref": 2.0, "f_hz": 0.8, "revs": 1, "motor_id": mid}
+    job = wait_job(
+        client,
+        client.post(f"{API}/jobs", json={"kind": "rig", "params": rig}).json()["id"],
+        timeout=120,
+    )
+    assert job["state"] == "succeeded", job
+    m = client.get(f"{API}/results/{job['id']}").json()["metrics"]
+    assert 0.75 < m["f_hz_mean"] < 0.85 and m["pulsating_pct_true"] < 1.0
+    sens = {"motor_id": mid, "tau_ref": [2.0, 4.0], "n_points": 11, "grids": False}
+    job = wait_job(
+        client,
+        client.post(f"{API}/jobs", json={"kind": "sensitivity", "params": sens}).json()["id"],
+        timeout=120,
+    )
+    assert job["state"] == "succeeded", job
+    bad = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor_id": 999}})
+    assert bad.status_code == 422 and "999" in bad.text
