@@ -16,7 +16,7 @@ import time
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, create_model
+from pydantic import Field, create_model, model_validator
 
 from .kinds import JobKind, JobOutput, Params, Progress, RecordContext, register
 
@@ -164,6 +164,13 @@ def _motor_spec(d: dict[str, Any]) -> dict[str, Any]:
     return spec_dict(model.model_validate(d))
 
 
+def _one_motor(p):
+    """Either a stored motor (motor_id) or an inline description (motor), not both."""
+    if p.motor_id is not None and "motor" in p.model_fields_set:
+        raise ValueError("give either motor (a description) or motor_id (a stored motor)")
+    return p
+
+
 def _job_motor(params: dict[str, Any], name: str = "motor"):
     """The job's motor: a stored one (``<name>_id``, tables resolved by the API process)
     or the inline description ``<name>``."""
@@ -242,6 +249,7 @@ def _register_rig() -> None:
         revs=(int, Field(2, ge=1, le=50, description="Logged revolutions.")),
         L=(int | None, Field(None, ge=1, le=100)),
         N=(int | None, Field(None, ge=1, le=100)),
+        __validators__={"one_motor": model_validator(mode="after")(_one_motor)},
     )
     register(
         JobKind(
@@ -451,6 +459,7 @@ def _register_sensitivity() -> None:
         n_points=(int, Field(161, ge=3, le=2001)),
         grid_points=(int, Field(25, ge=3, le=201)),
         grids=(bool, True),
+        __validators__={"one_motor": model_validator(mode="after")(_one_motor)},
     )
     register(
         JobKind(
@@ -477,30 +486,20 @@ def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     over the operating range (§7.4–7.6, fig. 7.23, Tables 7.1, 7.2)."""
     import json
 
-    from sim.campaign import CampaignSettings, run_campaign
-    from sim.motor import cdu_motor
+    from sim.campaign import run_campaign
     from sim.ptd import build_calibration
     from sim.ptd.export import calibration_to_dict
 
-    settings = CampaignSettings(
-        speeds_hz=tuple(params["speeds_hz"]),
-        torques=tuple(params["torques"]),
-        configurations=tuple(params["configurations"]),
-        revs=params["revs"],
-        seed=params["seed"] % 2**31,
-        induced=params["induced"],
-        parallel=False,  # one pool worker, one core
-    )
+    settings = _campaign_settings(params)
     res = run_campaign(settings=settings, progress=lambda f, m: progress(0.95 * f, m))
     progress(0.96, "building the calibration")
-    cal_stage = res.calibrated
-    motor = cdu_motor()
-    cal = build_calibration(
-        K=cal_stage.K,
-        P=motor.P,
-        alpha=cal_stage.alpha,
-        beta=cal_stage.beta,
-        tau_cog=cal_stage.tau_cog,
+    stage = res.calibrated  # referred to the torque sensor (eqs 5.1-5.3)
+    cal = build_calibration(  # true units: divided by epsilon (dynamic sensor)
+        K=stage.K,
+        P=res.P,
+        alpha=stage.alpha,
+        beta=stage.beta,
+        tau_cog=stage.tau_cog,
         method="tdm",
         tau_ref=settings.torques,
         sensor="dynamic",
@@ -513,28 +512,41 @@ def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
             if k != "configuration" and isinstance(v, int | float):
                 metrics[f"{cfg}_{k}"] = float(v)
     for name, b in res.bands().items():
-        v = b.get("value")
-        if isinstance(v, bool):
-            metrics[name] = float(v)
-        elif isinstance(v, int | float):
-            metrics[name] = float(v)
-    # rows hold alpha, beta and the cogging as eqs 5.1-5.3 define them (referred to the
-    # torque sensor's datasheet scaling, like an uploaded calibration); the calibration
-    # file is in true units (build_calibration divides by epsilon for a dynamic sensor)
+        if name != "epsilon" and isinstance(b.get("value"), int | float):
+            metrics[name] = float(b["value"])
+    # as for an uploaded calibration: metrics and the cogging artifact in the units the
+    # calibration file hands on; the row's alpha, beta as eqs 5.1-5.2 define them
     for p, phase in enumerate("abc"):
-        metrics[f"alpha_{phase}"] = float(cal_stage.alpha[p])
-        metrics[f"beta_{phase}"] = float(cal_stage.beta[p])
+        metrics[f"alpha_{phase}"] = float(cal.alpha[p])
+        metrics[f"beta_{phase}"] = float(cal.beta[p])
     summary = res.to_dict()
+    summary["alpha"] = stage.alpha.tolist()
+    summary["beta"] = stage.beta.tolist()
     summary["calibration"] = {
-        "alpha": cal_stage.alpha.tolist(),
-        "beta": cal_stage.beta.tolist(),
-        "epsilon": float(res.epsilon),
+        "alpha": cal.alpha.tolist(),
+        "beta": cal.beta.tolist(),
+        "units": cal.units,
     }
     return JobOutput(
         metrics=metrics,
-        arrays={**res.arrays(), "tau_cog": cal_stage.tau_cog},
+        arrays={**res.arrays(), "tau_cog": cal.tau_cog},
         files={"calibration.json": json.dumps(calibration_to_dict(cal), allow_nan=False)},
         summary=summary,
+    )
+
+
+def _campaign_settings(params: dict[str, Any]):
+    """CampaignSettings from job parameters (ValueError naming what is wrong)."""
+    from sim.campaign import CampaignSettings
+
+    return CampaignSettings(
+        speeds_hz=tuple(params["speeds_hz"]),
+        torques=tuple(params["torques"]),
+        configurations=tuple(params["configurations"]),
+        revs=params["revs"],
+        seed=params["seed"],
+        induced=params["induced"],
+        parallel=False,  # one pool worker, one core
     )
 
 
@@ -542,14 +554,14 @@ def record_campaign_calibration(ctx: RecordContext) -> None:
     """A ``Calibration`` row (source ``campaign``) for a succeeded campaign job."""
     from ..models import Calibration
 
-    cal = (ctx.summary or {}).get("calibration", {})
+    summary = ctx.summary or {}
     row = Calibration(
         name=ctx.job.params.get("name") or f"campaign {ctx.job.id}",
         source="campaign",
         job_id=ctx.job.id,
-        alpha=[float(x) for x in cal.get("alpha", [])],
-        beta=[float(x) for x in cal.get("beta", [])],
-        epsilon=cal.get("epsilon"),
+        alpha=[float(x) for x in summary.get("alpha", [])],
+        beta=[float(x) for x in summary.get("beta", [])],
+        epsilon=summary.get("epsilon"),
         metrics={"bands": (ctx.summary or {}).get("bands", {})},
         cogging_artifact_id=ctx.artifacts["tau_cog.npy"].id,
         file_artifact_id=ctx.artifacts["calibration.json"].id,
@@ -560,6 +572,25 @@ def record_campaign_calibration(ctx: RecordContext) -> None:
         a = ctx.artifacts[name]
         a.calibration_id = row.id
         ctx.session.add(a)
+
+
+def _check_campaign(p):
+    """What the campaign itself would refuse, refused at submission (422, no row)."""
+    from sim.rig import cdu_rig
+
+    for name in ("speeds_hz", "torques", "configurations"):
+        v = getattr(p, name)
+        if len(set(v)) != len(v):
+            raise ValueError(f"{name}: values repeat: {v}")
+    _campaign_settings({**p.model_dump(), "seed": 0})  # e.g. no TDM series to decouple
+    rig = cdu_rig()
+    for f in p.speeds_hz:
+        if max(p.torques) > rig.max_torque(f):
+            raise ValueError(
+                f"torques: {max(p.torques)} Nm at {f} Hz is beyond the brake's "
+                f"{rig.max_torque(f):.2f} Nm (§7.3)"
+            )
+    return p
 
 
 def _register_campaign() -> None:
@@ -587,6 +618,7 @@ def _register_campaign() -> None:
         ),
         revs=(int, Field(2, ge=1, le=10, description="Logged revolutions per set-point.")),
         induced=(bool, Field(True, description="Also run Table 7.1's induced-error check.")),
+        __validators__={"settings_ok": model_validator(mode="after")(_check_campaign)},
     )
     register(
         JobKind(

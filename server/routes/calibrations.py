@@ -190,7 +190,8 @@ async def calibrate_upload(
         200: {
             "content": {"text/csv": {}, "text/plain": {}, "application/json": {}},
             "description": "The export as a download",
-        }
+        },
+        **errors(404, 409),
     },
 )
 def export_calibration(
@@ -219,7 +220,12 @@ def export_calibration(
         cal = load_calibration(path)
         filename, media = EXPORT_FILES.get(fmt, (f"{fmt}.txt", "text/plain"))
         with tempfile.TemporaryDirectory() as tmp:
-            body = export(cal, fmt, Path(tmp) / filename).read_bytes()
+            try:
+                body = export(cal, fmt, Path(tmp) / filename).read_bytes()
+            except ValueError as e:  # e.g. a table outside the ADC's range
+                raise HTTPException(
+                    status_code=409, detail=f"cannot export as {fmt}: {e}"
+                ) from None
         name = f"calibration-{calibration_id}-{filename}"
     return Response(
         body,

@@ -145,7 +145,11 @@ class Calibration:
     I_ref : ndarray, shape (n_setpoints, n_enc, 3)
         Calibrated reference currents, eq. 5.15 (A).
     residual_rms : float
-        RMS of what the cogging estimate leaves of the calibration runs' residuals (Nm).
+        RMS of what the cogging estimate leaves of the calibration runs' residuals (Nm,
+        in ``units``).
+    units : str
+        ``"sensor"``: alpha, beta and the cogging referred to the torque sensor's datasheet
+        scaling (eqs 5.1–5.3); ``"true"``: divided by epsilon (:func:`build_calibration`).
     counts_per_A, offset_counts : float
         ADC conversion (eqs 7.16, 7.19).
     """
@@ -162,6 +166,7 @@ class Calibration:
     tau_ref: tuple[float, ...]
     I_ref: np.ndarray
     residual_rms: float = float("nan")
+    units: str = "sensor"
     counts_per_A: float = ADC_COUNTS_PER_A
     offset_counts: float = ADC_OFFSET
 
@@ -219,6 +224,7 @@ def build_calibration(
         alpha = np.asarray(alpha, dtype=float) / epsilon
         beta = np.asarray(beta, dtype=float) / epsilon
         tau_cog = np.asarray(tau_cog, dtype=float) / epsilon
+        residual_rms = float(residual_rms) / epsilon
     est = Motor(P=P, K=K, tau_cog=tau_cog, name="calibrated")
     tables = [
         compensate(est, method, t, alpha=alpha, beta=beta, star=star, **options).I_ref
@@ -237,4 +243,5 @@ def build_calibration(
         tau_ref=tuple(float(t) for t in tau_ref),
         I_ref=np.stack(tables),
         residual_rms=float(residual_rms),
+        units="true" if true_units else "sensor",
     )

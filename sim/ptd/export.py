@@ -59,6 +59,7 @@ def calibration_to_dict(cal: Calibration) -> dict:
         "alpha": cal.alpha.tolist(),
         "beta": cal.beta.tolist(),
         "epsilon": cal.epsilon,
+        "units": cal.units,
         "tau_ref": list(cal.tau_ref),
         "residual_rms": None if not np.isfinite(cal.residual_rms) else cal.residual_rms,
         "adc": {"counts_per_A": cal.counts_per_A, "offset": cal.offset_counts},
@@ -107,6 +108,9 @@ def load_calibration(path) -> Calibration:
         if not np.all(np.isfinite(a)):
             raise ValueError(f"calibration {path}: {name} has NaN values")
     adc = d.get("adc") or {}
+    units = d.get("units", "sensor")
+    if units not in ("sensor", "true"):
+        raise ValueError(f"calibration {path}: units must be 'sensor' or 'true', got {units!r}")
     return Calibration(
         P=int(d["P"]),
         K=K,
@@ -120,6 +124,7 @@ def load_calibration(path) -> Calibration:
         tau_ref=tuple(float(t) for t in d["tau_ref"]),
         I_ref=I,
         residual_rms=float("nan") if d.get("residual_rms") is None else float(d["residual_rms"]),
+        units=units,
         counts_per_A=float(adc.get("counts_per_A", 22.8)),
         offset_counts=float(adc.get("offset", 2276.0)),
     )

@@ -113,6 +113,10 @@ def iterate_calibration(
 ) -> Iteration:
     """Calibrate, run and calibrate again until the pulsating torque stops falling.
 
+    The rounds command each set-point in the torque sensor's units (eq. 5.21), as the
+    thesis does; the calibration handed on is in true units for a dynamic sensor (see
+    :func:`sim.ptd.compensate.build_calibration`).
+
     Parameters
     ----------
     measure : callable
@@ -214,5 +218,8 @@ def iterate_calibration(
         sensor=sensor,
         epsilon=epsilon,
         residual_rms=rounds[best - 1].decoupling.residual_rms if best else float("nan"),
+        # decoupled estimates are referred to the sensor (eqs 5.1-5.3) and go to true units;
+        # round 0's are the caller's own starting values and are handed on as given
+        true_units=bool(best > 0 and sensor == "dynamic" and epsilon is not None),
     )
     return Iteration(rounds=tuple(rounds), best=best, calibration=cal, converged=converged)

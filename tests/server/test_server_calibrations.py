@@ -128,3 +128,21 @@ def test_binary_and_missing_inputs(client, log_files):
     assert _post(client, log, emf, motor_id=1).status_code == 422  # both
     assert _post(client, log, None, motor_id=77).status_code == 404
     assert _post(client, log, emf, sensor="magic").status_code == 422
+
+
+def test_an_export_the_adc_cannot_hold_is_a_409_not_a_500(client, log_files):
+    """900 Nm needs thousands of amps: the table does not fit the 12-bit ADC's counts."""
+    log, emf, _ = log_files
+    r = client.post(
+        f"{API}/calibrations",
+        files={"log": ("log.csv", log, "text/csv"), "emf": ("emf.csv", emf, "text/csv")},
+        data={"tau_ref": "900"},
+    )
+    assert r.status_code == 202, r.text
+    job = wait_job(client, r.json()["id"], timeout=60)
+    assert job["state"] == "succeeded", job
+    cal = [c for c in client.get(f"{API}/calibrations").json()["data"] if c["job_id"] == job["id"]]
+    for fmt in ("currents-csv", "currents-h"):
+        e = client.get(f"{API}/calibrations/{cal[0]['id']}/export/{fmt}")
+        assert e.status_code == 409 and "ADC" in e.json()["detail"], e.text
+    assert client.get(f"{API}/calibrations/{cal[0]['id']}/export/odrive").status_code == 200

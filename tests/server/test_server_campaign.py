@@ -33,8 +33,13 @@ def test_campaign_job_ranks_the_methods_and_makes_a_calibration(client):
     assert cal[0]["name"] == "small campaign" and len(cal[0]["alpha"]) == 3
     exp = client.get(f"{API}/calibrations/{cal[0]['id']}/export/ax8000")
     assert exp.status_code == 200 and exp.text.startswith("order,amplitude_Nm,phase_deg")
-    f = client.get(f"{API}/calibrations/{cal[0]['id']}/export/calibration")
-    assert json.loads(f.content)["format"] == "ripplelab-calibration"
+    f = json.loads(client.get(f"{API}/calibrations/{cal[0]['id']}/export/calibration").content)
+    assert f["format"] == "ripplelab-calibration"
+    # handed on in true units: the current chain's own gains (the rig's are within 1 %),
+    # not the sensor-referred ~0.8 that the row reports as eq. 5.1 defines alpha
+    assert f["units"] == "true" and all(0.97 < a < 1.03 for a in f["alpha"])
+    assert all(0.75 < a < 0.85 for a in cal[0]["alpha"])
+    assert all(0.97 < m[f"alpha_{p}"] < 1.03 for p in "abc")
 
 
 def test_campaign_parameters_are_checked_before_any_row(client):
@@ -45,6 +50,10 @@ def test_campaign_parameters_are_checked_before_any_row(client):
         {"configurations": ["XYZ"]},
         {"speeds_hz": [0.0, 1.0]},
         {"revs": 0},
+        {"configurations": ["SIN"]},  # no PRCW series to decouple
+        {"torques": [1.0, 1.0]},
+        {"configurations": ["SIN", "TDM", "TDM"]},
+        {"speeds_hz": [0.1, 0.2], "torques": [1.0, 5.0]},  # beyond the brake at 0.1 Hz
     ):
         r = client.post(f"{API}/jobs", json={"kind": "campaign", "params": {**SMALL, **bad}})
         assert r.status_code == 422, (bad, r.text)
@@ -66,20 +75,25 @@ def test_rig_and_sensitivity_jobs_run_on_a_stored_motor(client):
     assert r.status_code in (200, 201), r.text
     mid = r.json()["id"]
     rig = {"method": "tdm", "tau_ref": 2.0, "f_hz": 0.8, "revs": 1, "motor_id": mid}
-    job = wait_job(
-        client,
-        client.post(f"{API}/jobs", json={"kind": "rig", "params": rig}).json()["id"],
-        timeout=120,
-    )
-    assert job["state"] == "succeeded", job
-    m = client.get(f"{API}/results/{job['id']}").json()["metrics"]
-    assert 0.75 < m["f_hz_mean"] < 0.85 and m["pulsating_pct_true"] < 1.0
+
+    def metrics(kind, params):
+        r = client.post(f"{API}/jobs", json={"kind": kind, "params": params, "seed": 7})
+        job = wait_job(client, r.json()["id"], timeout=120)
+        assert job["state"] == "succeeded", job
+        return client.get(f"{API}/results/{job['id']}").json()["metrics"]
+
+    stored = metrics("rig", rig)
+    inline = metrics("rig", {**{k: v for k, v in rig.items() if k != "motor_id"}, "motor": spec})
+    preset = metrics("rig", {k: v for k, v in rig.items() if k != "motor_id"})
+    assert stored == inline  # the stored motor's tables are the description's
+    assert stored["rms_current"] != preset["rms_current"]  # and not the default cdu motor
     sens = {"motor_id": mid, "tau_ref": [2.0, 4.0], "n_points": 11, "grids": False}
-    job = wait_job(
-        client,
-        client.post(f"{API}/jobs", json={"kind": "sensitivity", "params": sens}).json()["id"],
-        timeout=120,
+    s_stored = metrics("sensitivity", sens)
+    s_inline = metrics(
+        "sensitivity", {**{k: v for k, v in sens.items() if k != "motor_id"}, "motor": spec}
     )
-    assert job["state"] == "succeeded", job
+    assert s_stored == s_inline
     bad = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor_id": 999}})
     assert bad.status_code == 422 and "999" in bad.text
+    both = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor": spec}})
+    assert both.status_code == 422 and "either" in both.text

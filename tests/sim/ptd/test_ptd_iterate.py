@@ -43,3 +43,18 @@ def test_noise_free_shared_rounds_stop_at_zero(motor):
     it = iterate_calibration(lambda I: measured_torque(motor, TRUTH, I), K=motor.K, P=8)
     assert it.rounds[1].mean_pulsating_pct < 1e-6
     assert len(it.rounds) == 2 and it.converged
+
+
+def test_a_round_zero_calibration_is_handed_on_as_given(motor):
+    """With no decoupled round (max_rounds=0) the caller's starting values are handed on
+    unchanged: they are not referred to the sensor, so they are not divided by epsilon."""
+    it = iterate_calibration(
+        lambda I: measured_torque(motor, TRUTH, I, sensor="dynamic"),
+        K=motor.K,
+        P=8,
+        sensor="dynamic",
+        epsilon=EPS,
+        max_rounds=0,
+    )
+    assert it.best == 0 and it.calibration.units == "sensor"
+    np.testing.assert_allclose(it.calibration.alpha, 1.0)
