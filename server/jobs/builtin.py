@@ -171,6 +171,24 @@ def _one_motor(p):
     return p
 
 
+def _motor_choice() -> dict[str, Any]:
+    """The fields and validator of a kind that runs on a motor: an inline description
+    ``motor`` (default the cdu preset) or a stored ``motor_id`` (``motor_params``)."""
+    from ..schemas import MotorFromHarmonics, MotorFromPreset
+
+    return {
+        "motor": (
+            MotorFromHarmonics | MotorFromPreset,
+            Field(default_factory=lambda: MotorFromPreset(preset="cdu")),
+        ),
+        "motor_id": (
+            int | None,
+            Field(None, ge=1, le=2**63 - 1, description="A stored motor (instead of motor)."),
+        ),
+        "__validators__": {"one_motor": model_validator(mode="after")(_one_motor)},
+    }
+
+
 def _job_motor(params: dict[str, Any], name: str = "motor"):
     """The job's motor: a stored one (``<name>_id``, tables resolved by the API process)
     or the inline description ``<name>``."""
@@ -236,11 +254,7 @@ def _register_rig() -> None:
     rig_params = create_model(
         "RigParams",
         __base__=Params,
-        motor=(motor_type, Field(default_factory=lambda: MotorFromPreset(preset="cdu"))),
-        motor_id=(
-            int | None,
-            Field(None, ge=1, le=2**63 - 1, description="A stored motor (instead of motor)."),
-        ),
+        **_motor_choice(),
         estimate=(motor_type | None, Field(None, description="Controller's estimate.")),
         method=(Literal[tuple(METHODS)], Field(description="PRCW method.")),
         star=(bool, False),
@@ -249,7 +263,6 @@ def _register_rig() -> None:
         revs=(int, Field(2, ge=1, le=50, description="Logged revolutions.")),
         L=(int | None, Field(None, ge=1, le=100)),
         N=(int | None, Field(None, ge=1, le=100)),
-        __validators__={"one_motor": model_validator(mode="after")(_one_motor)},
     )
     register(
         JobKind(
@@ -436,19 +449,10 @@ def _register_sensitivity() -> None:
         return
     from sim.methods import METHODS
 
-    from ..schemas import MotorFromHarmonics, MotorFromPreset
-
     sensitivity_params = create_model(
         "SensitivityParams",
         __base__=Params,
-        motor=(
-            MotorFromHarmonics | MotorFromPreset,
-            Field(default_factory=lambda: MotorFromPreset(preset="cdu")),
-        ),
-        motor_id=(
-            int | None,
-            Field(None, ge=1, le=2**63 - 1, description="A stored motor (instead of motor)."),
-        ),
+        **_motor_choice(),
         method=(Literal[tuple(METHODS)], "tdm"),
         star=(bool, False),
         tau_ref=(
@@ -459,7 +463,6 @@ def _register_sensitivity() -> None:
         n_points=(int, Field(161, ge=3, le=2001)),
         grid_points=(int, Field(25, ge=3, le=201)),
         grids=(bool, True),
-        __validators__={"one_motor": model_validator(mode="after")(_one_motor)},
     )
     register(
         JobKind(
