@@ -273,6 +273,7 @@ def _register_rig() -> None:
             description="One operating point on the simulated test rig (sim.rig): "
             "position-based logs of measured torque, currents and speed (§6.5).",
             motor_params=("motor_id",),
+            motor_encoder_states=rig_run.cdu_rig().encoder.n_enc,
         )
     )
 

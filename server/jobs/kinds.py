@@ -90,6 +90,8 @@ class JobKind:
     """Parameters that may hold the id of a stored motor; the API process resolves it to
     ``params["files"]["<name>.K"]``, ``["<name>.tau_cog"]`` (``.npy`` paths) and
     ``["<name>.P"]`` (the pole pairs)."""
+    motor_encoder_states: int | None = None
+    """Encoder states a stored motor must have (the rig's encoder), checked at submission."""
     record: Callable[[RecordContext], None] | None = None
     """Creates domain rows from a succeeded job's output (API process)."""
 

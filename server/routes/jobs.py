@@ -68,9 +68,21 @@ def submit_job(
     except ValidationError as e:
         raise from_validation_error(e, ("body", "params")) from None
     for name in kind.motor_params:  # a stored motor, named by id
-        if params.get(name) is not None and session.get(Motor, params[name]) is None:
+        if params.get(name) is None:
+            continue
+        motor = session.get(Motor, params[name])
+        need = kind.motor_encoder_states
+        problem = (
+            f"motor {params[name]} does not exist"
+            if motor is None
+            else f"motor {params[name]} has {motor.encoder_states} encoder states; "
+            f"this job needs {need}"
+            if need is not None and motor.encoder_states != need
+            else None
+        )
+        if problem:
             session.rollback()
-            raise unprocessable(f"motor {params[name]} does not exist", ("body", "params", name))
+            raise unprocessable(problem, ("body", "params", name))
     for name in kind.file_params:  # input files are artifacts, named by id only
         if session.get(Artifact, params[name]) is None:
             session.rollback()

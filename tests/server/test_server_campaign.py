@@ -97,3 +97,6 @@ def test_rig_and_sensitivity_jobs_run_on_a_stored_motor(client):
     assert bad.status_code == 422 and "999" in bad.text
     both = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor": spec}})
     assert both.status_code == 422 and "either" in both.text
+    coarse = client.post(f"{API}/motors", json={**spec, "encoder_states": 1024}).json()["id"]
+    r = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor_id": coarse}})
+    assert r.status_code == 422 and "4096" in r.text  # the rig's encoder (§6.4.2)
