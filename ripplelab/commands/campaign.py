@@ -4,8 +4,10 @@
 [--sensitivity] [--floor]`` runs the
 uncalibrated and PTD-calibrated series of SIN, FDM, TDM, PLM, FDM*, TDM* over 0.5–1.0 Hz
 × 1–5 Nm (fig. 7.23), with Table 7.1's induced-error check; ``--sensitivity`` adds the rig
-sensitivity of figs 7.28–7.31 and ``--floor`` the ripple floor of §9.1.1. A progress bar
-is drawn on stderr when it is a terminal.
+sensitivity of figs 7.28–7.31 and ``--floor`` the ripple floor of §9.1.1.
+``--tolerance N`` instead runs a reduced campaign on N rigs whose current chains are drawn
+within their parts' datasheet limits and prints the distribution (where the thesis's
+bands sit in it). A progress bar is drawn on stderr when it is a terminal.
 """
 
 from __future__ import annotations
@@ -32,6 +34,14 @@ def register(subparsers) -> None:
         "--sensitivity", action="store_true", help="also the rig sensitivity (figs 7.28-7.31)"
     )
     p.add_argument("--floor", action="store_true", help="also the ripple floor (§9.1.1)")
+    p.add_argument(
+        "--tolerance",
+        type=int,
+        default=None,
+        metavar="N",
+        help="instead: N rigs with current chains drawn within the datasheet limits "
+        "(reduced grid, about 0.8 s each; 200 chose the default rig)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
 
@@ -56,6 +66,9 @@ class _Bar:
 
 def run(args) -> int:
     from sim.campaign import CampaignSettings, rig_sensitivity, ripple_floor, run_campaign
+
+    if args.tolerance is not None:
+        return _tolerance(args)
 
     grid = {}
     if args.speeds:
@@ -95,6 +108,48 @@ def run(args) -> int:
     return 0
 
 
+def _tolerance(args) -> int:
+    from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
+
+    if args.tolerance < 1:
+        raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
+    grid = {}
+    if args.speeds:
+        grid["speeds_hz"] = tuple(args.speeds)
+    if args.torques:
+        grid["torques"] = tuple(args.torques)
+    settings = study_settings(revs=args.revs, seed=args.seed, **grid)
+    seed = STUDY_SEED if args.seed == 0 else args.seed
+    bar = _Bar(sys.stderr)
+    try:
+        st = tolerance_study(args.tolerance, seed=seed, settings=settings, progress=bar)
+    finally:
+        bar.close()
+    if args.json:
+        print(json.dumps(st.to_dict()))
+        return 0
+    s = st.summary()
+    print(
+        f"{s['draws']} rigs, current chains drawn within the datasheet limits (seed {s['seed']});"
+        f" {len(settings.speeds_hz)} speeds x {len(settings.torques)} torques"
+    )
+    print("  % RMS of T_max (measured)      p10     p50     p90")
+    for stage in ("uncalibrated_pct", "calibrated_pct"):
+        for c, p in s[stage].items():
+            print(
+                f"  {stage[:-4]:13s} {c:6s}      {p['p10']:6.2f}  {p['p50']:6.2f}  {p['p90']:6.2f}"
+            )
+    for k in ("epsilon", "beta_common_A", "beta_differential_A"):
+        p = s[k]
+        print(f"  {k:28s} {p['p10']:6.3f}  {p['p50']:6.3f}  {p['p90']:6.3f}")
+    print(
+        "share of rigs in the thesis's bands: "
+        + ", ".join(f"{k} {100 * v:.0f} %" for k, v in s["share_in_thesis_band"].items())
+    )
+    print(f"median rig (uncalibrated TDM): draw {s['median_draw']}")
+    return 0
+
+
 def _print(res, sens, floor) -> None:
     print(
         f"campaign: {len(res.configurations)} configurations x {res.ripple_pct[0, 0].size} "
@@ -123,7 +178,7 @@ def _print(res, sens, floor) -> None:
             print(f"  {k:24s} {b['value']:7.3f}  thesis {b['thesis']}")
     c = res.calibrated
     print(
-        f"PTD: epsilon {res.epsilon:.4f}; alpha/eps "
+        f"PTD: epsilon {res.epsilon:.4f} (sensor gain x common current gain); alpha/eps "
         + " ".join(f"{a / res.epsilon:.4f}" for a in c.alpha)
         + "; beta/eps "
         + " ".join(f"{b / res.epsilon:+.3f}" for b in c.beta)

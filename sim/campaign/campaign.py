@@ -242,7 +242,10 @@ class InducedCheck:
         What the PTD decoupling found, referred to the current (alpha / epsilon,
         beta / epsilon in A), as the thesis's column 2.
     expected_alpha, expected_beta : ndarray (3,)
-        What the rig really had: the induced errors on top of its own sensor errors.
+        What the rig really delivered against the current the tables were meant to give
+        (the induced errors and whatever of the rig's own errors the tables left), divided
+        by the current's common gain that epsilon carries (a dynamic sensor cannot tell it
+        from the torque sensor's gain).
     alpha_error_pct, beta_error_pct : ndarray (3,)
         ``calculated / induced - 1`` in % (the thesis's column 3).
     alpha_error_true_pct, beta_error_true_A : ndarray (3,)
@@ -689,17 +692,21 @@ def run_campaign(
     if s.induced:
         from .induced import induced_error_check
 
-        meter.say("induced-error check (Table 7.1)")
+        meter.say("induced-error check on the calibrated TDM tables (Table 7.1)")
         t0 = time.perf_counter()
+        tabs = stage_tables(cal, Configuration(method="tdm"), s.torques, P=P, L=s.L)
+        base = [tabs[j % nt] for j in range(len(ops))]
         induced = induced_error_check(
             motor,
             rig,
-            estimate=est_u0,
+            estimate=est_c0,
             epsilon=eps,
             ops=ops,
             revs=s.revs,
             seed=seed + 40_000,
             parallel=s.parallel,
+            tables=base,
+            intended=[(cal.alpha * I + cal.beta) / eps for I in base],  # eq. 5.15 inverted
         )
         timings["induced_s"] = time.perf_counter() - t0
         meter.step(2 * revs_per_series, "induced-error check done")

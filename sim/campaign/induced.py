@@ -1,13 +1,19 @@
 """The induced-error check of Table 7.1 (§7.5.2): does the PTD find errors put in on purpose?
 
-Two series over the operating range with the uncalibrated tables: one with a scaling error
-induced in the commanded current (``alpha = 0.8, 1.118, 1.118``: phase a down, b and c up
-so that the product stays one, §5.5), one with an offset error (``beta = 1, -0.5, -0.5``
-A). The rig's controller is given the modified tables; the decoupling is given the
-unmodified ones and the epsilon measured before (§7.5.1), as the thesis did. The values
-found are referred to the current (divided by epsilon, the torque sensor's part of eqs
-5.1–5.2) and compared with the induced ones (the thesis's columns 2 and 3) and with what
-the rig really had: the induced errors on top of its own current-chain errors.
+Two series over the operating range: one with a scaling error induced in the commanded
+current (``alpha = 0.8, 1.118, 1.118``: phase a down, b and c up so that the product stays
+one, §5.5), one with an offset error (``beta = 1, -0.5, -0.5`` A). The rig's controller is
+given the modified tables; the decoupling is given the current the unmodified tables were
+meant to deliver and the epsilon measured before (§7.5.1). The values found are referred
+to the current (divided by epsilon, the torque sensor's part of eqs 5.1–5.2) and compared
+with the induced ones (the thesis's columns 2 and 3) and with what the rig really had.
+
+The campaign induces the errors on top of the PTD-calibrated TDM tables, whose intended
+current is ``(alpha* I_ref + beta*) / epsilon`` (eq. 5.15 inverted): the calibration has
+taken out the rig's own current-chain errors, so what the decoupling finds should be the
+induced errors alone, which is how Table 7.1 reads (calculated ≈ induced). On the
+uncalibrated tables (the default here) the rig's own errors — on the default rig an
+uncalibrated ADC's, over an ampere — would be found on top of the induced ones.
 
 The last column of Table 7.1 is the ripple each estimate error would leave if the
 estimate were used: eq. 5.5 on the true motor with a TDM table compensated (eq. 5.15) with
@@ -58,6 +64,20 @@ def estimate_error_ripple(
     return float(np.mean(out))
 
 
+def _delivered_vs_intended(rig: Rig, held, intended) -> tuple[np.ndarray, np.ndarray]:
+    """Per phase, the affine map ``a i + b`` from the intended current to the current the
+    rig delivers for the tables it held (``rig.alpha held + rig.beta``, eqs 5.1–5.2),
+    by least squares over every state and set-point."""
+    H = np.concatenate([np.asarray(h, dtype=float) for h in held])
+    X = np.concatenate([np.asarray(x, dtype=float) for x in intended])
+    actual = np.asarray(rig.alpha) * H + np.asarray(rig.beta)
+    a, b = np.zeros(3), np.zeros(3)
+    for p in range(3):
+        A = np.column_stack([X[:, p], np.ones(len(X))])
+        (a[p], b[p]), *_ = np.linalg.lstsq(A, actual[:, p], rcond=None)
+    return a, b
+
+
 def induced_error_check(
     motor: Motor,
     rig: Rig,
@@ -71,6 +91,8 @@ def induced_error_check(
     seed: int = 0,
     parallel: bool = True,
     method: str = "tdm",
+    tables: Sequence[np.ndarray] | None = None,
+    intended: Sequence[np.ndarray] | None = None,
 ):
     """Induce Table 7.1's errors on the rig and decouple them (§7.5.2).
 
@@ -86,6 +108,12 @@ def induced_error_check(
         The operating range.
     alpha, beta : 3 floats
         Induced scaling (1) and offset (A) errors.
+    tables : list of ndarray (n_enc, 3), optional
+        The tables the errors are induced on, one per operating point (default: the
+        uncalibrated ``method`` on ``estimate``).
+    intended : list of ndarray (n_enc, 3), optional
+        The current those tables are meant to deliver, which the decoupling is given
+        (default: the tables themselves).
 
     Returns
     -------
@@ -96,19 +124,32 @@ def induced_error_check(
     a_ind = np.asarray(alpha, dtype=float)
     b_ind = np.asarray(beta, dtype=float)
     ops = list(ops)
-    I0 = [reference_current(estimate, method, o.tau_ref) for o in ops]
-    found = {}
+    if tables is None:
+        I0 = [reference_current(estimate, method, o.tau_ref) for o in ops]
+    else:
+        I0 = [np.asarray(t, dtype=float) for t in tables]
+    I_x = I0 if intended is None else [np.asarray(t, dtype=float) for t in intended]
+    if len(I0) != len(ops) or len(I_x) != len(ops):
+        raise ValueError(
+            "induced_error_check: one table (and intended current) per operating point"
+        )
+    found, expected = {}, {}
     for k, (name, cmd) in enumerate(
         (("alpha", [I * a_ind for I in I0]), ("beta", [I + b_ind for I in I0]))
     ):
         runs = run_many(motor, cmd, ops, rig, revs=revs, seeds=seed + 1000 * k, parallel=parallel)
         T = np.stack([r.tau_meas_avg for r in runs])
-        d = decouple(np.stack(I0), T, estimate.K, P=motor.P, sensor="dynamic", epsilon=epsilon)
+        d = decouple(np.stack(I_x), T, estimate.K, P=motor.P, sensor="dynamic", epsilon=epsilon)
         found[name] = d
+        expected[name] = _delivered_vs_intended(rig, [r.i_ref[0] for r in runs], I_x)
     calc_a = found["alpha"].alpha / epsilon  # referred to the current (eq. 5.1)
     calc_b = found["beta"].beta / epsilon  # A (eq. 5.2)
-    exp_a = np.asarray(rig.alpha) * a_ind
-    exp_b = np.asarray(rig.alpha) * b_ind + np.asarray(rig.beta)
+    # A dynamic sensor sees the current's common gain only through epsilon (eq. 5.27 fixes
+    # the common mode of alpha with it), so what the decoupling can find is the delivered
+    # current divided by that common gain, g = epsilon / (the torque sensor's gain).
+    g = epsilon / float(rig.torque_gain)
+    exp_a = expected["alpha"][0] / g
+    exp_b = expected["beta"][1] / g
     a_err = 100.0 * (calc_a / a_ind - 1.0)
     b_err = 100.0 * (calc_b - b_ind) / np.abs(b_ind)
     a_rip = np.array(

@@ -77,7 +77,9 @@ class Plant(_Replace):
     Parameters
     ----------
     Ko : float
-        Steady-state current per unit duty on the bus, ``V_bus / R`` (A), eq. 7.1.
+        Steady-state current per unit duty on the bus, ``V_bus / R`` (A), eq. 7.1: the
+        thesis's 46.3 A as identified through the uncalibrated current chain of phase a
+        (:func:`~sim.rig.plant_identification` reads 46.3 on the default rig).
     nu_o : float
         63 % rise time of the winding, ``L / R`` (s), eq. 7.3.
     tau_o : float
@@ -100,7 +102,9 @@ class Plant(_Replace):
         Current (A) over which the dead-time error changes sign (the PWM current ripple).
     """
 
-    Ko: float = 46.3  # eq. 7.1
+    # eq. 7.1's 46.3 A was identified through phase a's uncalibrated current chain, which
+    # reads 1/alpha_a of the true current: the winding's truth is 46.3 alpha_a
+    Ko: float = 47.736  # 46.3 x 1.03102 (CurrentSensor defaults), eq. 7.1
     nu_o: float = 1.1e-3  # eq. 7.3
     tau_o: float = 3.0e-5  # eq. 7.2
     V_bus: float = 24.0
@@ -261,11 +265,17 @@ class CurrentSensor(_Replace):
 
     Nominally (eqs 7.12–7.16) ``0.625 V / 25 A`` at the sensor, ``2/3`` in the divider and
     ``4096 counts / 3 V`` in the F2812's ADC: 22.76 counts/A about 2.5 V = 2275.6 counts.
-    Each phase's parts deviate from nominal within their tolerances: the LEM's accuracy
-    of ±0.7 % and offset of ±25 mV (LTS 25-NP datasheet), 0.1 % divider resistors, and an
-    ADC gain error common to the three channels of the one ADC core with small
-    channel-to-channel offsets. The controller does not know these (it uses the datasheet
-    numbers of :class:`Estimates`): they are the alpha and beta of §5.1.2.
+    Each phase's parts deviate from nominal within their datasheet limits
+    (:mod:`sim.rig.tolerance`): the LEM's accuracy of ±0.7 % and output of 2.5 V ± 25 mV
+    (LTS 25-NP), 1 % divider resistors, and the F2812 ADC's gain (±200 LSB) and offset
+    (±80 LSB) errors common to its channels with ±8 LSB channel-to-channel variation. The
+    thesis calibrates none of them (§7.4.1 uses the datasheet scaling), and neither does the
+    controller here (it uses the numbers of :class:`Estimates`): they are the alpha and
+    beta of §5.1.2. The defaults are one rig drawn within those limits — draw 139 of
+    ``PartTolerances().draw_many(200, seed=12345)``, the median rig of
+    :func:`sim.campaign.tolerance.tolerance_study` by uncalibrated TDM ripple — giving
+    alpha 1.024–1.031 and beta −1.09 to +0.52 A (common ADC gain and offset errors move
+    every phase's zero).
 
     Parameters
     ----------
@@ -296,11 +306,12 @@ class CurrentSensor(_Replace):
     V_ref: float = 2.5
     r_div: float = 2.0 / 3.0  # eq. 7.13
     counts_per_V: float = 4096.0 / 3.0  # eq. 7.14
-    e_lem: tuple[float, float, float] = (0.0040, -0.0030, 0.0020)
-    e_div: tuple[float, float, float] = (0.0005, -0.0004, 0.0003)
-    e_adc: float = -0.0010
-    V_os: tuple[float, float, float] = (0.0020, 0.0005, 0.0025)
-    n_os: tuple[float, float, float] = (1.0, 0.5, 0.5)
+    # draw 139 of PartTolerances().draw_many(200, seed=12345), see sim.rig.tolerance
+    e_lem: tuple[float, float, float] = (-0.001198678, -0.004733252, 0.001961435)
+    e_div: tuple[float, float, float] = (-0.003844883, 0.006591805, -0.004353551)
+    e_adc: float = -0.023270365
+    V_os: tuple[float, float, float] = (-0.005416471, 0.018072264, 0.001744357)
+    n_os: tuple[float, float, float] = (55.191397, 46.897783, 54.868306)
     noise: float = 1.0
     bits: int = 12
 
@@ -697,10 +708,11 @@ class Rig(_Replace):
 def cdu_rig() -> Rig:
     """The default rig, after the CDU experimental setup of chapter 6.
 
-    Thesis values everywhere they are given; imperfections within the parts' tolerances:
-    current chains 0.2–0.5 % off in gain and 0.05–0.1 A off in offset (the LEM's 0.7 %,
-    0.1 % resistors, the ADC after its calibration), a torque sensor that sees 80 % of
-    the torque (§7.5.1), 1 count RMS of ADC noise, the housing resonance at 756 Hz.
+    Thesis values everywhere they are given; imperfections within the parts' datasheet
+    limits: a current chain drawn within them (:class:`CurrentSensor`: alpha 1.024–1.031,
+    beta −1.09 to +0.52 A, from the uncalibrated F2812 ADC and the LEMs' offsets), a
+    torque sensor that sees 80 % of the torque (§7.5.1), 1 count RMS of ADC noise, the
+    housing resonance at 756 Hz.
     """
     return Rig(name="cdu")
 

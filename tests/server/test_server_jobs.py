@@ -217,8 +217,9 @@ def test_rig_job_is_seeded_and_logs_position_based_arrays(client):
     assert {x["name"]: x["sha256"] for x in rb["artifacts"]} == {
         n: x["sha256"] for n, x in files.items()
     }
-    # TDM* on the rig: a little ripple from the loops and the sensor, well under SIN's 4 %
-    assert 0 < ra["metrics"]["pulsating_pct"] < 2.0
+    # TDM* on the rig with exact motor knowledge but the uncalibrated current chain: the
+    # chain's offsets leave some ripple, well under SIN's (about 6 % with the cogging)
+    assert 0 < ra["metrics"]["pulsating_pct"] < 3.5
     assert_allclose(ra["metrics"]["f_hz_mean"], 2.0, rtol=0.05)
 
 

@@ -13,16 +13,22 @@ def mean(c, stage, name, grid=None):
 
 
 def test_sin_baseline_is_far_above_every_prcw_method(campaign):
-    """SIN cannot cancel cogging (§4.2.1): its ripple is several times any PRCW's."""
+    """SIN cannot cancel cogging (§4.2.1): uncalibrated, its ripple is twice or more any
+    PRCW's (thesis 8–9 % against 3–4 %), calibrated ten times."""
     sin = mean(campaign, "uncalibrated", "SIN")
     for c in ("FDM", "TDM", "PLM", "FDM*", "TDM*"):
-        assert sin > 3.0 * mean(campaign, "uncalibrated", c)
+        assert sin > 2.0 * mean(campaign, "uncalibrated", c)
+    for c in ("TDM", "PLM", "TDM*"):
+        assert mean(campaign, "calibrated", "SIN") > 10.0 * mean(campaign, "calibrated", c)
 
 
 def test_calibration_barely_changes_sin(campaign):
-    """§7.6.1: for SIN 'the use of calibration did not have a significant effect'."""
+    """§7.6.1: for SIN 'the use of calibration did not have a significant effect': the
+    current chain's ripple adds in quadrature to the uncancelled cogging, so taking it out
+    changes SIN by under 10 %."""
     u, k = mean(campaign, "uncalibrated", "SIN"), mean(campaign, "calibrated", "SIN")
-    assert abs(k - u) < 0.05 * u
+    assert k < u
+    assert u - k < 0.10 * u
 
 
 def test_ptd_calibration_lowers_every_prcw_method_to_the_thesis_level_or_below(campaign):
@@ -53,29 +59,46 @@ def test_measured_torque_under_reads_the_true_torque_by_the_sensor_gain(campaign
     assert_allclose(ratio, campaign.torque_gain, rtol=0.03)
 
 
-def test_uncalibrated_prcw_ripple_is_the_cogging_seen_through_the_sensor_gain(campaign):
-    """Uncalibrated, the cogging is compensated as measured (0.8 of the truth, §7.4.3):
-    about a fifth of the cogging remains, the same at every torque."""
+def test_uncalibrated_prcw_ripple_is_current_offsets_and_the_cogging_seen_through_the_sensor(
+    campaign,
+):
+    """Uncalibrated, the cogging is compensated as measured (0.8 of the truth, §7.4.3) and
+    the current chain's offsets go uncorrected: both make ripple that does not scale with
+    torque (figs C.10, C.11: the 6th, and the 1st from the offsets), so it is about the
+    same at every torque; the 1st harmonic is what calibration removes most."""
     k = campaign.index("TDM")
     g = campaign.ripple_true_pct[0, k]
     assert np.ptp(g) < 0.1 * np.mean(g)
+    h = campaign.harmonics
+    assert h[0, k, 1] > 5.0 * h[1, k, 1]
 
 
 def test_ptd_recovers_the_rig_current_errors_and_the_system_gain(campaign):
-    """§5.3, §7.5: epsilon is the sensor's gain; alpha/epsilon and beta/epsilon are the
-    rig's true current-chain errors (eqs 5.1–5.2)."""
+    """§5.3, §7.5: alpha and beta as eqs 5.1–5.2 define them are the current chain's
+    errors times the torque sensor's gain; epsilon is that gain times the chain's common
+    current gain, which a dynamic sensor cannot tell apart from the sensor's (eq. 5.27)."""
     c = campaign.calibrated
-    assert_allclose(campaign.epsilon, campaign.torque_gain, rtol=0.02)
-    assert_allclose(c.alpha / campaign.epsilon, campaign.rig_alpha, atol=0.004)
-    assert_allclose(c.beta / campaign.epsilon, campaign.rig_beta, atol=0.03)
+    u = campaign.torque_gain
+    a, a_rig = c.alpha / u, campaign.rig_alpha
+    # the imbalance between the phases to 0.1 %, the common level to epsilon's accuracy
+    assert_allclose(a / a.mean(), a_rig / a_rig.mean(), atol=1e-3)
+    assert_allclose(a.mean(), a_rig.mean(), rtol=0.01)
+    assert_allclose(c.beta / u, campaign.rig_beta, atol=0.03)
+    common = campaign.epsilon / u
+    assert 0.99 * a_rig.min() < common < 1.01 * a_rig.max()
 
 
-def test_calibrated_set_point_is_the_true_torque(campaign):
-    """The calibrated tables (eq. 5.15 at epsilon tau_ref) keep the true mean torque at the
-    set-point: the speed the brake settles at stays at the set speed."""
+def test_calibrated_set_point_is_the_true_torque_but_for_the_common_current_gain(campaign):
+    """The calibrated tables (eq. 5.15 at epsilon tau_ref) deliver the set-point as true
+    torque but for the current's common gain, which epsilon carries and a dynamic sensor
+    cannot separate (eq. 5.27): the speed the brake settles at is the set speed times
+    about that gain, uncalibrated and calibrated alike."""
     k = campaign.index("TDM")
-    f = campaign.f_hz[1, k]
-    assert_allclose(f, np.broadcast_to(campaign.speeds_hz[:, None], f.shape), rtol=0.01)
+    set_f = np.broadcast_to(campaign.speeds_hz[:, None], campaign.f_hz[1, k].shape)
+    common = campaign.epsilon / campaign.torque_gain
+    for stage in (0, 1):
+        ratio = campaign.f_hz[stage, k] / set_f
+        assert np.all(ratio > 1.0) and np.all(ratio < common + 0.02)
 
 
 def test_current_use_follows_table_7_2(campaign):

@@ -69,7 +69,8 @@ def test_stability_check_agrees_with_the_simulation(quiet_rig):
     k_lim = kps[np.argmax(np.array(radius) >= 1.0)]
     stable = quiet_rig.replace(controller=ctl.replace(Kp=k_lim - 0.2))
     tr = run_locked(stable, n_samples=20000, i_dc=2.0)
-    assert np.std(tr.i_true[-2000:, 0]) < 0.05
+    tail = tr.i_true[-2000:, 0]  # 2 A commanded: alpha 2 + beta through the default chain
+    assert np.std(tail) < 0.025 * np.mean(tail)
     unstable_ctl = ctl.replace(Kp=k_lim + 0.2)
     rad = float(np.max(np.abs(loop_poles(quiet_rig.replace(controller=unstable_ctl)))))
     assert rad > 1.0
@@ -79,7 +80,7 @@ def test_duty_saturates_at_the_bridge_limit(quiet_rig):
     """A reference beyond Ko duty_max cannot be reached: the duty sits at the limit."""
     tr = run_locked(quiet_rig, n_samples=5000, i_dc=70.0)
     assert_allclose(np.max(np.abs(tr.duty)), quiet_rig.plant.duty_max, atol=1 / 300)
-    assert tr.i_true[-1, 0] < 46.3 * quiet_rig.plant.duty_max + 0.1
+    assert tr.i_true[-1, 0] < quiet_rig.plant.Ko * quiet_rig.plant.duty_max + 0.1
 
 
 def test_back_emf_is_a_disturbance_the_integrator_rejects(motor, quiet_rig):

@@ -83,9 +83,10 @@ def test_step_response_and_ziegler_nichols_tuning(plant, rig):
     assert_allclose(plant.i_step_model[-1], expected_end)
     assert_allclose(plant.i_step_model[-1], 46.3 * (1 - np.exp(-7e-3 / 1.1e-3)), rtol=0.01)
     assert_allclose(plant.rise_time_63, 1.1e-3, rtol=0.03)
-    # the rig's own step (duty 0.5 scaled to 1) loses 2 t_dead f_s of duty to the dead time
+    # the rig's own step (duty 0.5 scaled to 1, true current: Ko is the identified 46.3
+    # times the chain's alpha_a) loses 2 t_dead f_s of duty to the dead time
     dead = 2 * rig.plant.t_dead * rig.controller.f_s
-    final = 46.3 * (0.5 - dead) / 0.5
+    final = rig.plant.Ko * (0.5 - dead) / 0.5
     k63 = np.argmax(plant.i_step_rig > (1 - np.exp(-1)) * final)
     assert_allclose(plant.t_step[k63], 1.1e-3 + 3e-5, rtol=0.02)
     assert_allclose(plant.Kp, THESIS["Kp"], rtol=0.015)
@@ -124,7 +125,9 @@ def test_brake_capability_is_5_nm_at_half_hertz(motor, rig):
     res = brake_capability(motor, rig)
     assert_allclose(res.max_torque_05hz, THESIS["brake_max_torque_05hz"], rtol=0.01)
     assert np.all(np.diff(res.max_torque) > 0)  # more torque at higher speed
-    assert_allclose(res.sim_f_hz, 0.5, rtol=0.01)
+    # the run at the limit: the true torque is alpha ~ 1.03 of the set-point through the
+    # uncalibrated current chain, so the brake at full strength settles a little faster
+    assert 0.5 <= res.sim_f_hz <= 0.5 * 1.04
     assert 0.99 < res.sim_strength <= 1.0
     assert "brake cannot hold" in res.over_limit_error
 

@@ -21,7 +21,9 @@ from sim.rig import (
 
 def test_defaults_are_the_thesis_values(rig):
     """Eqs 7.1-7.3, 7.5, 7.7-7.11, 7.16, 7.19, 7.20-7.23 and appendix B.2."""
-    assert rig.plant.Ko == 46.3 and rig.plant.nu_o == 1.1e-3 and rig.plant.tau_o == 3.0e-5
+    # eq. 7.1's 46.3 A is what phase a's uncalibrated chain reads: the truth is alpha_a x
+    assert_allclose(rig.plant.Ko / rig.alpha[0], 46.3, rtol=1e-4)
+    assert rig.plant.nu_o == 1.1e-3 and rig.plant.tau_o == 3.0e-5
     assert rig.controller.f_s == 100e3 and rig.controller.Kp == 0.72 and rig.controller.Ti == 9e-5
     c = rig.controller
     assert (c.Kp_dsp, c.p_shift, c.Ki_dsp, c.i_shift) == (23, 5, 327, 12)
@@ -42,13 +44,20 @@ def test_datasheet_chain_gives_eqs_7_16_and_7_19():
 
 
 def test_sensor_errors_are_within_the_parts_tolerances(rig):
-    """alpha within the LEM's 0.7 % plus resistor and ADC errors; beta of order 0.1 A."""
-    assert np.all(np.abs(rig.alpha - 1.0) < 0.01)
-    assert np.all(np.abs(rig.beta) < 0.25)
+    """Every part of the default chain is within its datasheet limit (LTS 25-NP, 1 %
+    resistors, F2812 ADC); the uncalibrated ADC's gain error makes alpha a few % off in
+    every phase and its offset, with the LEMs', about an ampere of beta (§7.4.1 calibrates
+    none of it)."""
+    from sim.rig.tolerance import PartTolerances
+
     cs = rig.current_sensor
+    assert PartTolerances().violations(cs) == []
     assert max(abs(e) for e in cs.e_lem) <= 0.007  # LTS 25-NP accuracy
     assert max(abs(v) for v in cs.V_os) <= 0.025  # LTS 25-NP offset at 0 A
+    assert np.all(np.abs(rig.alpha - 1.0) < 0.06)  # 0.7 % + 0.7 % + 4.9 % at most
+    assert np.all(np.abs(rig.beta) < 9.0)  # 1 A + (80 + 8 + 111) / 22.8 A at most
     assert not np.allclose(rig.alpha, rig.alpha[0])  # the phases differ: a current imbalance
+    assert np.ptp(rig.beta) > 0.5  # and differ in offset by more than the channel spread
 
 
 def test_true_current_is_alpha_i_plus_beta(rig):

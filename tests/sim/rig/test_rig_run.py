@@ -62,13 +62,24 @@ def test_run_method_and_star(motor, rig):
 
 
 def test_prcw_beats_sin_on_the_rig(motor, rig):
-    """With exact motor knowledge TDM cancels ripple and cogging that SIN leaves."""
+    """With exact motor knowledge TDM cancels the ripple and cogging that SIN leaves, except
+    what the current chain's own alpha and beta make (eq. 5.5); with those compensated too
+    (eq. 5.15 with the rig's truth) it is below 1 %."""
+    from sim.ptd import compensate
+
     op = OperatingPoint(tau_ref=3.0, f_hz=0.75)
-    sin, tdm = run_many(
-        motor, [reference_current(motor, m, 3.0) for m in ("sin", "tdm")], [op, op], rig, revs=2
+    exact = compensate(motor, "tdm", 3.0, alpha=rig.alpha, beta=rig.beta).I_ref
+    sin, tdm, tdm_exact = run_many(
+        motor,
+        [reference_current(motor, m, 3.0) for m in ("sin", "tdm")] + [exact],
+        [op, op, op],
+        rig,
+        revs=2,
     )
     assert sin.pulsating_pct > 3.0
-    assert tdm.pulsating_pct < 1.0
+    assert tdm.pulsating_pct < sin.pulsating_pct / 2
+    assert tdm_exact.pulsating_pct < 1.0
+    assert tdm_exact.pulsating_pct < tdm.pulsating_pct / 3
 
 
 @pytest.fixture

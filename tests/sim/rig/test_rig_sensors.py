@@ -92,7 +92,8 @@ def test_encoder_logs_every_state_once_per_revolution_in_order(motor, rig):
     assert r.t.shape == (2, 4096)
     dt = np.diff(r.t.reshape(-1))
     assert np.all(dt > 0)
-    assert_allclose(r.omega_measured().mean(), r.omega_mean, rtol=1e-3)
+    # averaged over positions, as the log is, the measured speed is the true one
+    assert_allclose(r.omega_measured().mean(), r.omega.mean(), rtol=1e-3)
     # the reference log is the table as the controller holds it, state by state
     held = np.rint(reference_current(motor, "tdm", 2.0) * 22.8 + 2276)
     assert_allclose(r.i_ref[1], (held - 2276) / 22.8, atol=1e-12)

@@ -1,0 +1,202 @@
+"""What the campaign gives on rigs built from parts within their datasheets (§7.4.1, §7.6.1).
+
+The uncalibrated stage uses the datasheet scaling of §7.4.1, so its ripple depends on how
+far the rig's own parts are from nominal, which the thesis does not report. This study
+draws many current chains within the datasheet limits (:class:`~sim.rig.tolerance.
+PartTolerances`), runs the campaign on each (on a reduced grid by default) and reports the
+distribution: where the thesis's bands sit in it, and which draw is the median rig.
+
+The default rig's current chain (:class:`~sim.rig.CurrentSensor`) is draw 139 of
+``PartTolerances().draw_many(200, seed=12345)``: the draw whose uncalibrated TDM ripple is
+the median of this study's 200 draws on the default grid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..motor import Motor
+from ..plain import plain as _plain
+from ..rig import CurrentSensor, Rig, cdu_rig
+from ..rig.tolerance import PartTolerances
+from .campaign import CampaignSettings, run_campaign
+from .setup import THESIS
+
+STUDY_SEED = 12345
+"""Seed of the draws the default rig was chosen from."""
+STUDY_DRAWS = 200
+MEDIAN_DRAW = 139
+"""Index of the default rig's current chain among ``draw_many(STUDY_DRAWS, seed=STUDY_SEED)``."""
+
+
+def study_settings(**changes) -> CampaignSettings:
+    """The study's reduced campaign: 2 speeds × 3 torques, SIN, TDM and TDM*, no Table 7.1."""
+    base = dict(
+        speeds_hz=(0.5, 1.0),
+        torques=(1.0, 3.0, 5.0),
+        configurations=("SIN", "TDM", "TDM*"),
+        induced=False,
+    )
+    base.update(changes)
+    return CampaignSettings(**base)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ToleranceStudy:
+    """The campaign over rigs drawn within the part tolerances.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the draws.
+    configurations : tuple of str
+        Configurations run (SIN first if present).
+    sensors : list of CurrentSensor
+        The drawn current chains.
+    epsilon : ndarray (n,)
+        System gain found on each rig (§7.5.1).
+    uncalibrated_pct, calibrated_pct : ndarray (n, n_configurations)
+        Mean measured ripple over the grid, % of T_max.
+    beta_common_A, beta_differential_A : ndarray (n,)
+        Each rig's current offset: the mean over the phases and the magnitude of the
+        differential part's fundamental phasor ``|sum_p (beta_p - mean) e^{-j 2 pi p/3}|``.
+    """
+
+    seed: int
+    configurations: tuple[str, ...]
+    sensors: list
+    epsilon: np.ndarray
+    uncalibrated_pct: np.ndarray
+    calibrated_pct: np.ndarray
+    beta_common_A: np.ndarray
+    beta_differential_A: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.sensors)
+
+    def _col(self, name: str) -> int:
+        return self.configurations.index(name)
+
+    @property
+    def uncalibrated_prcw_pct(self) -> np.ndarray:
+        """Mean over the PRCW configurations of each rig's uncalibrated ripple."""
+        cols = [k for k, c in enumerate(self.configurations) if c != "SIN"]
+        return self.uncalibrated_pct[:, cols].mean(axis=1)
+
+    @property
+    def median_draw(self) -> int:
+        """The draw whose uncalibrated TDM (else PRCW mean) ripple is nearest the median."""
+        y = (
+            self.uncalibrated_pct[:, self._col("TDM")]
+            if "TDM" in self.configurations
+            else self.uncalibrated_prcw_pct
+        )
+        return int(np.argmin(np.abs(y - np.median(y))))
+
+    def summary(self) -> dict:
+        """Percentiles (10, 50, 90) of each result and the share of rigs in each band."""
+
+        def pct(v) -> dict:
+            p = np.percentile(v, [10, 50, 90])
+            return {"p10": float(p[0]), "p50": float(p[1]), "p90": float(p[2])}
+
+        out = {
+            "draws": self.n,
+            "seed": self.seed,
+            "epsilon": pct(self.epsilon),
+            "beta_common_A": pct(np.abs(self.beta_common_A)),
+            "beta_differential_A": pct(self.beta_differential_A),
+            "uncalibrated_pct": {
+                c: pct(self.uncalibrated_pct[:, k]) for k, c in enumerate(self.configurations)
+            },
+            "calibrated_pct": {
+                c: pct(self.calibrated_pct[:, k]) for k, c in enumerate(self.configurations)
+            },
+            "median_draw": self.median_draw,
+        }
+        shares = {}
+        if "SIN" in self.configurations:
+            lo, hi = THESIS["sin_pct"]
+            v = self.uncalibrated_pct[:, self._col("SIN")]
+            shares["sin_in_band"] = float(np.mean((v >= lo) & (v <= hi)))
+        if any(c != "SIN" for c in self.configurations):
+            lo, hi = THESIS["uncalibrated_prcw_pct"]
+            v = self.uncalibrated_prcw_pct
+            shares["uncalibrated_prcw_in_band"] = float(np.mean((v >= lo) & (v <= hi)))
+            shares["uncalibrated_prcw_at_least_low_edge"] = float(np.mean(v >= lo))
+            lo, hi = THESIS["calibrated_prcw_pct"]
+            cols = [k for k, c in enumerate(self.configurations) if c != "SIN"]
+            v = self.calibrated_pct[:, cols].mean(axis=1)
+            shares["calibrated_prcw_in_band"] = float(np.mean((v >= lo) & (v <= hi)))
+        out["share_in_thesis_band"] = shares
+        return out
+
+    def to_dict(self) -> dict:
+        out = {f.name: _plain(getattr(self, f.name)) for f in fields(self) if f.name != "sensors"}
+        out["sensors"] = [
+            {k: _plain(getattr(s, k)) for k in ("e_lem", "e_div", "e_adc", "V_os", "n_os")}
+            for s in self.sensors
+        ]
+        out["summary"] = self.summary()
+        return out
+
+
+def _beta_parts(rig: Rig) -> tuple[float, float]:
+    b = np.asarray(rig.beta, dtype=float)
+    cm = float(b.mean())
+    phasor = np.sum((b - cm) * np.exp(-2j * np.pi * np.arange(3) / 3))
+    return cm, float(abs(phasor))
+
+
+def tolerance_study(
+    n_draws: int = STUDY_DRAWS,
+    *,
+    seed: int = STUDY_SEED,
+    tolerances: PartTolerances | None = None,
+    settings: CampaignSettings | None = None,
+    motor: Motor | None = None,
+    rig: Rig | None = None,
+    progress: Callable[[float, str], None] | None = None,
+) -> ToleranceStudy:
+    """Run the campaign on ``n_draws`` rigs whose current chains are drawn within
+    ``tolerances`` (everything else as ``rig``, default :func:`cdu_rig`).
+
+    About 0.8 s per draw on the default reduced grid (2 cores).
+    """
+    tol = PartTolerances() if tolerances is None else tolerances
+    s = study_settings() if settings is None else settings
+    base = cdu_rig() if rig is None else rig
+    sensors: list[CurrentSensor] = tol.draw_many(n_draws, seed=seed)
+    eps, unc, cal, bc, bd = [], [], [], [], []
+    configs: tuple[str, ...] = ()
+    for i, cs in enumerate(sensors):
+        r_i = base.replace(current_sensor=cs)
+        res = run_campaign(motor=motor, rig=r_i, settings=s)
+        st = res.stats()
+        configs = res.configurations
+        unc.append([st["uncalibrated"][c]["mean"] for c in configs])
+        cal.append([st["calibrated"][c]["mean"] for c in configs])
+        eps.append(res.epsilon)
+        c, d = _beta_parts(r_i)
+        bc.append(c)
+        bd.append(d)
+        if progress is not None:
+            progress(
+                (i + 1) / len(sensors),
+                f"rig {i + 1}/{len(sensors)}: uncalibrated "
+                + ", ".join(f"{c} {v:.2f} %" for c, v in zip(configs, unc[-1], strict=True)),
+            )
+    return ToleranceStudy(
+        seed=int(seed),
+        configurations=tuple(configs),
+        sensors=sensors,
+        epsilon=np.asarray(eps),
+        uncalibrated_pct=np.asarray(unc),
+        calibrated_pct=np.asarray(cal),
+        beta_common_A=np.asarray(bc),
+        beta_differential_A=np.asarray(bd),
+    )

@@ -1,0 +1,34 @@
+"""The campaign over rigs whose current chains are drawn within the datasheet limits."""
+
+import json
+
+import numpy as np
+
+from ripplelab.cli import main
+
+
+def test_tolerance_study_runs_and_reports_percentiles():
+    from sim.campaign.tolerance import study_settings, tolerance_study
+
+    s = study_settings(speeds_hz=(0.5, 1.0), torques=(1.0, 5.0), configurations=("SIN", "TDM"))
+    seen = []
+    st = tolerance_study(2, seed=3, settings=s, progress=lambda f, m: seen.append(f))
+    assert st.uncalibrated_pct.shape == (2, 2) and st.calibrated_pct.shape == (2, 2)
+    assert seen[-1] == 1.0
+    # calibration takes out what the parts put in: every rig ends far below uncalibrated
+    k = st.configurations.index("TDM")
+    assert np.all(st.calibrated_pct[:, k] < st.uncalibrated_pct[:, k] / 3)
+    summ = st.summary()
+    assert summ["median_draw"] in (0, 1)
+    assert all(0.0 <= v <= 1.0 for v in summ["share_in_thesis_band"].values())
+    d = json.loads(json.dumps(st.to_dict()))
+    assert len(d["sensors"]) == 2 and "summary" in d
+
+
+def test_tolerance_cli(capsys):
+    rc = main(["campaign", "--tolerance", "2", "--speeds", "0.5", "1.0", "--torques", "1", "5"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "2 rigs" in out and "p50" in out and "median rig" in out
+    assert main(["campaign", "--tolerance", "0"]) == 2
+    assert "at least one rig" in capsys.readouterr().err
