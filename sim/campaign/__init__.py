@@ -4,7 +4,8 @@ Wiring: :func:`run_campaign` (uncalibrated and PTD-calibrated series of six PRCW
 configurations over the operating range, Table 7.1's induced errors) returns a
 :class:`CampaignResult`; :func:`rig_sensitivity` varies the calibrated estimates on the rig
 (figs 7.28–7.31); :func:`ripple_floor` repeats the calibration with a better current path
-(§9.1.1). Every result has ``to_dict()`` (JSON-ready) and ``arrays()`` (named arrays).
+(§9.1.1); :func:`tolerance_study` runs it on rigs whose current chains are drawn within their
+datasheet limits. Every result has ``to_dict()`` (JSON-ready) and ``arrays()`` (named arrays).
 """
 
 from .campaign import (
@@ -38,6 +39,7 @@ from .setup import (
     Configuration,
     fdm_harmonic_limit,
 )
+from .tolerance import ToleranceStudy, study_settings, tolerance_study
 
 __all__ = [
     "CONFIGURATIONS",
@@ -56,6 +58,7 @@ __all__ = [
     "RigCurve",
     "RigSensitivity",
     "StageEstimates",
+    "ToleranceStudy",
     "dead_time_compensated",
     "estimate_error_ripple",
     "exact_sensor",
@@ -66,4 +69,6 @@ __all__ = [
     "ripple_floor",
     "run_campaign",
     "stage_tables",
+    "study_settings",
+    "tolerance_study",
 ]

@@ -21,7 +21,7 @@ import numpy as np
 from ..motor import Motor
 from ..plain import plain as _plain
 from ..rig import CurrentSensor, Rig, cdu_rig
-from ..rig.tolerance import PartTolerances
+from ..rig.tolerance import PartTolerances, with_chain
 from .campaign import CampaignSettings, run_campaign
 from .setup import THESIS
 
@@ -89,13 +89,14 @@ class ToleranceStudy:
 
     @property
     def median_draw(self) -> int:
-        """The draw whose uncalibrated TDM (else PRCW mean) ripple is nearest the median."""
+        """The draw at the (lower) median of the uncalibrated TDM (else PRCW mean) ripple:
+        the ``(n - 1) // 2``-th smallest."""
         y = (
             self.uncalibrated_pct[:, self._col("TDM")]
             if "TDM" in self.configurations
             else self.uncalibrated_prcw_pct
         )
-        return int(np.argmin(np.abs(y - np.median(y))))
+        return int(np.argsort(y, kind="stable")[(len(y) - 1) // 2])
 
     def summary(self) -> dict:
         """Percentiles (10, 50, 90) of each result and the share of rigs in each band."""
@@ -163,7 +164,8 @@ def tolerance_study(
     progress: Callable[[float, str], None] | None = None,
 ) -> ToleranceStudy:
     """Run the campaign on ``n_draws`` rigs whose current chains are drawn within
-    ``tolerances`` (everything else as ``rig``, default :func:`cdu_rig`).
+    ``tolerances`` (everything else as ``rig``, default :func:`cdu_rig`), each with the
+    winding its chain identifies as eq. 7.1's 46.3 A (:func:`~sim.rig.tolerance.with_chain`).
 
     About 0.8 s per draw on the default reduced grid (2 cores).
     """
@@ -174,7 +176,7 @@ def tolerance_study(
     eps, unc, cal, bc, bd = [], [], [], [], []
     configs: tuple[str, ...] = ()
     for i, cs in enumerate(sensors):
-        r_i = base.replace(current_sensor=cs)
+        r_i = with_chain(base, cs)
         res = run_campaign(motor=motor, rig=r_i, settings=s)
         st = res.stats()
         configs = res.configurations

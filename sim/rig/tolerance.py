@@ -35,7 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import CurrentSensor
+from .params import CurrentSensor, Rig
+
+KO_IDENTIFIED = 46.3
+"""Eq. 7.1's plant gain (A per unit duty) as the thesis identified it through its chain."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -143,3 +146,11 @@ class PartTolerances:
         if np.ptp(n_os) > 2 * self.channel_offset_lsb:
             out.append(f"n_os spread {np.ptp(n_os):.3g} beyond 2 × {self.channel_offset_lsb:g} LSB")
         return out
+
+
+def with_chain(rig: Rig, cs: CurrentSensor, *, Ko_identified: float = KO_IDENTIFIED) -> Rig:
+    """``rig`` with the current chain ``cs`` and the winding that chain identifies as eq.
+    7.1's ``Ko_identified``: the identification (§7.2.1) reads the current through phase
+    a's chain, ``1/alpha_a`` of the truth, so the true ``Ko`` is ``Ko_identified alpha_a``."""
+    r = rig.replace(current_sensor=cs)
+    return r.replace(plant=r.plant.replace(Ko=float(Ko_identified * r.alpha[0])))

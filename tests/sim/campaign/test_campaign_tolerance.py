@@ -32,3 +32,26 @@ def test_tolerance_cli(capsys):
     assert "2 rigs" in out and "p50" in out and "median rig" in out
     assert main(["campaign", "--tolerance", "0"]) == 2
     assert "at least one rig" in capsys.readouterr().err
+
+
+def test_median_draw_is_the_lower_median_and_each_rig_identifies_46_3():
+    from sim.campaign.tolerance import ToleranceStudy
+    from sim.rig import cdu_rig
+    from sim.rig.tolerance import PartTolerances, with_chain
+
+    y = np.array([[6.0, 3.0], [6.0, 1.0], [6.0, 2.0], [6.0, 4.0]])
+    st = ToleranceStudy(
+        seed=0,
+        configurations=("SIN", "TDM"),
+        sensors=[None] * 4,
+        epsilon=np.full(4, 0.8),
+        uncalibrated_pct=y,
+        calibrated_pct=y / 10,
+        beta_common_A=np.zeros(4),
+        beta_differential_A=np.zeros(4),
+    )
+    assert st.median_draw == 2  # sorted 1, 2, 3, 4: the lower middle is 2.0, draw 2
+    cs = PartTolerances().draw_many(1, seed=5)[0]
+    r = with_chain(cdu_rig(), cs)
+    assert r.current_sensor == cs
+    assert abs(r.plant.Ko / r.alpha[0] - 46.3) < 1e-9
