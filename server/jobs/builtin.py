@@ -639,3 +639,110 @@ def _register_campaign() -> None:
 
 
 _register_campaign()
+
+
+# ----------------------------------------------------------------------------------------
+# tolerance: the campaign on rigs whose current chains are drawn within their datasheets
+
+
+def run_tolerance_job(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.campaign.tolerance_study``: a reduced campaign on rigs whose current chains are
+    drawn within their parts' datasheet limits (§7.4.1), and where the thesis's bands sit
+    in the distribution."""
+    from sim.campaign import study_settings, tolerance_study
+
+    settings = study_settings(
+        speeds_hz=tuple(params["speeds_hz"]),
+        torques=tuple(params["torques"]),
+        configurations=tuple(params["configurations"]),
+        revs=params["revs"],
+        parallel=False,  # one pool worker, one core
+    )
+    st = tolerance_study(
+        params["draws"],
+        seed=params["seed"],
+        settings=settings,
+        progress=lambda f, m: progress(0.98 * f, m),
+    )
+    s = st.summary()
+    metrics: dict[str, float] = {"median_draw": float(s["median_draw"])}
+    for stage in ("uncalibrated_pct", "calibrated_pct"):
+        for c, p in s[stage].items():
+            for q, v in p.items():
+                metrics[f"{c}_{stage[:-4]}_{q}_pct"] = float(v)
+    for k in ("epsilon", "beta_common_A", "beta_differential_A"):
+        for q, v in s[k].items():
+            metrics[f"{k}_{q}"] = float(v)
+    for k, v in s["share_in_thesis_band"].items():
+        metrics[f"share_{k}"] = float(v)
+    arrays = {
+        "uncalibrated_pct": st.uncalibrated_pct,
+        "calibrated_pct": st.calibrated_pct,
+        "epsilon": st.epsilon,
+        "beta_common_A": st.beta_common_A,
+        "beta_differential_A": st.beta_differential_A,
+    }
+    return JobOutput(metrics=metrics, arrays=arrays, summary=st.to_dict())
+
+
+def _check_tolerance(p):
+    for name in ("speeds_hz", "torques", "configurations"):
+        v = getattr(p, name)
+        if len(set(v)) != len(v):
+            raise ValueError(f"{name}: values repeat: {v}")
+    from sim.campaign import study_settings
+
+    study_settings(
+        speeds_hz=tuple(p.speeds_hz),
+        torques=tuple(p.torques),
+        configurations=tuple(p.configurations),
+        revs=p.revs,
+    )
+    return p
+
+
+def _register_tolerance() -> None:
+    if not (_has("sim.campaign") and _has("sim.rig")):
+        return
+    import sim.campaign as campaign
+
+    if not hasattr(campaign, "tolerance_study"):
+        return
+    from sim.campaign import CONFIGURATIONS
+    from sim.campaign.tolerance import STUDY_SEED
+
+    labels = tuple(c.name for c in CONFIGURATIONS)
+    tolerance_params = create_model(
+        "ToleranceParams",
+        __base__=Params,
+        draws=(int, Field(50, ge=1, le=1000, description="Rigs drawn.")),
+        speeds_hz=(
+            list[Annotated[float, Field(ge=0.5, le=1.0)]],
+            Field([0.5, 1.0], min_length=2, max_length=6, description="Speeds (Hz)."),
+        ),
+        torques=(
+            list[Annotated[float, Field(ge=1.0, le=5.0)]],
+            Field([1.0, 3.0, 5.0], min_length=2, max_length=5, description="Set-points (Nm)."),
+        ),
+        configurations=(
+            list[Literal[labels]],
+            Field(["SIN", "TDM", "TDM*"], min_length=1, max_length=len(labels)),
+        ),
+        revs=(int, Field(2, ge=1, le=5, description="Logged revolutions per set-point.")),
+        __validators__={"settings_ok": model_validator(mode="after")(_check_tolerance)},
+    )
+    register(
+        JobKind(
+            name="tolerance",
+            title="Campaign over part tolerances",
+            params=tolerance_params,
+            run=run_tolerance_job,
+            description="A reduced campaign on rigs whose current chains (LEM, divider, F2812 "
+            "ADC) are drawn within their datasheet limits: percentiles of the uncalibrated and "
+            f"calibrated ripple and the share of rigs in the thesis's bands (seed {STUDY_SEED} "
+            "and 200 draws chose the default rig).",
+        )
+    )
+
+
+_register_tolerance()

@@ -35,8 +35,9 @@ def test_campaign_job_ranks_the_methods_and_makes_a_calibration(client):
     assert exp.status_code == 200 and exp.text.startswith("order,amplitude_Nm,phase_deg")
     f = json.loads(client.get(f"{API}/calibrations/{cal[0]['id']}/export/calibration").content)
     assert f["format"] == "ripplelab-calibration"
-    # handed on in true units: the current chain's own gains (the rig's are within 1 %),
-    # not the sensor-referred ~0.8 that the row reports as eq. 5.1 defines alpha
+    # handed on in true units: the current chain's gains about their common level, which
+    # epsilon carries with the sensor's gain (a dynamic sensor cannot split them), not the
+    # sensor-referred ~0.8 that the row reports as eq. 5.1 defines alpha
     assert f["units"] == "true" and all(0.97 < a < 1.03 for a in f["alpha"])
     assert all(0.75 < a < 0.85 for a in cal[0]["alpha"])
     assert all(0.97 < m[f"alpha_{p}"] < 1.03 for p in "abc")
@@ -100,3 +101,28 @@ def test_rig_and_sensitivity_jobs_run_on_a_stored_motor(client):
     coarse = client.post(f"{API}/motors", json={**spec, "encoder_states": 1024}).json()["id"]
     r = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor_id": coarse}})
     assert r.status_code == 422 and "4096" in r.text  # the rig's encoder (§6.4.2)
+
+
+def test_tolerance_job_reports_the_distribution_over_drawn_rigs(client):
+    params = {
+        "draws": 2,
+        "speeds_hz": [0.5, 1.0],
+        "torques": [1.0, 5.0],
+        "configurations": ["SIN", "TDM"],
+        "revs": 1,
+    }
+    r = client.post(f"{API}/jobs", json={"kind": "tolerance", "params": params, "seed": 12345})
+    assert r.status_code in (200, 201, 202), r.text
+    job = wait_job(client, r.json()["id"], timeout=180)
+    assert job["state"] == "succeeded", job
+    res = client.get(f"{API}/results/{job['id']}").json()
+    m = res["metrics"]
+    # calibration takes out what the parts put in, on every drawn rig
+    assert m["TDM_calibrated_p90_pct"] < m["TDM_uncalibrated_p10_pct"]
+    assert 0.0 <= m["share_uncalibrated_prcw_in_band"] <= 1.0
+    assert m["median_draw"] in (0.0, 1.0)
+    shapes = {a["name"]: a["shape"] for a in res["artifacts"]}
+    assert shapes["uncalibrated_pct.npy"] == [2, 2]
+    for bad in ({"draws": 0}, {"torques": [1.0, 1.0]}, {"configurations": ["XYZ"]}):
+        r = client.post(f"{API}/jobs", json={"kind": "tolerance", "params": {**params, **bad}})
+        assert r.status_code == 422, (bad, r.text)
