@@ -243,9 +243,9 @@ class InducedCheck:
         beta / epsilon in A), as the thesis's column 2.
     expected_alpha, expected_beta : ndarray (3,)
         What the rig really delivered against the current the tables were meant to give
-        (the induced errors and whatever of the rig's own errors the tables left), divided
-        by the current's common gain that epsilon carries (a dynamic sensor cannot tell it
-        from the torque sensor's gain).
+        (the induced errors and whatever of the rig's own errors the tables left), alpha
+        about its torque-weighted mean (whose level a dynamic sensor leaves to epsilon,
+        eq. 5.27) and beta referred to epsilon as the calculated one is.
     alpha_error_pct, beta_error_pct : ndarray (3,)
         ``calculated / induced - 1`` in % (the thesis's column 3).
     alpha_error_true_pct, beta_error_true_A : ndarray (3,)

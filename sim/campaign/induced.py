@@ -11,9 +11,16 @@ with the induced ones (the thesis's columns 2 and 3) and with what the rig reall
 The campaign induces the errors on top of the PTD-calibrated TDM tables, whose intended
 current is ``(alpha* I_ref + beta*) / epsilon`` (eq. 5.15 inverted): the calibration has
 taken out the rig's own current-chain errors, so what the decoupling finds should be the
-induced errors alone, which is how Table 7.1 reads (calculated ≈ induced). On the
-uncalibrated tables (the default here) the rig's own errors — on the default rig an
-uncalibrated ADC's, over an ampere — would be found on top of the induced ones.
+induced errors alone (calculated ≈ induced, as Table 7.1 reads). That is an inference:
+§7.5.2 does not say which tables the errors were induced on. Had it been the uncalibrated
+ones, the thesis's small beta errors would bound its rig's own offsets to about 0.1 A,
+against an ampere on the default rig here (an uncalibrated F2812 ADC). On the uncalibrated
+tables (this function's default) the rig's own errors are found on top of the induced ones.
+
+With a dynamic sensor the common mode of alpha is epsilon's (eq. 5.27), so the calculated
+alpha has a torque-weighted mean of one: of the induced ``(0.8, 1.118, 1.118)``, whose
+mean is 1.012 (their product is one), about 1.2 % shows as a common error in column 3, as
+the thesis's −3.5 / −1.3 / −2.6 % share a common −2.5 %.
 
 The last column of Table 7.1 is the ripple each estimate error would leave if the
 estimate were used: eq. 5.5 on the true motor with a TDM table compensated (eq. 5.15) with
@@ -144,12 +151,14 @@ def induced_error_check(
         expected[name] = _delivered_vs_intended(rig, [r.i_ref[0] for r in runs], I_x)
     calc_a = found["alpha"].alpha / epsilon  # referred to the current (eq. 5.1)
     calc_b = found["beta"].beta / epsilon  # A (eq. 5.2)
-    # A dynamic sensor sees the current's common gain only through epsilon (eq. 5.27 fixes
-    # the common mode of alpha with it), so what the decoupling can find is the delivered
-    # current divided by that common gain, g = epsilon / (the torque sensor's gain).
-    g = epsilon / float(rig.torque_gain)
-    exp_a = expected["alpha"][0] / g
-    exp_b = expected["beta"][1] / g
+    # A dynamic sensor sees the current's common gain only through epsilon: eq. 5.27 fixes
+    # the common mode of alpha with it, sum_p w_p alpha_p = epsilon (w_p the phases' torque
+    # shares), so calculated alpha / epsilon has sum_p w_p = 1 whatever the rig did. What
+    # the decoupling can find is the delivered gain about that same common level; the
+    # offsets are found in amperes referred to epsilon, i.e. divided by epsilon / u.
+    w_a = found["alpha"].weights
+    exp_a = expected["alpha"][0] / float(np.sum(w_a * expected["alpha"][0]))
+    exp_b = expected["beta"][1] * float(rig.torque_gain) / epsilon
     a_err = 100.0 * (calc_a / a_ind - 1.0)
     b_err = 100.0 * (calc_b - b_ind) / np.abs(b_ind)
     a_rip = np.array(

@@ -79,7 +79,8 @@ class Plant(_Replace):
     Ko : float
         Steady-state current per unit duty on the bus, ``V_bus / R`` (A), eq. 7.1: the
         thesis's 46.3 A as identified through the uncalibrated current chain of phase a
-        (:func:`~sim.rig.plant_identification` reads 46.3 on the default rig).
+        (:func:`~sim.rig.plant_identification` reads 46.22 on the default rig, its fit's
+        −0.2 % bias).
     nu_o : float
         63 % rise time of the winding, ``L / R`` (s), eq. 7.3.
     tau_o : float
@@ -273,7 +274,10 @@ class CurrentSensor(_Replace):
     controller here (it uses the numbers of :class:`Estimates`): they are the alpha and
     beta of §5.1.2. The defaults are one rig drawn within those limits — draw 139 of
     ``PartTolerances().draw_many(200, seed=12345)``, the median rig of
-    :func:`sim.campaign.tolerance.tolerance_study` by uncalibrated TDM ripple — giving
+    :func:`sim.campaign.tolerance.tolerance_study` by uncalibrated TDM ripple only (its
+    common offset nearly cancels, −0.09 A, the 4th percentile of the draws; its differential
+    offset, 1.52 A, is the 78th; the draws are uniform to the limits, a pessimistic reading
+    of them) — giving
     alpha 1.024–1.031 and beta −1.09 to +0.52 A (common ADC gain and offset errors move
     every phase's zero).
 

@@ -25,7 +25,9 @@ phases gives torque at the fundamental, a gain that differs at the second (§3.3
 C.10–C.11).
 
 :meth:`PartTolerances.draw` draws each deviation uniformly within its limit (the datasheet
-limits are bounds, not spreads; a uniform draw is the pessimistic reading of them).
+limits are bounds, not spreads; a uniform draw is the pessimistic reading of them, so the
+rigs drawn are worse than typical hardware). "Channel-to-channel ±8 LSB" is read as each
+channel within ±8 LSB of the common value, so two channels may differ by up to 16 LSB.
 """
 
 from __future__ import annotations
@@ -142,7 +144,11 @@ class PartTolerances:
         n_os = np.asarray(cs.n_os)
         common = float(np.mean(n_os))
         if abs(common) > self.adc_offset_lsb + self.channel_offset_lsb:
-            out.append(f"n_os common {common:.3g} beyond ±{self.adc_offset_lsb:g} LSB")
+            lim = self.adc_offset_lsb + self.channel_offset_lsb
+            out.append(
+                f"n_os common {common:.3g} beyond ±{lim:g} LSB "
+                f"({self.adc_offset_lsb:g} offset + {self.channel_offset_lsb:g} channel)"
+            )
         if np.ptp(n_os) > 2 * self.channel_offset_lsb:
             out.append(f"n_os spread {np.ptp(n_os):.3g} beyond 2 × {self.channel_offset_lsb:g} LSB")
         return out

@@ -59,14 +59,14 @@ def test_estimate_error_ripple_matches_table_7_1_scale(motor):
 def test_induced_errors_are_recovered(campaign):
     """Table 7.1, induced on top of the calibrated TDM tables: the PTD finds the induced
     alpha and beta within the thesis's accuracy (alpha within 3.5 %, beta within 0.13 A)
-    even though the rig's own chain is off by an ampere, within 1.5 % and 0.03 A of what
-    the rig really delivered, and each estimate error would leave under the thesis's
-    0.54 % of ripple."""
+    even though the rig's own chain is off by an ampere, within 0.5 % and 0.03 A of what
+    the rig really delivered (alpha about the common level epsilon fixes, eq. 5.27), and
+    each estimate error would leave under the thesis's 0.54 % of ripple."""
     d = campaign.induced
     assert d is not None
     assert np.max(np.abs(campaign.rig_beta)) > 0.5  # the rig's own error is not small
     assert np.all(np.abs(d.alpha_error_pct) < 3.5)
     assert np.all(np.abs(d.calculated_beta - d.induced_beta) < 0.13)
-    assert_allclose(d.calculated_alpha, d.expected_alpha, rtol=0.015)
+    assert_allclose(d.calculated_alpha, d.expected_alpha, rtol=0.005)
     assert_allclose(d.calculated_beta, d.expected_beta, atol=0.03)
     assert np.all(d.alpha_ripple_pct < 0.54) and np.all(d.beta_ripple_pct < 0.54)

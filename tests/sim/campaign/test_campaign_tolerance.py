@@ -51,7 +51,11 @@ def test_median_draw_is_the_lower_median_and_each_rig_identifies_46_3():
         beta_differential_A=np.zeros(4),
     )
     assert st.median_draw == 2  # sorted 1, 2, 3, 4: the lower middle is 2.0, draw 2
+    from sim.rig import plant_identification
+
     cs = PartTolerances().draw_many(1, seed=5)[0]
     r = with_chain(cdu_rig(), cs)
-    assert r.current_sensor == cs
-    assert abs(r.plant.Ko / r.alpha[0] - 46.3) < 1e-9
+    assert r.current_sensor == cs and abs(r.alpha[0] - 1.0) > 0.005
+    # §7.2.1 on that rig, through its own chain, finds eq. 7.1's 46.3 A (the fit's bias
+    # is -0.2 %), whatever the chain's alpha_a
+    assert abs(plant_identification(r).Ko / 46.3 - 1.0) < 0.005

@@ -53,21 +53,23 @@ def test_the_default_rig_is_draw_139_of_the_study():
 
 
 def test_adc_gain_error_moves_the_zero_of_every_phase():
-    """The F2812 gain error scales the 1.67 V bias too: -2 % of gain is +1.3 A of offset in
-    every phase (eq. 7.19's 2276 counts read as 2276 (1 + e))."""
+    """The F2812 gain error scales the 1.67 V bias too: the zero-current reading of
+    2275.6 counts becomes 2275.6 (1 + e), so -2 % of gain is 45.5 counts, +2.06 A of offset in
+    every phase (eq. 7.19's 2276 counts no longer mean 0 A)."""
     rig = cdu_rig()
     cs = CurrentSensor(**{**NOMINAL, "e_adc": -0.02})
     r = rig.replace(current_sensor=cs)
     bias = 2.5 * (2 / 3) * 4096 / 3  # counts
     assert_allclose(r.beta, (2276 - bias * 0.98) / cs.G, rtol=1e-9)
-    assert np.all(r.beta > 1.2) and np.ptp(r.beta) < 1e-9
+    assert_allclose(r.beta, 2.06, atol=0.01) and np.ptp(r.beta) < 1e-9
 
 
 def test_differential_offsets_make_torque_at_the_electrical_fundamental(motor):
     """§3.3.2: an offset beta_p in phase p adds beta_p k_p(theta) to the torque (eq. 5.5);
     with sum beta = 0 only the back EMF's fundamental and its non-triplen harmonics show,
     and the fundamental's amplitude is |sum_p beta_p c_p| with c_p phase p's complex
-    fundamental. A 50 mV LEM offset split +-25 mV gives about 0.3 Nm on this motor."""
+    fundamental. A 50 mV LEM offset split +-25 mV gives about 0.3 Nm on this motor, and
+    (sum beta is only the 0.02 A of 2276 against 2275.6 counts) almost no triplen torque."""
     rig = cdu_rig()
     cs = CurrentSensor(**{**NOMINAL, "V_os": (0.025, -0.025, 0.0), "noise": 0.0})
     r_rig = rig.replace(current_sensor=cs)
@@ -82,3 +84,5 @@ def test_differential_offsets_make_torque_at_the_electrical_fundamental(motor):
     measured = abs(np.fft.rfft(d)[P] * 2 / n)
     assert_allclose(measured, predicted, rtol=0.03)
     assert 0.2 < predicted < 0.4
+    third = abs(np.fft.rfft(d)[3 * P] * 2 / n)
+    assert third < 0.02 * measured
