@@ -89,7 +89,8 @@ NLOG = 69  # log rows
 NMAX = 70  # sample limit
 SEED = 71
 W1 = 72  # weight of the older duty in a step: the delay's fractional part
-NP = 73
+KCOG = 73  # load-dependent cogging: relative change per Nm of electromagnetic torque
+NP = 74
 
 LOOP_CLOSED = 0
 LOOP_OPEN = 1
@@ -177,6 +178,7 @@ def simulate_one(prm, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
     bk = (1.0 - a) * prm[KO]
     D = np.int64(prm[DELAY])
     w1 = prm[W1]
+    kcog = prm[KCOG]
     w2 = 1.0 - w1
     vbus = prm[VBUS]
     vinv = 1.0 / vbus
@@ -353,6 +355,7 @@ def simulate_one(prm, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
                 va[p] = da * vbus
                 dsum[p] += dp
                 vsum[p] += va[p]
+            tcog *= 1.0 + kcog * tau_em  # saturation under load (§3.2.5)
         tsum += tau_em + tcog
         nsum += 1
         # shaft (§6.3.1)

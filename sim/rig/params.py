@@ -634,6 +634,38 @@ class Estimates(_Replace):
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
+class LoadCogging(_Replace):
+    """Cogging that changes with load (§3.2.5): off by default.
+
+    Saturation of the stator teeth under current changes the slotting permeance the magnets
+    see, so "cogging" is not quite independent of current (Gieras and Wing, Dai et al.,
+    §3.2.5). First order: the cogging waveform scales with the instantaneous
+    electromagnetic torque, ``tau_cog(theta) (1 + kappa tau_em / T_ref)``. The open-circuit
+    test (§7.4.3) then measures the unloaded cogging, and the PTD's per-set-point cogging
+    (§5.2.2, fig. 7.22) differs between set-points by about ``± 0.4 kappa`` over 1–5 Nm.
+    Fig. 7.22's ±6–8 % spread, which the thesis reads as determination error (§8.2.1),
+    bounds ``kappa`` to about 0.15–0.2 if it were all physics.
+
+    Parameters
+    ----------
+    kappa : float
+        Relative change of the cogging at ``T_ref`` of electromagnetic torque.
+    T_ref : float
+        Torque the change is quoted at (Nm).
+    """
+
+    kappa: float = 0.0
+    T_ref: float = 5.0
+
+    def __post_init__(self) -> None:
+        _positive(self, "T_ref")
+        if not (math.isfinite(self.kappa) and abs(self.kappa) < 1.0):
+            raise ValueError(
+                f"LoadCogging.kappa must be a small relative change, got {self.kappa!r}"
+            )
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
 class Rig(_Replace):
     """The whole simulated test rig: truth, estimates and controller settings.
 
@@ -649,6 +681,8 @@ class Rig(_Replace):
     brake : Brake
     drive : ExternalDrive
     estimates : Estimates
+    load_cogging : LoadCogging
+        Load-dependent cogging (§3.2.5), off by default.
     name : str
     """
 
@@ -662,6 +696,7 @@ class Rig(_Replace):
     brake: Brake = field(default_factory=Brake)
     drive: ExternalDrive = field(default_factory=ExternalDrive)
     estimates: Estimates = field(default_factory=Estimates)
+    load_cogging: LoadCogging = field(default_factory=LoadCogging)
     name: str = "rig"
 
     def __post_init__(self) -> None:
@@ -676,6 +711,7 @@ class Rig(_Replace):
             ("brake", Brake),
             ("drive", ExternalDrive),
             ("estimates", Estimates),
+            ("load_cogging", LoadCogging),
         ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"Rig.{name} must be a {cls.__name__}")

@@ -409,6 +409,7 @@ def _base_params(rig: Rig) -> np.ndarray:
     p[kn.VNOISE] = daq.v_noise
     p[kn.VLSB] = daq.v_lsb
     p[kn.SPR] = rig.encoder.n_enc / (2.0 * math.pi)
+    p[kn.KCOG] = rig.load_cogging.kappa / rig.load_cogging.T_ref
     return p
 
 

@@ -70,3 +70,16 @@ def test_induced_errors_are_recovered(campaign):
     assert_allclose(d.calculated_alpha, d.expected_alpha, rtol=0.005)
     assert_allclose(d.calculated_beta, d.expected_beta, atol=0.03)
     assert np.all(d.alpha_ripple_pct < 0.54) and np.all(d.beta_ripple_pct < 0.54)
+
+
+def test_fig_7_22_spread_is_the_residual_forms_own_determination_error(campaign):
+    """Fig. 7.22: the thesis's per-set-point cogging (eq. 5.11, residual form) differs from
+    the set-points' mean by up to ±6–8 %, which §8.2.1 reads as determination error. On the
+    rig, whose cogging does not depend on load, the residual form shows the same few per
+    cent (±5.6 % on the full grid, seed 0)."""
+    from sim.ptd import decouple
+
+    kw = dict(P=campaign.P, sensor="dynamic", epsilon=campaign.epsilon)
+    I, T, K = campaign.decouple_I, campaign.decouple_tau, campaign.uncalibrated.K
+    residual = decouple(I, T, K, model="residual", **kw).cogging_spread_pct()
+    assert 2.0 < residual < 10.0

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from sim.methods import reference_current
@@ -88,3 +89,23 @@ def test_friction_only_opposes_motion(rig):
     m = rig.mechanics
     assert m.friction(1.0) > 0 > m.friction(-1.0)
     assert_allclose(m.friction(2 * math.pi), m.T_c + m.b * 2 * math.pi)
+
+
+def test_load_dependent_cogging_scales_with_the_electromagnetic_torque(motor, rig):
+    """§3.2.5 (off by default): with kappa the cogging the shaft feels is
+    tau_cog (1 + kappa tau_em / T_ref); at 5 Nm with kappa = 0.2 the 6th-electrical cogging
+    harmonic is 20 % larger than at no load, and kappa = 0 is the plain rig."""
+    from sim.rig import LoadCogging
+
+    op = OperatingPoint(tau_ref=5.0, f_hz=1.0)
+    I = reference_current(motor, "tdm", 5.0)
+    plain = run_many(motor, [I], [op], rig, revs=1)[0]
+    loaded = run_many(motor, [I], [op], rig.replace(load_cogging=LoadCogging(kappa=0.2)), revs=1)[0]
+    d = loaded.tau_true[0] - plain.tau_true[0]
+    n, h = motor.n_enc, 6 * motor.P
+    amp = abs(np.fft.rfft(d)[h]) * 2 / n
+    cog = abs(np.fft.rfft(motor.tau_cog)[h]) * 2 / n
+    tau_em = np.mean(plain.tau_true) - np.mean(motor.tau_cog)
+    assert_allclose(amp, 0.2 * tau_em / 5.0 * cog, rtol=0.05)
+    with pytest.raises(ValueError, match="kappa"):
+        LoadCogging(kappa=2.0)
