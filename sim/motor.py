@@ -18,6 +18,7 @@ leads it: ``k_b(theta_e) = k_a(theta_e - 2π/3)``, ``k_c(theta_e) = k_a(theta_e 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -424,17 +425,35 @@ CDU_COGGING_HARMONICS = (
 )
 
 
-def cdu_motor(*, n_enc: int = 4096, k_peak: float = 0.13, cog_peak: float = 0.6) -> Motor:
+CDU_COGGING_RMS = 0.474
+"""True RMS of the cdu preset's cogging (Nm), identified from Table 7.2: the RMS at which
+the TDM's current increase over SIN, mean over 1–5 Nm, is the thesis's 2.8 % (the
+calibrated tables compensate the true cogging, eqs 5.3, 5.12–5.15). That increase depends
+only on the cogging against the torque (the back EMF's scale cancels), so it pins the
+cogging down more firmly than a figure's axis; PLM's 3.3 % and TDM*'s 3.3 % (thesis 3.6
+and 3.4) follow. :func:`cogging_rms_for_current_increase` recomputes it."""
+CDU_COGGING_MINOR = 0.69
+"""Common scale of the preset's harmonics other than the 6th: the largest that keeps the
+cogging as measured (0.8 of the truth, §7.5.1) inside fig. 7.12's ±0.6 Nm."""
+
+
+def cdu_motor(
+    *,
+    n_enc: int = 4096,
+    k_peak: float = 0.13,
+    cog_rms: float = CDU_COGGING_RMS,
+    cog_minor: float = CDU_COGGING_MINOR,
+) -> Motor:
     """A motor resembling the thesis's test motor (§6.1, §7.4.2, §7.4.3).
 
     16 poles (P = 8), 48 slots, a 4096-state encoder; normalised back EMF of peak about
     0.13 V·s/rad (fig. 7.3) made of odd harmonics significant up to the 9th electrical
-    (figs 7.10, 7.11), with a small per-phase imbalance that a real winding has; cogging of
-    about ±0.5 Nm *as measured* dominated by the 6th electrical harmonic with smaller
-    multiples of the 2nd (figs 7.12, 7.16). Figs 7.12–7.16 are measured through the torque
-    sensor, whose overall gain §7.5.1 finds to be about 0.8, so the true cogging's peak is
-    ``cog_peak = 0.6`` Nm (0.48 Nm as measured). ``k_peak`` (V·s/rad) and ``cog_peak`` (Nm)
-    set the peaks.
+    (figs 7.10, 7.11), with a small per-phase imbalance that a real winding has; cogging
+    dominated by the 6th electrical harmonic with smaller multiples of the 2nd (figs 7.12,
+    7.16), of true RMS ``cog_rms`` (Table 7.2, :data:`CDU_COGGING_RMS`): 0.75 Nm peak, 0.60
+    Nm as the 0.8 torque sensor measures it (fig. 7.12's ±0.6 axis; the issue's "about
+    ±0.5"). ``cog_minor`` scales the harmonics other than the 6th
+    (:data:`CDU_COGGING_MINOR`). ``k_peak`` (V·s/rad) sets the back EMF's peak.
     """
     P = 8
     fine = 8192  # peaks found on a fixed fine grid, so every resolution has the same motor
@@ -448,10 +467,46 @@ def cdu_motor(*, n_enc: int = 4096, k_peak: float = 0.13, cog_peak: float = 0.6)
         scale=(1.0, 0.996, 1.003),
         shift_deg=(0.0, 0.25, -0.15),
     )
-    tau_cog = cogging_from_harmonics(P=P, harmonics=CDU_COGGING_HARMONICS, n_enc=n_enc)
-    fine_cog = cogging_from_harmonics(P=P, harmonics=CDU_COGGING_HARMONICS, n_enc=fine)
-    tau_cog *= cog_peak / np.max(np.abs(fine_cog))
+    if not (math.isfinite(cog_rms) and cog_rms >= 0 and math.isfinite(cog_minor)):
+        raise ValueError(f"cdu_motor: cog_rms must be >= 0 and finite, got {cog_rms!r}")
+    ch = [(n, a if n == 6 else cog_minor * a, ph) for n, a, ph in CDU_COGGING_HARMONICS]
+    tau_cog = cogging_from_harmonics(P=P, harmonics=ch, n_enc=n_enc)
+    fine_cog = cogging_from_harmonics(P=P, harmonics=ch, n_enc=fine)
+    tau_cog *= cog_rms / np.std(fine_cog)
     return Motor(P=P, K=K, tau_cog=tau_cog, name="cdu")
+
+
+def cogging_rms_for_current_increase(
+    increase_pct: float = 2.8,
+    *,
+    method: str = "tdm",
+    star: bool = False,
+    torques: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0),
+    cog_minor: float = CDU_COGGING_MINOR,
+) -> float:
+    """The cdu preset's cogging RMS (Nm, true) at which ``method``'s RMS current exceeds
+    SIN's by ``increase_pct`` on average over ``torques`` (Table 7.2: TDM 2.8 %)."""
+    from scipy.optimize import brentq
+
+    from .methods import reference_current
+
+    base = cdu_motor(cog_rms=1.0, cog_minor=cog_minor)
+
+    def excess(r: float) -> float:
+        m = base.with_cogging(r * base.tau_cog)
+        out = []
+        for t in torques:
+            i_m = reference_current(m, method, t, star=star)
+            i_s = reference_current(m, "sin", t)
+            out.append(np.sqrt(np.sum(i_m**2) / np.sum(i_s**2)) - 1.0)
+        return 100.0 * float(np.mean(out)) - increase_pct
+
+    if excess(0.0) >= 0.0:
+        raise ValueError(
+            f"{method} already uses {excess(0.0) + increase_pct:.2f} % more current than SIN "
+            f"without cogging: no cogging gives {increase_pct} %"
+        )
+    return float(brentq(excess, 0.0, 5.0, xtol=1e-5))
 
 
 PRESETS = {

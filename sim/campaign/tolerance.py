@@ -6,9 +6,10 @@ draws many current chains within the datasheet limits (:class:`~sim.rig.toleranc
 PartTolerances`), runs the campaign on each (on a reduced grid by default) and reports the
 distribution: where the thesis's bands sit in it, and which draw is the median rig.
 
-The default rig's current chain (:class:`~sim.rig.CurrentSensor`) is draw 139 of
-``PartTolerances().draw_many(200, seed=12345)``: the draw whose uncalibrated TDM ripple is
-the median of this study's 200 draws on the default grid.
+The default rig's current chain (:class:`~sim.rig.CurrentSensor`) is draw 103 of
+``PartTolerances().draw_many(200, seed=12345)``: the draw at the (lower) median of this
+study's uncalibrated TDM ripple over 200 draws on the default grid. Each rig carries the
+winding its chain identifies as 46.3 A, so the study does not depend on the default chain.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from .setup import THESIS
 STUDY_SEED = 12345
 """Seed of the draws the default rig was chosen from."""
 STUDY_DRAWS = 200
-MEDIAN_DRAW = 139
+MEDIAN_DRAW = 103
 """Index of the default rig's current chain among ``draw_many(STUDY_DRAWS, seed=STUDY_SEED)``."""
 
 

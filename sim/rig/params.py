@@ -105,7 +105,7 @@ class Plant(_Replace):
 
     # eq. 7.1's 46.3 A was identified through phase a's uncalibrated current chain, which
     # reads 1/alpha_a of the true current: the winding's truth is 46.3 alpha_a
-    Ko: float = 47.736  # 46.3 x 1.03102 (CurrentSensor defaults), eq. 7.1
+    Ko: float = 46.9396  # 46.3 x 1.013815 (CurrentSensor defaults), eq. 7.1
     nu_o: float = 1.1e-3  # eq. 7.3
     tau_o: float = 3.0e-5  # eq. 7.2
     V_bus: float = 24.0
@@ -272,14 +272,13 @@ class CurrentSensor(_Replace):
     (±80 LSB) errors common to its channels with ±8 LSB channel-to-channel variation. The
     thesis calibrates none of them (§7.4.1 uses the datasheet scaling), and neither does the
     controller here (it uses the numbers of :class:`Estimates`): they are the alpha and
-    beta of §5.1.2. The defaults are one rig drawn within those limits — draw 139 of
+    beta of §5.1.2. The defaults are one rig drawn within those limits — draw 103 of
     ``PartTolerances().draw_many(200, seed=12345)``, the median rig of
     :func:`sim.campaign.tolerance.tolerance_study` by uncalibrated TDM ripple only (its
-    common offset nearly cancels, −0.09 A, the 4th percentile of the draws; its differential
-    offset, 1.52 A, is the 78th; the draws are uniform to the limits, a pessimistic reading
-    of them) — giving
-    alpha 1.024–1.031 and beta −1.09 to +0.52 A (common ADC gain and offset errors move
-    every phase's zero).
+    common offset, 0.52 A, is the 13th percentile of the draws; its differential offset,
+    1.49 A, the 77th; the draws are uniform to the limits, a pessimistic reading of them)
+    — giving alpha 1.011–1.020 and beta −0.01 to +1.51 A (common ADC gain and offset
+    errors move every phase's zero).
 
     Parameters
     ----------
@@ -310,12 +309,12 @@ class CurrentSensor(_Replace):
     V_ref: float = 2.5
     r_div: float = 2.0 / 3.0  # eq. 7.13
     counts_per_V: float = 4096.0 / 3.0  # eq. 7.14
-    # draw 139 of PartTolerances().draw_many(200, seed=12345), see sim.rig.tolerance
-    e_lem: tuple[float, float, float] = (-0.001198678, -0.004733252, 0.001961435)
-    e_div: tuple[float, float, float] = (-0.003844883, 0.006591805, -0.004353551)
-    e_adc: float = -0.023270365
-    V_os: tuple[float, float, float] = (-0.005416471, 0.018072264, 0.001744357)
-    n_os: tuple[float, float, float] = (55.191397, 46.897783, 54.868306)
+    # draw 103 of PartTolerances().draw_many(200, seed=12345), see sim.rig.tolerance
+    e_lem: tuple[float, float, float] = (0.001526944, 0.000334638, 0.006573052)
+    e_div: tuple[float, float, float] = (0.003596234, -0.001273810, 0.000976401)
+    e_adc: float = -0.016742842
+    V_os: tuple[float, float, float] = (0.005214581, -0.014245463, 0.010386575)
+    n_os: tuple[float, float, float] = (25.977390, 20.322717, 25.762335)
     noise: float = 1.0
     bits: int = 12
 
@@ -749,8 +748,8 @@ def cdu_rig() -> Rig:
     """The default rig, after the CDU experimental setup of chapter 6.
 
     Thesis values everywhere they are given; imperfections within the parts' datasheet
-    limits: a current chain drawn within them (:class:`CurrentSensor`: alpha 1.024–1.031,
-    beta −1.09 to +0.52 A, from the uncalibrated F2812 ADC and the LEMs' offsets), a
+    limits: a current chain drawn within them (:class:`CurrentSensor`: alpha 1.011–1.020,
+    beta −0.01 to +1.51 A, from the uncalibrated F2812 ADC and the LEMs' offsets), a
     torque sensor that sees 80 % of the torque (§7.5.1), 1 count RMS of ADC noise, the
     housing resonance at 756 Hz.
     """

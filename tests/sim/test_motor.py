@@ -7,9 +7,12 @@ from numpy.testing import assert_allclose
 from sim.evaluate import spectrum
 from sim.methods import truncation_error
 from sim.motor import (
+    CDU_COGGING_MINOR,
+    CDU_COGGING_RMS,
     Motor,
     cdu_motor,
     cogging_from_harmonics,
+    cogging_rms_for_current_increase,
     emf_from_harmonics,
     ideal_trapezoid,
     resample_periodic,
@@ -89,13 +92,14 @@ def test_cogging_orders_electrical_and_mechanical():
 
 def test_cdu_preset_resembles_the_thesis_test_motor():
     """§7.4.2, §7.4.3: 16 poles, 4096 states, k peak ~0.13 V·s/rad, significant harmonics
-    to the 9th with ~0.2 % truncation error, cogging ~±0.5 Nm as measured through a sensor
-    of gain ~0.8 (0.6 Nm true), dominated by the 6th."""
+    to the 9th with ~0.2 % truncation error, cogging inside fig. 7.12's ±0.6 Nm as measured
+    through a sensor of gain ~0.8 (0.75 Nm true), dominated by the 6th."""
     m = cdu_motor()
     assert m.P == 8 and m.n_enc == 4096
     assert 0.12 < np.max(np.abs(m.K)) < 0.14
     assert 0.001 < truncation_error(m.K[:, 0], 8, 9) < 0.003
-    assert 0.45 < 0.8 * np.max(np.abs(m.tau_cog)) < 0.55
+    assert 0.55 < 0.8 * np.max(np.abs(m.tau_cog)) <= 0.6
+    assert_allclose(np.std(m.tau_cog), CDU_COGGING_RMS, rtol=1e-6)
     order, amp = spectrum(m.tau_cog, 8)
     assert order[np.argmax(amp)] == 6
     assert np.all(amp[order % 2 == 1] < 1e-9)  # multiples of the 2nd electrical only
@@ -108,3 +112,19 @@ def test_band_limited_resampling_keeps_a_harmonic_table():
     y = resample_periodic(x, 2048)
     ref = emf_from_harmonics(P=2, harmonics=[(1, 1.0, 10.0), (3, 0.2, 0.0)], n_enc=2048)
     assert_allclose(y, ref, atol=1e-10)
+
+
+def test_cdu_cogging_is_identified_from_table_7_2():
+    """Table 7.2: TDM uses 2.8 % more RMS current than SIN over 1–5 Nm. That increase
+    depends only on the cogging against the torque (both currents scale as 1/k), so it
+    fixes the preset's cogging RMS; PLM's 3.6 % and TDM*'s 3.4 % give the same RMS within
+    6 %. The harmonics other than the 6th are scaled as far as fig. 7.12's ±0.6 Nm axis
+    allows, as measured through the 0.8 sensor."""
+    r = cogging_rms_for_current_increase(2.8)
+    assert_allclose(r, CDU_COGGING_RMS, rtol=0.002)
+    for inc, kw in ((3.6, {"method": "plm"}), (3.4, {"star": True})):
+        assert_allclose(cogging_rms_for_current_increase(inc, **kw), r, rtol=0.06)
+    assert 0.8 * np.max(np.abs(cdu_motor().tau_cog)) <= 0.6
+    assert 0.8 * np.max(np.abs(cdu_motor(cog_minor=CDU_COGGING_MINOR + 0.05).tau_cog)) > 0.6
+    with pytest.raises(ValueError, match="no cogging"):
+        cogging_rms_for_current_increase(-5.0)

@@ -68,10 +68,11 @@ def test_exact_sensor_has_no_current_errors(rig):
 def test_ripple_floor_meets_the_target(motor, rig):
     """§9.1.1 asks for a better current path. The calibrated TDM's true torque ripple is
     below 0.3 % RMS of T_max on every current path tried, and a better path never makes
-    the measured ripple worse. (What the measurement adds on top is the housing's 756 Hz
-    resonance on the piezos, appendix B.2, not the current path.)"""
+    the true ripple worse. (What the measurement adds on top is the housing's 756 Hz
+    resonance on the piezos, appendix B.2, and on this reduced grid the decoupling's
+    noise, not the current path.)"""
     s = CampaignSettings(speeds_hz=(0.5, 1.0), torques=(1.0, 3.0, 5.0), revs=2)
     f = ripple_floor(motor, rig, s)
     assert np.all(f.ripple_true_pct <= f.target_pct)
-    assert f.ripple_pct[-1] <= f.ripple_pct[0] + 0.02
-    assert np.all(f.ripple_pct < 1.0)
+    assert f.ripple_true_pct[-1] <= f.ripple_true_pct[0] + 0.02
+    assert np.all(f.ripple_pct < 0.5)

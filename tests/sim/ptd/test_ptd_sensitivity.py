@@ -27,14 +27,17 @@ def test_beta_band_is_the_offset_torque(motor, tdm):
 
 
 def test_bands_against_the_thesis(tdm):
-    """alpha within about 5 % as the thesis says; cogging and epsilon within 15–20 %
-    and beta within about 0.5 A on this motor — wider than the thesis's 10 % and 0.2 A."""
+    """alpha within about 5 % and the cogging within about 10 %, as the thesis says (fig.
+    5.4); epsilon within about 10 %; beta within about 0.5 A on this motor, wider than the
+    thesis's 0.2 A."""
     lo, hi = tdm.curves["alpha_a"].band
     assert 0.93 < lo < 0.96 and 1.04 < hi < 1.07
     lo, hi = tdm.curves["cog_scale"].band
-    assert 0.8 < lo < 0.9 and 1.1 < hi < 1.2
+    assert 0.88 < lo < 0.92 and 1.08 < hi < 1.12
     lo, hi = tdm.curves["epsilon"].band
-    assert 0.8 < lo < 0.9 and 1.15 < hi < 1.25
+    assert 0.87 < lo < 0.93 and 1.08 < hi < 1.15
+    lo, hi = tdm.curves["beta_a"].band
+    assert 0.4 < -lo < 0.6 and 0.4 < hi < 0.6
 
 
 def test_ripple_matches_direct_evaluation_of_eq_5_5(motor):

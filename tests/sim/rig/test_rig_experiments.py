@@ -106,7 +106,7 @@ def test_current_tracking_error_and_duty(motor, rig):
     assert tr.n_saturated == 0
     low = tr.grid_tau_ref <= 3.0
     assert np.all(tr.grid_duty_state[low] <= THESIS["duty_max"])
-    assert tr.duty_max <= 0.6
+    assert tr.duty_max <= 0.65  # plus the cogging current (0.75 Nm peak, Table 7.2)
     assert np.all(tr.grid_duty_sample < rig.plant.duty_max)
 
 

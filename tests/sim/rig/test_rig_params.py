@@ -45,7 +45,7 @@ def test_datasheet_chain_gives_eqs_7_16_and_7_19():
 
 def test_sensor_errors_are_within_the_parts_tolerances(rig):
     """Every part of the default chain is within its datasheet limit (LTS 25-NP, 1 %
-    resistors, F2812 ADC); the uncalibrated ADC's gain error makes alpha a few % off in
+    resistors, F2812 ADC); the uncalibrated ADC's gain error makes alpha 1–2 % off in
     every phase and its offset, with the LEMs', about an ampere of beta (§7.4.1 calibrates
     none of it)."""
     from sim.rig.tolerance import PartTolerances
@@ -54,7 +54,7 @@ def test_sensor_errors_are_within_the_parts_tolerances(rig):
     assert PartTolerances().violations(cs) == []
     assert max(abs(e) for e in cs.e_lem) <= 0.007  # LTS 25-NP accuracy
     assert max(abs(v) for v in cs.V_os) <= 0.025  # LTS 25-NP offset at 0 A
-    assert np.all(np.abs(rig.alpha - 1.0) > 0.02)  # the uncalibrated ADC's gain error
+    assert np.all(np.abs(rig.alpha - 1.0) > 0.01)  # the uncalibrated ADC's gain error
     assert not np.allclose(rig.alpha, rig.alpha[0])  # the phases differ: a current imbalance
     assert np.ptp(rig.beta) > 0.5  # and differ in offset by more than the channel spread
 

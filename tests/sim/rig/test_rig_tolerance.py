@@ -39,8 +39,8 @@ def test_violations_name_the_part_outside_its_limit():
         PartTolerances(lem_gain=-0.01)
 
 
-def test_the_default_rig_is_draw_139_of_the_study():
-    """Provenance of the default chain: draw 139 of draw_many(200, seed=12345), the median
+def test_the_default_rig_is_the_median_draw_of_the_study():
+    """Provenance of the default chain: draw 103 of draw_many(200, seed=12345), the median
     rig of sim.campaign.tolerance's study."""
     from sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED
 
