@@ -427,14 +427,24 @@ CDU_COGGING_HARMONICS = (
 
 CDU_COGGING_RMS = 0.474
 """True RMS of the cdu preset's cogging (Nm), identified from Table 7.2: the RMS at which
-the TDM's current increase over SIN, mean over 1–5 Nm, is the thesis's 2.8 % (the
-calibrated tables compensate the true cogging, eqs 5.3, 5.12–5.15). That increase depends
-only on the cogging against the torque (the back EMF's scale cancels), so it pins the
-cogging down more firmly than a figure's axis; PLM's 3.3 % and TDM*'s 3.3 % (thesis 3.6
-and 3.4) follow. :func:`cogging_rms_for_current_increase` recomputes it."""
-CDU_COGGING_MINOR = 0.69
-"""Common scale of the preset's harmonics other than the 6th: the largest that keeps the
-cogging as measured (0.8 of the truth, §7.5.1) inside fig. 7.12's ±0.6 Nm."""
+the TDM's RMS current exceeds SIN's by the thesis's 2.8 %, as the mean of the per-set-point
+increases over 1–5 Nm (fig. 7.27 plots them per set-point), with the tables delivering the
+set-point as true torque and compensating the true cogging (this project's calibrated
+tables, eq. 5.15 at epsilon tau_ref). Every method is homogeneous of degree -1 in the back
+EMF's scale, so the increase does not depend on it; it depends on the cogging against the
+torque and, by about -0.3 % (TDM without cogging uses that much less than SIN), on the
+back EMF's shape. PLM's and TDM*'s increases (3.6 and 3.4 %) give the same RMS within 6 %.
+
+Two other readings of Table 7.2 need more cogging: eq. 5.15 taken literally (the tables
+deliver 1/epsilon of the set-point, so the cogging current is the cogging *as measured*
+against the torque) gives 0.59 Nm true; the ratio of the operating range's average RMS
+currents gives 0.66 Nm. Either puts the measured cogging's peak (0.75 Nm or more) well
+outside fig. 7.12's ±0.6 Nm axis, which this reading alone respects.
+:func:`cogging_rms_for_current_increase` recomputes it (0.4744, rounded down)."""
+CDU_COGGING_MINOR = 0.68
+"""Common scale of the preset's harmonics other than the 6th (in steps of 0.01): the
+largest that keeps the cogging as measured (0.8 of the truth, §7.5.1) inside fig. 7.12's
+±0.6 Nm at the identified RMS."""
 
 
 def cdu_motor(
@@ -450,9 +460,9 @@ def cdu_motor(
     0.13 V·s/rad (fig. 7.3) made of odd harmonics significant up to the 9th electrical
     (figs 7.10, 7.11), with a small per-phase imbalance that a real winding has; cogging
     dominated by the 6th electrical harmonic with smaller multiples of the 2nd (figs 7.12,
-    7.16), of true RMS ``cog_rms`` (Table 7.2, :data:`CDU_COGGING_RMS`): 0.75 Nm peak, 0.60
-    Nm as the 0.8 torque sensor measures it (fig. 7.12's ±0.6 axis; the issue's "about
-    ±0.5"). ``cog_minor`` scales the harmonics other than the 6th
+    7.16), of true RMS ``cog_rms`` (Table 7.2, :data:`CDU_COGGING_RMS`): 0.75 Nm peak, just
+    inside fig. 7.12's ±0.6 Nm axis as the 0.8 torque sensor measures it. ``cog_minor``
+    scales the harmonics other than the 6th
     (:data:`CDU_COGGING_MINOR`). ``k_peak`` (V·s/rad) sets the back EMF's peak.
     """
     P = 8

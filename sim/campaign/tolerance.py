@@ -8,7 +8,7 @@ distribution: where the thesis's bands sit in it, and which draw is the median r
 
 The default rig's current chain (:class:`~sim.rig.CurrentSensor`) is draw 103 of
 ``PartTolerances().draw_many(200, seed=12345)``: the draw at the (lower) median of this
-study's uncalibrated TDM ripple over 200 draws on the default grid. Each rig carries the
+study's uncalibrated TDM ripple over 200 draws on its reduced grid. Each rig carries the
 winding its chain identifies as 46.3 A, so the study does not depend on the default chain.
 """
 
@@ -154,6 +154,31 @@ def _beta_parts(rig: Rig) -> tuple[float, float]:
     return cm, float(abs(phasor))
 
 
+def run_draw(
+    cs: CurrentSensor,
+    *,
+    settings: CampaignSettings | None = None,
+    rig: Rig | None = None,
+    motor: Motor | None = None,
+) -> dict:
+    """The study's campaign on one current chain (with the winding it identifies as 46.3 A):
+    configurations, mean ripple per configuration uncalibrated and calibrated (%),
+    epsilon and the chain's offsets (A)."""
+    s = study_settings() if settings is None else settings
+    r_i = with_chain(cdu_rig() if rig is None else rig, cs)
+    res = run_campaign(motor=motor, rig=r_i, settings=s)
+    st = res.stats()
+    c, d = _beta_parts(r_i)
+    return {
+        "configurations": res.configurations,
+        "uncalibrated_pct": [st["uncalibrated"][k]["mean"] for k in res.configurations],
+        "calibrated_pct": [st["calibrated"][k]["mean"] for k in res.configurations],
+        "epsilon": float(res.epsilon),
+        "beta_common_A": c,
+        "beta_differential_A": d,
+    }
+
+
 def tolerance_study(
     n_draws: int = STUDY_DRAWS,
     *,
@@ -177,16 +202,13 @@ def tolerance_study(
     eps, unc, cal, bc, bd = [], [], [], [], []
     configs: tuple[str, ...] = ()
     for i, cs in enumerate(sensors):
-        r_i = with_chain(base, cs)
-        res = run_campaign(motor=motor, rig=r_i, settings=s)
-        st = res.stats()
-        configs = res.configurations
-        unc.append([st["uncalibrated"][c]["mean"] for c in configs])
-        cal.append([st["calibrated"][c]["mean"] for c in configs])
-        eps.append(res.epsilon)
-        c, d = _beta_parts(r_i)
-        bc.append(c)
-        bd.append(d)
+        one = run_draw(cs, settings=s, rig=base, motor=motor)
+        configs = one["configurations"]
+        unc.append(one["uncalibrated_pct"])
+        cal.append(one["calibrated_pct"])
+        eps.append(one["epsilon"])
+        bc.append(one["beta_common_A"])
+        bd.append(one["beta_differential_A"])
         if progress is not None:
             progress(
                 (i + 1) / len(sensors),

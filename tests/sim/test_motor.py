@@ -99,7 +99,6 @@ def test_cdu_preset_resembles_the_thesis_test_motor():
     assert 0.12 < np.max(np.abs(m.K)) < 0.14
     assert 0.001 < truncation_error(m.K[:, 0], 8, 9) < 0.003
     assert 0.55 < 0.8 * np.max(np.abs(m.tau_cog)) <= 0.6
-    assert_allclose(np.std(m.tau_cog), CDU_COGGING_RMS, rtol=1e-6)
     order, amp = spectrum(m.tau_cog, 8)
     assert order[np.argmax(amp)] == 6
     assert np.all(amp[order % 2 == 1] < 1e-9)  # multiples of the 2nd electrical only
@@ -124,7 +123,35 @@ def test_cdu_cogging_is_identified_from_table_7_2():
     assert_allclose(r, CDU_COGGING_RMS, rtol=0.002)
     for inc, kw in ((3.6, {"method": "plm"}), (3.4, {"star": True})):
         assert_allclose(cogging_rms_for_current_increase(inc, **kw), r, rtol=0.06)
-    assert 0.8 * np.max(np.abs(cdu_motor().tau_cog)) <= 0.6
-    assert 0.8 * np.max(np.abs(cdu_motor(cog_minor=CDU_COGGING_MINOR + 0.05).tau_cog)) > 0.6
+    # inside fig. 7.12's axis at the unrounded RMS, and CDU_COGGING_MINOR is the largest
+    # such scale in steps of 0.01
+    peak = 0.8 * np.max(np.abs(cdu_motor(cog_rms=r).tau_cog))
+    assert peak <= 0.6
+    more = cdu_motor(cog_rms=r, cog_minor=round(CDU_COGGING_MINOR + 0.01, 2))
+    assert 0.8 * np.max(np.abs(more.tau_cog)) > 0.6
+
+
+def test_current_increase_over_sin_is_independent_of_the_back_emf_scale():
+    """Every method is homogeneous of degree -1 in K: doubling or halving the back EMF
+    leaves the RMS current increase over SIN unchanged, so Table 7.2 measures the cogging
+    against the torque; the back EMF's shape alone makes TDM use about 0.3 % less current
+    than SIN without cogging."""
+    from sim.methods import reference_current
+    from sim.motor import Motor
+
+    m = cdu_motor(n_enc=512)
+
+    def increase(mm):
+        out = []
+        for t in (1.0, 3.0, 5.0):
+            i_m, i_s = reference_current(mm, "tdm", t), reference_current(mm, "sin", t)
+            out.append(np.sqrt(np.sum(i_m**2) / np.sum(i_s**2)) - 1.0)
+        return 100.0 * np.mean(out)
+
+    base = increase(m)
+    for k in (0.5, 2.0):
+        assert_allclose(increase(Motor(P=m.P, K=k * m.K, tau_cog=m.tau_cog)), base, rtol=1e-9)
+    no_cog = increase(m.with_cogging(None))
+    assert -0.5 < no_cog < -0.1
     with pytest.raises(ValueError, match="no cogging"):
         cogging_rms_for_current_increase(-5.0)

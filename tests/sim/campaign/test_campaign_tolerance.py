@@ -59,3 +59,28 @@ def test_median_draw_is_the_lower_median_and_each_rig_identifies_46_3():
     # §7.2.1 on that rig, through its own chain, finds eq. 7.1's 46.3 A (the fit's bias
     # is -0.2 %), whatever the chain's alpha_a
     assert abs(plant_identification(r).Ko / 46.3 - 1.0) < 0.005
+
+
+def test_the_default_chain_is_still_the_median_of_the_recorded_study():
+    """The default current chain is the lower median (by uncalibrated TDM) of the 200-draw
+    study recorded in data/tolerance_study_200.json. The draws around the median, re-run
+    with today's code, reproduce the record and keep their order; when the rig or motor
+    physics changes this fails, and the study must be re-run and the default re-chosen."""
+    import pathlib
+
+    from sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED, run_draw
+    from sim.rig.tolerance import PartTolerances
+
+    rec = json.loads((pathlib.Path(__file__).parent / "data/tolerance_study_200.json").read_text())
+    assert (rec["seed"], rec["draws"]) == (STUDY_SEED, STUDY_DRAWS)
+    k = rec["configurations"].index("TDM")
+    y = np.array([row[k] for row in rec["uncalibrated_pct"]])
+    order = np.argsort(y, kind="stable")
+    mid = (len(y) - 1) // 2
+    assert order[mid] == MEDIAN_DRAW
+    draws = PartTolerances().draw_many(STUDY_DRAWS, seed=STUDY_SEED)
+    for i in order[mid - 1 : mid + 2]:
+        one = run_draw(draws[i])
+        assert one["configurations"] == tuple(rec["configurations"])
+        np.testing.assert_allclose(one["uncalibrated_pct"], rec["uncalibrated_pct"][i], atol=1e-6)
+        np.testing.assert_allclose(one["calibrated_pct"], rec["calibrated_pct"][i], atol=1e-6)

@@ -39,9 +39,10 @@ def test_violations_name_the_part_outside_its_limit():
         PartTolerances(lem_gain=-0.01)
 
 
-def test_the_default_rig_is_the_median_draw_of_the_study():
-    """Provenance of the default chain: draw 103 of draw_many(200, seed=12345), the median
-    rig of sim.campaign.tolerance's study."""
+def test_the_default_chain_is_draw_median_draw_of_the_study_seed():
+    """Provenance of the default chain: draw MEDIAN_DRAW (103) of draw_many(200,
+    seed=12345). That it is still the study's median is checked against the recorded study
+    in tests/sim/campaign/test_campaign_tolerance.py."""
     from sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED
 
     d = PartTolerances().draw_many(STUDY_DRAWS, seed=STUDY_SEED)[MEDIAN_DRAW]
