@@ -641,9 +641,11 @@ class LoadCogging(_Replace):
     §3.2.5). First order: the cogging waveform scales with the instantaneous
     electromagnetic torque, ``tau_cog(theta) (1 + kappa tau_em / T_ref)``. The open-circuit
     test (§7.4.3) then measures the unloaded cogging, and the PTD's per-set-point cogging
-    (§5.2.2, fig. 7.22) differs between set-points by about ``± 0.4 kappa`` over 1–5 Nm.
-    Fig. 7.22's ±6–8 % spread, which the thesis reads as determination error (§8.2.1),
-    bounds ``kappa`` to about 0.15–0.2 if it were all physics.
+    (§5.2.2, fig. 7.22) differs between set-points by about ``± 0.4 kappa`` over 1–5 Nm on
+    top of the decoupling's own error. On the default rig the thesis's residual form shows
+    ±4.0 % at ``kappa = 0`` and ±6.6 % at 0.1; fig. 7.22's ±6–8 %, which the thesis reads as
+    determination error (§8.2.1), would mean ``kappa`` of about 0.08–0.15 if its excess
+    were all physics.
 
     Parameters
     ----------
