@@ -70,12 +70,7 @@ def run(args) -> int:
     if args.tolerance is not None:
         return _tolerance(args)
 
-    grid = {}
-    if args.speeds:
-        grid["speeds_hz"] = tuple(args.speeds)
-    if args.torques:
-        grid["torques"] = tuple(args.torques)
-    settings = CampaignSettings(revs=args.revs, seed=args.seed, **grid)
+    settings = CampaignSettings(revs=args.revs, seed=args.seed, **_grid(args))
     bar = _Bar(sys.stderr)
     parts = 1 + int(args.sensitivity) + int(args.floor)
 
@@ -108,17 +103,22 @@ def run(args) -> int:
     return 0
 
 
-def _tolerance(args) -> int:
-    from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
-
-    if args.tolerance < 1:
-        raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
+def _grid(args) -> dict:
+    """The speeds and torques given on the command line (the settings' defaults else)."""
     grid = {}
     if args.speeds:
         grid["speeds_hz"] = tuple(args.speeds)
     if args.torques:
         grid["torques"] = tuple(args.torques)
-    settings = study_settings(revs=args.revs, seed=args.seed, **grid)
+    return grid
+
+
+def _tolerance(args) -> int:
+    from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
+
+    if args.tolerance < 1:
+        raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
+    settings = study_settings(revs=args.revs, seed=args.seed, **_grid(args))
     seed = STUDY_SEED if args.seed == 0 else args.seed
     bar = _Bar(sys.stderr)
     try:

@@ -578,14 +578,18 @@ def record_campaign_calibration(ctx: RecordContext) -> None:
         ctx.session.add(a)
 
 
+def _no_repeats(p, names=("speeds_hz", "torques", "configurations")) -> None:
+    for name in names:
+        v = getattr(p, name)
+        if len(set(v)) != len(v):
+            raise ValueError(f"{name}: values repeat: {v}")
+
+
 def _check_campaign(p):
     """What the campaign itself would refuse, refused at submission (422, no row)."""
     from sim.rig import cdu_rig
 
-    for name in ("speeds_hz", "torques", "configurations"):
-        v = getattr(p, name)
-        if len(set(v)) != len(v):
-            raise ValueError(f"{name}: values repeat: {v}")
+    _no_repeats(p)
     _campaign_settings({**p.model_dump(), "seed": 0})  # e.g. no TDM series to decouple
     rig = cdu_rig()
     for f in p.speeds_hz:
@@ -649,15 +653,9 @@ def run_tolerance_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     """``sim.campaign.tolerance_study``: a reduced campaign on rigs whose current chains are
     drawn within their parts' datasheet limits (§7.4.1), and where the thesis's bands sit
     in the distribution."""
-    from sim.campaign import study_settings, tolerance_study
+    from sim.campaign import tolerance_study
 
-    settings = study_settings(
-        speeds_hz=tuple(params["speeds_hz"]),
-        torques=tuple(params["torques"]),
-        configurations=tuple(params["configurations"]),
-        revs=params["revs"],
-        parallel=False,  # one pool worker, one core
-    )
+    settings = _tolerance_settings(params)
     st = tolerance_study(
         params["draws"],
         seed=params["seed"],
@@ -685,19 +683,23 @@ def run_tolerance_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     return JobOutput(metrics=metrics, arrays=arrays, summary=st.to_dict())
 
 
-def _check_tolerance(p):
-    for name in ("speeds_hz", "torques", "configurations"):
-        v = getattr(p, name)
-        if len(set(v)) != len(v):
-            raise ValueError(f"{name}: values repeat: {v}")
+def _tolerance_settings(params: dict[str, Any]):
+    """The study's CampaignSettings from job parameters (ValueError naming what is wrong)."""
     from sim.campaign import study_settings
 
-    study_settings(
-        speeds_hz=tuple(p.speeds_hz),
-        torques=tuple(p.torques),
-        configurations=tuple(p.configurations),
-        revs=p.revs,
+    return study_settings(
+        speeds_hz=tuple(params["speeds_hz"]),
+        torques=tuple(params["torques"]),
+        configurations=tuple(params["configurations"]),
+        revs=params["revs"],
+        parallel=False,  # one pool worker, one core
     )
+
+
+def _check_tolerance(p):
+    """What the study would refuse, refused at submission (422, no row)."""
+    _no_repeats(p)
+    _tolerance_settings(p.model_dump())
     return p
 
 

@@ -83,10 +83,13 @@ class ToleranceStudy:
         return self.configurations.index(name)
 
     @property
+    def _prcw(self) -> list[int]:
+        return [k for k, c in enumerate(self.configurations) if c != "SIN"]
+
+    @property
     def uncalibrated_prcw_pct(self) -> np.ndarray:
         """Mean over the PRCW configurations of each rig's uncalibrated ripple."""
-        cols = [k for k, c in enumerate(self.configurations) if c != "SIN"]
-        return self.uncalibrated_pct[:, cols].mean(axis=1)
+        return self.uncalibrated_pct[:, self._prcw].mean(axis=1)
 
     @property
     def median_draw(self) -> int:
@@ -125,14 +128,13 @@ class ToleranceStudy:
             lo, hi = THESIS["sin_pct"]
             v = self.uncalibrated_pct[:, self._col("SIN")]
             shares["sin_in_band"] = float(np.mean((v >= lo) & (v <= hi)))
-        if any(c != "SIN" for c in self.configurations):
+        if self._prcw:
             lo, hi = THESIS["uncalibrated_prcw_pct"]
             v = self.uncalibrated_prcw_pct
             shares["uncalibrated_prcw_in_band"] = float(np.mean((v >= lo) & (v <= hi)))
             shares["uncalibrated_prcw_at_least_low_edge"] = float(np.mean(v >= lo))
             lo, hi = THESIS["calibrated_prcw_pct"]
-            cols = [k for k, c in enumerate(self.configurations) if c != "SIN"]
-            v = self.calibrated_pct[:, cols].mean(axis=1)
+            v = self.calibrated_pct[:, self._prcw].mean(axis=1)
             shares["calibrated_prcw_in_band"] = float(np.mean((v >= lo) & (v <= hi)))
         out["share_in_thesis_band"] = shares
         return out

@@ -32,12 +32,11 @@ channel within ±8 LSB of the common value, so two channels may differ by up to 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .params import CurrentSensor, Rig
+from .params import CurrentSensor, Rig, _non_negative
 
 KO_IDENTIFIED = 46.3
 """Eq. 7.1's plant gain (A per unit duty) as the thesis identified it through its chain."""
@@ -74,7 +73,8 @@ class PartTolerances:
     full_scale: int = 4096
 
     def __post_init__(self) -> None:
-        for name in (
+        _non_negative(
+            self,
             "lem_gain",
             "lem_offset_V",
             "resistor",
@@ -82,10 +82,7 @@ class PartTolerances:
             "adc_offset_lsb",
             "channel_gain_lsb",
             "channel_offset_lsb",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"PartTolerances.{name} must be a non-negative number, got {v!r}")
+        )
         if self.resistor >= 0.5 or self.lem_gain >= 0.5:
             raise ValueError("PartTolerances: relative tolerances must be small")
 
