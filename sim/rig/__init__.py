@@ -39,23 +39,13 @@ from .params import (
     Rig,
     TorqueSensor,
     cdu_rig,
-    dsp_gains,
-)
-from .run import (
-    F_HZ_MAX,
-    RIG_FDM_OPTIONS,
-    OperatingPoint,
-    RigRun,
-    Trace,
     check_loop_stable,
+    dsp_gains,
     loop_poles,
-    reference_counts,
-    run,
-    run_locked,
-    run_many,
-    run_method,
-    run_open_circuit,
 )
+from .results import OperatingPoint, RigRun, Trace
+from .run import RIG_FDM_OPTIONS, run, run_locked, run_many, run_method, run_open_circuit
+from .startup import F_HZ_MAX, reference_counts
 
 __all__ = [
     "DAQ",

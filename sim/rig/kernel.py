@@ -2,25 +2,28 @@
 
 Per control sample, for each of the three independent phase loops (§6.4.1):
 
-1. the ADC converts the true current through the phase's true sensor chain, with noise
-   and 12-bit quantisation (eqs 7.12–7.16);
+1. :func:`_adc` converts the true current through the phase's true sensor chain, with
+   noise and 12-bit quantisation (eqs 7.12–7.16);
 2. the PI controller compares it with the reference table entry of the current encoder
-   state, both in ADC counts (§6.4.3), in floating point or in the DSP's fixed-point form
-   (eqs 7.4–7.11), and saturates the duty;
-3. the winding advances by the exact step of its first-order lag driven by the duty
-   held by the PWM and delayed by the transport delay (whole samples from a ring buffer,
-   the fraction as the exact split of the step between two held duties), less the dead
-   time and the back EMF (eqs 7.1–7.3).
+   state, both in ADC counts (§6.4.3), in the DSP's fixed-point form
+   (:func:`_pi_fixed`, eqs 7.8–7.11) or in floating point (:func:`_pi_float`, eqs
+   7.4–7.7), and saturates the duty;
+3. the winding (:func:`_winding`) advances by the exact step of its first-order lag
+   driven by the duty held by the PWM and delayed by the transport delay
+   (:func:`_delayed_duty`: whole samples from a ring buffer, the fraction as the exact
+   split of the step between two held duties), less the dead time and the back EMF
+   (eqs 7.1–7.3).
 
-Then the shaft: motor, cogging, brake (eq. B.1) and friction torques (or the external
-drive's belt), semi-implicit Euler; the housing on its piezos: an exactly discretised
-resonator and high-pass (appendix B.2, §6.5.2). When the encoder state changes, the
-state goes to Gray code and back (§6.5.2), the controller's reference moves on, and one
-row of each position-based log is written (§6.5.1). No Python runs per sample and no
-memory is allocated in the loop.
+Then the shaft (:func:`_shaft`): motor, cogging, brake (eq. B.1) and friction torques
+(or the external drive's belt), semi-implicit Euler; the housing on its piezos
+(:func:`_housing`): an exactly discretised resonator and high-pass (appendix B.2,
+§6.5.2). When the encoder state changes, the state goes to Gray code and back (§6.5.2),
+the controller's reference moves on, and one row of each position-based log is written
+(:func:`_close_state`, :func:`_open_row`, §6.5.1). No Python runs per sample and no memory
+is allocated in the loop.
 
-The parameters travel as a flat float64 vector with the named indices below (one row
-per operating point); :mod:`sim.rig.run` builds it from the dataclasses.
+Inputs and outputs are the structured records of :mod:`sim.rig.records`, one per
+operating point; :mod:`sim.rig.startup` builds them from the dataclasses.
 """
 
 from __future__ import annotations
@@ -29,113 +32,24 @@ import numpy as np
 from numba import njit, prange
 
 from .gray import from_gray, to_gray
+from .records import (
+    DELAY_RING,
+    LOOP_CLOSED,
+    LOOP_OFF,
+    MECH_DRIVE,
+    MECH_FREE,
+)
 
-# ---- parameter vector ------------------------------------------------------------------
-TS = 0  # control sample time (s)
-A_PL = 1  # exp(-ts / nu_o), winding step (eq. 7.3)
-KO = 2  # A per unit duty (eq. 7.1)
-DELAY = 3  # whole samples of the transport delay behind the PWM hold (eq. 7.2)
-VBUS = 4  # bus voltage (V)
-DEAD = 5  # dead time and device drop as duty
-I_DZ = 6  # current over which the dead-time error changes sign (A)
-DMAX = 7  # duty limit
-FIXED = 8  # 1: DSP fixed-point PI
-KP = 9  # float PI: duty per A (eq. 7.5)
-KITS = 10  # float PI: Kp ts / Ti
-KP_DSP = 11  # eq. 7.9
-KI_DSP = 12  # eq. 7.11
-QSHIFT = 13  # i_shift - p_shift
-PWM_M = 14  # Q(i_shift) current-equivalent counts -> PWM counts, multiplier
-PWM_S = 15  # ... and shift
-BIAS = 16  # PWM counts per unit duty (fig. 6.5)
-W_STAR = 17  # A per count, controller's estimate (eq. 7.18)
-O_STAR = 18  # counts, controller's estimate (eq. 7.19)
-ADC_MAX = 19  # largest reading
-ADC_NOISE = 20  # RMS counts
-G0 = 21  # true chain gains (counts/A), 3 entries
-O0 = 24  # true chain offsets (counts), 3 entries
-JINV = 27  # 1 / J
-TC = 28  # Coulomb friction (Nm)
-BV = 29  # viscous friction (Nm s/rad)
-CBRAKE = 30  # brake strength x Schieber constant (Nm s/rad), eq. B.1
-DJINV = 31  # external drive: 1 / J_d
-DB = 32  # external drive: torque-speed slope
-DK = 33  # belt stiffness
-DC = 34  # belt damping
-DWSET = 35  # drive's no-load speed (rad/s)
-RES = 36  # housing resonator: Phi00, Phi01, Phi10, Phi11, Gam0, Gam1
-HPA = 42  # 1 - exp(-ts / tau_hp)
-TGV = 43  # true volts per Nm of housing torque
-USTAR = 44  # Nm per V, estimate (eq. 7.23)
-TNOISE = 45  # RMS noise of the torque channel (V)
-TLSB = 46  # torque channel resolution (V)
-VNOISE = 47  # phase voltage noise (V)
-VLSB = 48  # phase voltage resolution (V)
-SPR = 49  # encoder states per rad
-LOOP = 50  # LOOP_CLOSED, LOOP_OPEN, LOOP_OFF
-MECH = 51  # MECH_FREE, MECH_DRIVE, MECH_LOCKED
-X0 = 52  # initial position (encoder states, absolute)
-W0 = 53  # initial speed (rad/s)
-I0 = 54  # initial currents (A), 3
-ACC0 = 57  # initial integrators (float: duty; fixed: Q(i_shift) counts), 3
-D0 = 60  # initial duty in the delay line, 3
-Y0 = 63  # resonator initial deflection (Nm)
-YD0 = 64  # ... and its rate
-HP0 = 65  # high-pass state (Nm)
-PHI0 = 66  # belt stretch (rad)
-WD0 = 67  # drive speed (rad/s)
-SLOG0 = 68  # absolute encoder state of the first log row
-NLOG = 69  # log rows
-NMAX = 70  # sample limit
-SEED = 71
-W1 = 72  # weight of the older duty in a step: the delay's fractional part
-KCOG = 73  # load-dependent cogging: relative change per Nm of electromagnetic torque
-NP = 74
-
-LOOP_CLOSED = 0
-LOOP_OPEN = 1
-LOOP_OFF = 2
-MECH_FREE = 0
-MECH_DRIVE = 1
-MECH_LOCKED = 2
-
-# ---- log fields (one row per encoder state change, §6.5.1) -----------------------------
-F_T = 0  # time of the edge (s)
-F_OMEGA = 1  # true speed (rad/s)
-F_TAU_MEAS = 2  # measured torque (Nm, datasheet gain)
-F_TAU_TRUE = 3  # true motor torque, electromagnetic + cogging, averaged over the state (Nm)
-F_I_REF = 4  # reference current, the controller's table (A), 3
-F_I_FB = 7  # feedback current as the controller reads it (A), 3
-F_I_TRUE = 10  # true current (A), 3
-F_DUTY = 13  # duty command averaged over the state (the PWM pulse width), 3
-F_V = 16  # phase voltage (V): applied, averaged over the state (powered), or the
-# measured back EMF at the edge (open circuit), 3
-NF = 19
-
-# ---- trace fields (one row per control sample, on request) -----------------------------
-T_I_TRUE = 0
-T_I_FB = 3
-T_DUTY = 6
-T_OMEGA = 9
-T_TAU_SENS = 10  # sensor output in Nm through u* (noise-free)
-T_TAU_H = 11  # true housing torque (Nm)
-NT = 12
-
-# ---- statistics -------------------------------------------------------------------------
-S_SAMPLES = 0
-S_LOGGED = 1
-S_DUTY_MAX = 2
-S_SATURATED = 3
-S_E_EMF = 4  # energy into the back EMFs (J)
-S_E_MECH = 5  # mechanical work of the electromagnetic torque (J)
-S_DONE = 6
-NS = 7
-
+_RING_MASK = DELAY_RING - 1  # k & _RING_MASK is k modulo DELAY_RING
 _IH_SCALE = 1.0 / 37837.22824601  # 1 / std of the sum of four 16-bit uniforms
+
+
+# ---- noise ------------------------------------------------------------------------------
 
 
 @njit(cache=True)
 def _seed(seed):
+    """splitmix64 of the seed: the start of one xorshift64 stream (never 0)."""
     z = np.uint64(seed) + np.uint64(0x9E3779B97F4A7C15)
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
@@ -147,6 +61,7 @@ def _seed(seed):
 
 @njit(cache=True)
 def _next(s):
+    """One xorshift64 step."""
     s ^= s >> np.uint64(12)
     s ^= s << np.uint64(25)
     s ^= s >> np.uint64(27)
@@ -164,115 +79,289 @@ def _normal(s):
 
 @njit(cache=True)
 def _quantise(v, lsb):
+    """Round to the resolution ``lsb`` of a converter (none when ``lsb`` is 0)."""
     if lsb > 0.0:
         return np.floor(v / lsb + 0.5) * lsb
     return v
 
 
-@njit(cache=True)
-def simulate_one(prm, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
-    """Run one operating point; see the module docstring. Writes log, trace and stats."""
-    n = K.shape[0]
-    ts = prm[TS]
-    a = prm[A_PL]
-    bk = (1.0 - a) * prm[KO]
-    D = np.int64(prm[DELAY])
-    w1 = prm[W1]
-    kcog = prm[KCOG]
-    w2 = 1.0 - w1
-    vbus = prm[VBUS]
-    vinv = 1.0 / vbus
-    dead = prm[DEAD]
-    idz_inv = 1.0 / prm[I_DZ]
-    dmax = prm[DMAX]
-    fixed = prm[FIXED] != 0.0
-    kp = prm[KP]
-    kits = prm[KITS]
-    kpd = np.int64(prm[KP_DSP])
-    kid = np.int64(prm[KI_DSP])
-    qsh = np.int64(prm[QSHIFT])
-    pwm_m = np.int64(prm[PWM_M])
-    pwm_s = np.int64(prm[PWM_S])
-    bias = prm[BIAS]
-    bias_inv = 1.0 / bias
-    upmax = np.int64(np.floor(dmax * bias))
-    wst = prm[W_STAR]
-    ost = prm[O_STAR]
-    adc_max = prm[ADC_MAX]
-    sig = prm[ADC_NOISE]
-    jinv = prm[JINV]
-    tc = prm[TC]
-    bv = prm[BV]
-    cb = prm[CBRAKE]
-    djinv = prm[DJINV]
-    db = prm[DB]
-    dk = prm[DK]
-    dc = prm[DC]
-    wset = prm[DWSET]
-    r00 = prm[RES]
-    r01 = prm[RES + 1]
-    r10 = prm[RES + 2]
-    r11 = prm[RES + 3]
-    g0 = prm[RES + 4]
-    g1 = prm[RES + 5]
-    hpa = prm[HPA]
-    tgv = prm[TGV]
-    ustar = prm[USTAR]
-    tnoise = prm[TNOISE]
-    tlsb = prm[TLSB]
-    vnoise = prm[VNOISE]
-    vlsb = prm[VLSB]
-    spr = prm[SPR]
-    loop = np.int64(prm[LOOP])
-    mech = np.int64(prm[MECH])
-    powered = loop != LOOP_OFF
-    slog0 = np.int64(prm[SLOG0])
-    nlog = np.int64(prm[NLOG])
-    nmax = np.int64(prm[NMAX])
-    ntr = trace.shape[0]
-    ninj = inj.shape[0]
+# ---- one equation group each ------------------------------------------------------------
 
-    G = np.empty(3)
-    O = np.empty(3)
+
+@njit(inline="always")
+def _adc(i, G, o, noise, n_max, z):
+    """ADC reading of current ``i`` through the true chain ``G i + o`` with noise ``z``,
+    rounded and clipped to the converter's range (eqs 7.12–7.16, §6.4.3)."""
+    cc = np.floor(o + G * i + noise * _normal(z) + 0.5)
+    if cc < 0.0:
+        cc = 0.0
+    elif cc > n_max:
+        cc = n_max
+    return np.int64(cc)
+
+
+@njit(inline="always")
+def _pi_fixed(e, acc_q, Kp_dsp, Ki_dsp, q_shift, pwm_m, pwm_s, up_max, bias_inv):
+    """The DSP's fixed-point PI on the count error ``e`` (fig. 6.5, eqs 7.8–7.11).
+
+    The integral ``sum Ki_dsp e`` is held in Q(i_shift), the proportional path
+    ``Kp_dsp e`` in Q(p_shift) is shifted up to it; the sum in current-equivalent counts
+    is scaled to PWM compare counts and limited, the integral held back while limited
+    (anti-windup). Returns ``(duty, integrator, saturated)``."""
+    acc_q += Ki_dsp * e
+    uq = ((Kp_dsp * e) << q_shift) + acc_q
+    up = (uq * pwm_m) >> pwm_s
+    sat = False
+    if up > up_max:
+        up = up_max
+        acc_q -= Ki_dsp * e
+        sat = True
+    elif up < -up_max:
+        up = -up_max
+        acc_q -= Ki_dsp * e
+        sat = True
+    return up * bias_inv, acc_q, sat
+
+
+@njit(inline="always")
+def _pi_float(e, acc, w_star, Kp, Ki_ts, duty_max):
+    """Floating-point PI ``Kp (e + ts/Ti sum e)`` on the error in A (``e w*``), limited
+    to the duty range with the integral held back (eqs 7.4–7.7). Returns
+    ``(duty, integrator, saturated)``."""
+    ea = e * w_star
+    acc += Ki_ts * ea
+    u = Kp * ea + acc
+    sat = False
+    if u > duty_max:
+        u = duty_max
+        acc -= Ki_ts * ea
+        sat = True
+    elif u < -duty_max:
+        u = -duty_max
+        acc -= Ki_ts * ea
+        sat = True
+    return u, acc, sat
+
+
+@njit(inline="always")
+def _injected(inj, k, p, duty_max):
+    """Injected duty of sample ``k`` (the last one held), limited (§7.2.1)."""
+    ninj = inj.shape[0]
+    dp = 0.0
+    if ninj > 0:
+        dp = inj[k if k < ninj else ninj - 1, p]
+    if dp > duty_max:
+        dp = duty_max
+    elif dp < -duty_max:
+        dp = -duty_max
+    return dp
+
+
+@njit(inline="always")
+def _delayed_duty(buf, p, k, D, w1, w2):
+    """Duty seen by the winding in sample ``k``: the transport delay of ``D`` whole
+    samples and a fraction behind the PWM hold (eq. 7.2), the step split over the two
+    held duties ``D + 1`` and ``D`` samples back with weights ``w1`` and ``w2``. The ring
+    ``buf`` must hold ``D + 2`` duties (:data:`~sim.rig.records.DELAY_MAX`)."""
+    return w1 * buf[p, (k - D - 1) & _RING_MASK] + w2 * buf[p, (k - D) & _RING_MASK]
+
+
+@njit(inline="always")
+def _winding(i, dd, d_dead, idz_inv, k_e, omega, a_o, bk, vinv):
+    """Exact step of one phase's winding, ``nu_o di/dt = Ko (d - e/V_bus) - i``
+    (eqs 7.1, 7.3), on the delayed duty ``dd`` less the dead-time error against the
+    current (§6.4.2) and the back EMF ``e = k_e omega`` (eq. 2.2). Returns the new
+    current, the applied duty and the back EMF."""
+    sg = i * idz_inv
+    if sg > 1.0:
+        sg = 1.0
+    elif sg < -1.0:
+        sg = -1.0
+    da = dd - d_dead * sg
+    emf = k_e * omega  # eq. 2.2
+    inew = a_o * i + bk * (da - emf * vinv)  # eqs 7.1 and 7.3
+    return inew, da, emf
+
+
+@njit(inline="always")
+def _friction(omega, T_c, b):
+    """Bearing friction (Nm): Coulomb plus viscous, opposing the motion (§6.3.1)."""
+    return (T_c if omega > 0.0 else -T_c if omega < 0.0 else 0.0) + b * omega
+
+
+@njit(inline="always")
+def _shaft(mech, tau, omega, omega_d, phi, ts, J_inv, T_c, b, c_brake, drive):
+    """One semi-implicit Euler step of the shaft under the motor's torque ``tau``
+    (electromagnetic plus cogging, eq. 2.3): on the bearings and the eddy-current brake
+    (§6.3.1, eq. B.1), or turned by the external drive through its belt (§7.1.1), or
+    locked. ``drive`` is ``(J_d_inv, B_d, K_belt, C_belt, omega_set)``. Returns speed,
+    drive speed, belt stretch and the friction torque."""
+    if mech == MECH_FREE:
+        fric = _friction(omega, T_c, b)
+        omega += ts * J_inv * (tau - fric - c_brake * omega)  # eq. B.1 brake
+    elif mech == MECH_DRIVE:
+        J_d_inv, B_d, K_belt, C_belt, omega_set = drive
+        fric = _friction(omega, T_c, b)
+        tb = K_belt * phi + C_belt * (omega_d - omega)
+        omega += ts * J_inv * (tau + tb - fric)
+        omega_d += ts * J_d_inv * (B_d * (omega_set - omega_d) - tb)
+        phi += ts * (omega_d - omega)
+    else:
+        fric = 0.0
+    return omega, omega_d, phi, fric
+
+
+@njit(inline="always")
+def _housing(th, y, y_dot, hp, res, a_hp, gain_V):
+    """The housing on its piezos under the reaction torque ``th`` (eq. 3.3): the exactly
+    discretised first mode (appendix B.2), the piezos' DC loss (first-order high-pass)
+    and the sensors' gain (§6.5.2). ``res`` is the mode's transition matrix and input
+    column, ``(Phi00, Phi01, Phi10, Phi11, Gamma0, Gamma1)``. Returns the new state and
+    the sensor voltage."""
+    r00, r01, r10, r11, g0, g1 = res
+    y_new = r00 * y + r01 * y_dot + g0 * th
+    y_dot = r10 * y + r11 * y_dot + g1 * th
+    y = y_new
+    hp += a_hp * (y - hp)
+    return y, y_dot, hp, (y - hp) * gain_V
+
+
+@njit(inline="always")
+def _close_state(log, j, n_log, tsum, nsum, dsum, vsum, powered):
+    """Averages over the encoder state just left go to its log row ``j - 1`` (§6.5.1);
+    the per-phase sums restart."""
+    if j >= 1 and j <= n_log:
+        row = log[j - 1]
+        row["tau_true"] = tsum / nsum
+        if powered:
+            for p in range(3):
+                row["duty"][p] = dsum[p] / nsum
+                row["v"][p] = vsum[p] / nsum
+    for p in range(3):
+        dsum[p] = 0.0
+        vsum[p] = 0.0
+
+
+@njit(inline="always")
+def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, powered):
+    """Log row of the encoder state just entered, at its edge (§6.5.1): time, speed, the
+    torque the DAQ measures through the datasheet gain (eq. 7.24), the controller's
+    reference and feedback (eq. 7.18), the true currents, and in open circuit the
+    measured back EMF (§7.1.1). Returns the noise stream's state."""
+    row["t"] = t
+    row["omega"] = omega
+    rng = _next(rng)
+    vm = _quantise(vs + prm["noise_V"] * _normal(rng), prm["V_lsb"])
+    row["tau_meas"] = prm["u_star"] * vm  # eq. 7.24
+    o_star, w_star = prm["o_star"], prm["w_star"]
+    for p in range(3):
+        row["i_ref"][p] = (r[p] - o_star) * w_star
+        row["i_fb"][p] = (c[p] - o_star) * w_star
+        row["i_true"][p] = i[p]
+        if not powered:
+            rng = _next(rng)
+            ke = K[s, p] + fr * dK[s, p]
+            row["v"][p] = _quantise(ke * omega + prm["v_noise"] * _normal(rng), prm["v_lsb"])
+    return rng
+
+
+# ---- one operating point ----------------------------------------------------------------
+
+
+@njit(cache=True)
+def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
+    """Run one operating point; see the module docstring. Writes log, trace and stats.
+
+    Parameters
+    ----------
+    prm : PARAMS record
+    init : INIT record
+    ref_c : ndarray (n_enc, 3) of int64
+        Reference table in ADC counts (§6.4.3).
+    K, dK : ndarray (n_enc, 3)
+        Back EMF table and its step to the next state (linear interpolation in a state).
+    cog, dcog : ndarray (n_enc,)
+        Cogging table and its step.
+    inj : ndarray (n_inj, 3)
+        Injected duty (open loop), may be empty.
+    log : LOG array (n_log,)
+    trace : TRACE array (n_trace,), may be empty
+    stats : STATS array (1,)
+    """
+    n = K.shape[0]
+    ts = prm["ts"]
+    a_o = prm["a_o"]
+    bk = (1.0 - a_o) * prm["Ko"]
+    D = prm["D"]
+    w1 = prm["w1"]
+    w2 = 1.0 - w1
+    kcog = prm["kappa_cog"]
+    vbus = prm["V_bus"]
+    vinv = 1.0 / vbus
+    d_dead = prm["d_dead"]
+    idz_inv = 1.0 / prm["i_dz"]
+    dmax = prm["duty_max"]
+    fixed = prm["fixed_point"]
+    Kp, Ki_ts = prm["Kp"], prm["Ki_ts"]
+    Kp_dsp, Ki_dsp, q_shift = prm["Kp_dsp"], prm["Ki_dsp"], prm["q_shift"]
+    pwm_m, pwm_s = prm["pwm_m"], prm["pwm_s"]
+    bias_inv = 1.0 / prm["pwm_bias"]
+    up_max = np.int64(np.floor(dmax * prm["pwm_bias"]))
+    w_star, o_star = prm["w_star"], prm["o_star"]
+    n_max = np.float64(prm["n_max"])
+    noise_adc = prm["noise_adc"]
+    G, O = prm["G"], prm["o"]
+    Phi, Gamma = prm["Phi"], prm["Gamma"]
+    res = (Phi[0, 0], Phi[0, 1], Phi[1, 0], Phi[1, 1], Gamma[0], Gamma[1])
+    J_inv, T_c, b, c_brake = prm["J_inv"], prm["T_c"], prm["b"], prm["c_brake"]
+    drive = (prm["J_d_inv"], prm["B_d"], prm["K_belt"], prm["C_belt"], prm["omega_set"])
+    a_hp, gain_V, u_star = prm["a_hp"], prm["gain_V"], prm["u_star"]
+    n_per_rad = prm["n_per_rad"]
+    loop = prm["loop"]
+    mech = prm["mech"]
+    powered = loop != LOOP_OFF
+    s_log0 = init["s_log0"]
+    n_log = init["n_log"]
+    n_steps = init["n_steps"]
+    ntr = trace.shape[0]
+
     i = np.empty(3)
-    accf = np.empty(3)
-    acci = np.empty(3, np.int64)
-    buf = np.empty((3, 8))
+    acc = np.empty(3)
+    acc_q = np.empty(3, np.int64)
+    buf = np.empty((3, DELAY_RING))
     c = np.empty(3, np.int64)
     r = np.empty(3, np.int64)
     d = np.empty(3)
-    va = np.zeros(3)
     kv = np.empty(3)
     dsum = np.zeros(3)
     vsum = np.zeros(3)
     tsum = 0.0
     nsum = 0
     for p in range(3):
-        G[p] = prm[G0 + p]
-        O[p] = prm[O0 + p]
-        i[p] = prm[I0 + p]
-        accf[p] = prm[ACC0 + p]
-        acci[p] = np.int64(np.round(prm[ACC0 + p]))
-        d[p] = prm[D0 + p]
-        for q in range(8):
-            buf[p, q] = prm[D0 + p]
+        i[p] = init["i"][p]
+        acc[p] = init["acc"][p]
+        acc_q[p] = init["acc_q"][p]
+        d[p] = init["d"][p]
+        for q in range(DELAY_RING):
+            buf[p, q] = init["d"][p]
         c[p] = np.int64(np.floor(O[p] + G[p] * i[p] + 0.5))
-    x = prm[X0]
-    w = prm[W0]
-    y = prm[Y0]
-    yd = prm[YD0]
-    hp = prm[HP0]
-    phi = prm[PHI0]
-    wd = prm[WD0]
+    x = init["x"]
+    w = init["omega"]
+    y = init["y"]
+    yd = init["y_dot"]
+    hp = init["hp"]
+    phi = init["phi"]
+    wd = init["omega_d"]
     s_abs = np.int64(np.floor(x))
     s = s_abs % n
     enc = from_gray(to_gray(s))
     for p in range(3):
         r[p] = ref_c[enc, p]
-    rng = _seed(np.int64(prm[SEED]))
+    seed = init["seed"]
+    rng = _seed(seed)
     rngs = np.empty(3, np.uint64)
     for p in range(3):
-        rngs[p] = _seed(np.int64(prm[SEED]) * 4 + 1 + p)  # one ADC noise stream per phase
+        rngs[p] = _seed(seed * 4 + 1 + p)  # one ADC noise stream per phase
 
     duty_seen = 0.0
     nsat = 0
@@ -281,7 +370,7 @@ def simulate_one(prm, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
     nlogged = 0
     done = False
     k = np.int64(0)
-    while k < nmax:
+    while k < n_steps:
         fr = x - np.floor(x)
         for p in range(3):
             kv[p] = K[s, p] + fr * dK[s, p]
@@ -289,105 +378,51 @@ def simulate_one(prm, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
         tau_em = 0.0
         if powered:
             for p in range(3):
-                # ADC reading through the true chain (eqs 7.12-7.16)
-                rp = _next(rngs[p])
-                rngs[p] = rp
-                cc = np.floor(O[p] + G[p] * i[p] + sig * _normal(rp) + 0.5)
-                if cc < 0.0:
-                    cc = 0.0
-                elif cc > adc_max:
-                    cc = adc_max
-                c[p] = np.int64(cc)
+                rngs[p] = _next(rngs[p])
+                c[p] = _adc(i[p], G[p], O[p], noise_adc, n_max, rngs[p])
                 if loop == LOOP_CLOSED:
                     e = r[p] - c[p]  # counts, §6.4.3
-                    if fixed:  # fig. 6.5, eqs 7.8-7.11
-                        acci[p] += kid * e
-                        uq = ((kpd * e) << qsh) + acci[p]
-                        up = (uq * pwm_m) >> pwm_s
-                        if up > upmax:
-                            up = upmax
-                            acci[p] -= kid * e
-                            nsat += 1
-                        elif up < -upmax:
-                            up = -upmax
-                            acci[p] -= kid * e
-                            nsat += 1
-                        dp = up * bias_inv
-                    else:  # eqs 7.4-7.7
-                        ea = e * wst
-                        accf[p] += kits * ea
-                        u = kp * ea + accf[p]
-                        if u > dmax:
-                            u = dmax
-                            accf[p] -= kits * ea
-                            nsat += 1
-                        elif u < -dmax:
-                            u = -dmax
-                            accf[p] -= kits * ea
-                            nsat += 1
-                        dp = u
-                else:  # injected duty (plant identification, §7.2.1)
-                    dp = 0.0
-                    if ninj > 0:
-                        dp = inj[k if k < ninj else ninj - 1, p]
-                    if dp > dmax:
-                        dp = dmax
-                    elif dp < -dmax:
-                        dp = -dmax
+                    if fixed:
+                        dp, acc_q[p], sat = _pi_fixed(
+                            e, acc_q[p], Kp_dsp, Ki_dsp, q_shift, pwm_m, pwm_s, up_max, bias_inv
+                        )
+                    else:
+                        dp, acc[p], sat = _pi_float(e, acc[p], w_star, Kp, Ki_ts, dmax)
+                    if sat:
+                        nsat += 1
+                else:
+                    dp = _injected(inj, k, p, dmax)
                 d[p] = dp
                 if abs(dp) > duty_seen:
                     duty_seen = abs(dp)
-                buf[p, k & 7] = dp
-                # transport delay (eq. 7.2): D + f samples, split over two held duties
-                dd = w1 * buf[p, (k - D - 1) & 7] + w2 * buf[p, (k - D) & 7]
-                sg = i[p] * idz_inv
-                if sg > 1.0:
-                    sg = 1.0
-                elif sg < -1.0:
-                    sg = -1.0
-                da = dd - dead * sg
-                emf = kv[p] * w  # back EMF, eq. 2.2
-                inew = a * i[p] + bk * (da - emf * vinv)  # exact step, eqs 7.1 and 7.3
+                buf[p, k & _RING_MASK] = dp
+                dd = _delayed_duty(buf, p, k, D, w1, w2)
+                inew, da, emf = _winding(i[p], dd, d_dead, idz_inv, kv[p], w, a_o, bk, vinv)
                 imid = 0.5 * (i[p] + inew)
                 e_emf += emf * imid * ts
                 tau_em += kv[p] * imid  # eq. 2.3
                 i[p] = inew
-                va[p] = da * vbus
                 dsum[p] += dp
-                vsum[p] += va[p]
+                vsum[p] += da * vbus
             tcog *= 1.0 + kcog * tau_em  # saturation under load (§3.2.5)
-        tsum += tau_em + tcog
+        tau = tau_em + tcog
+        tsum += tau
         nsum += 1
-        # shaft (§6.3.1)
-        if mech == MECH_FREE:
-            fric = (tc if w > 0.0 else -tc if w < 0.0 else 0.0) + bv * w
-            w += ts * jinv * (tau_em + tcog - fric - cb * w)  # eq. B.1 brake
-        elif mech == MECH_DRIVE:  # §7.1.1
-            fric = (tc if w > 0.0 else -tc if w < 0.0 else 0.0) + bv * w
-            tb = dk * phi + dc * (wd - w)
-            w += ts * jinv * (tau_em + tcog + tb - fric)
-            wd += ts * djinv * (db * (wset - wd) - tb)
-            phi += ts * (wd - w)
-        else:
-            fric = 0.0
+        w, wd, phi, fric = _shaft(mech, tau, w, wd, phi, ts, J_inv, T_c, b, c_brake, drive)
         e_mech += tau_em * w * ts
         x_old = x
-        x += w * ts * spr
-        # housing on the piezos: reaction torque (eq. 3.3), resonance (B.2), DC loss
-        th = tau_em + tcog - fric
-        y_new = r00 * y + r01 * yd + g0 * th
-        yd = r10 * y + r11 * yd + g1 * th
-        y = y_new
-        hp += hpa * (y - hp)
-        vs = (y - hp) * tgv
+        x += w * ts * n_per_rad
+        th = tau - fric  # reaction torque on the housing, eq. 3.3
+        y, yd, hp, vs = _housing(th, y, yd, hp, res, a_hp, gain_V)
         if k < ntr:
+            row = trace[k]
             for p in range(3):
-                trace[k, T_I_TRUE + p] = i[p]
-                trace[k, T_I_FB + p] = (c[p] - ost) * wst
-                trace[k, T_DUTY + p] = d[p]
-            trace[k, T_OMEGA] = w
-            trace[k, T_TAU_SENS] = ustar * vs
-            trace[k, T_TAU_H] = th
+                row["i_true"][p] = i[p]
+                row["i_fb"][p] = (c[p] - o_star) * w_star
+                row["duty"][p] = d[p]
+            row["omega"] = w
+            row["tau_sens"] = u_star * vs
+            row["tau_h"] = th
         k += 1
         # encoder (§6.4.2) and position-based logging (§6.5.1)
         s_new = np.int64(np.floor(x))
@@ -399,55 +434,56 @@ def simulate_one(prm, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
             enc = from_gray(to_gray(s))  # encoder output -> interface PCB XOR chain
             for p in range(3):
                 r[p] = ref_c[enc, p]
-            j = s_abs - slog0
-            if j >= 1 and j <= nlog:  # averages over the state just left
-                log[j - 1, F_TAU_TRUE] = tsum / nsum
-                if powered:
-                    for p in range(3):
-                        log[j - 1, F_DUTY + p] = dsum[p] / nsum
-                        log[j - 1, F_V + p] = vsum[p] / nsum
-            for p in range(3):
-                dsum[p] = 0.0
-                vsum[p] = 0.0
+            j = s_abs - s_log0
+            _close_state(log, j, n_log, tsum, nsum, dsum, vsum, powered)
             tsum = 0.0
             nsum = 0
-            if j == nlog:
+            if j == n_log:
                 done = True
                 break
-            if j >= 0 and j < nlog:
-                log[j, F_T] = (k - 1 + frac) * ts
-                log[j, F_OMEGA] = w
-                rng = _next(rng)
-                vm = _quantise(vs + tnoise * _normal(rng), tlsb)
-                log[j, F_TAU_MEAS] = ustar * vm  # eq. 7.24
+            if j >= 0 and j < n_log:
                 fr2 = x - np.floor(x)
-                for p in range(3):
-                    log[j, F_I_REF + p] = (r[p] - ost) * wst
-                    log[j, F_I_FB + p] = (c[p] - ost) * wst
-                    log[j, F_I_TRUE + p] = i[p]
-                    if not powered:
-                        rng = _next(rng)
-                        ke = K[s, p] + fr2 * dK[s, p]
-                        log[j, F_V + p] = _quantise(ke * w + vnoise * _normal(rng), vlsb)
+                rng = _open_row(
+                    log[j],
+                    (k - 1 + frac) * ts,
+                    w,
+                    vs,
+                    rng,
+                    prm,
+                    r,
+                    c,
+                    i,
+                    K,
+                    dK,
+                    s,
+                    fr2,
+                    powered,
+                )
                 nlogged += 1
-    stats[S_SAMPLES] = k
-    stats[S_LOGGED] = nlogged
-    stats[S_DUTY_MAX] = duty_seen
-    stats[S_SATURATED] = nsat
-    stats[S_E_EMF] = e_emf
-    stats[S_E_MECH] = e_mech
-    stats[S_DONE] = 1.0 if (done or nlog == 0) else 0.0
+    st = stats[0]
+    st["n_samples"] = k
+    st["n_logged"] = nlogged
+    st["duty_max"] = duty_seen
+    st["n_saturated"] = nsat
+    st["e_emf"] = e_emf
+    st["e_mech"] = e_mech
+    st["done"] = done or n_log == 0
 
 
 @njit(cache=True)
-def simulate_batch(prm, refs, K, dK, cog, dcog, inj, logs, traces, stats):
-    """Run every operating point (rows of ``prm``, ``refs``, ``logs``) on one core."""
+def simulate_batch(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats):
+    """Run every operating point (rows of ``prm``, ``init``, ``refs``, ``logs``) on one
+    core."""
     for o in range(prm.shape[0]):
-        simulate_one(prm[o], refs[o], K, dK, cog, dcog, inj, logs[o], traces[o], stats[o])
+        simulate_one(
+            prm[o], init[o], refs[o], K, dK, cog, dcog, inj, logs[o], traces[o], stats[o : o + 1]
+        )
 
 
 @njit(cache=True, parallel=True)
-def simulate_batch_parallel(prm, refs, K, dK, cog, dcog, inj, logs, traces, stats):
+def simulate_batch_parallel(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats):
     """As :func:`simulate_batch`, the operating points spread over the cores."""
     for o in prange(prm.shape[0]):
-        simulate_one(prm[o], refs[o], K, dK, cog, dcog, inj, logs[o], traces[o], stats[o])
+        simulate_one(
+            prm[o], init[o], refs[o], K, dK, cog, dcog, inj, logs[o], traces[o], stats[o : o + 1]
+        )

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .records import DELAY_MAX
+
 
 def _positive(obj, *names: str) -> None:
     for name in names:
@@ -254,6 +256,46 @@ def dsp_gains(
     Kp_dsp = max(1, int(Kp * 2**p_shift))  # eq. 7.8
     Ki_dsp = max(1, int(Kp / Ti * 2**i_shift / f_s))  # eq. 7.10
     return Kp_dsp, Ki_dsp
+
+
+def loop_poles(rig: Rig) -> np.ndarray:
+    """Closed-loop poles of each phase's current loop, one row per phase.
+
+    The plant is the exact sampled first-order lag (eqs 7.1, 7.3) behind the PWM hold
+    and the transport delay of ``tau_o - ts/2`` (eq. 7.2), seen through the phase's true
+    sensor gain relative to the controller's estimate; the controller is the PI
+    ``Kp + Ki ts / (1 - z^-1)`` of the form in use (eqs 7.4–7.11). In powers of
+    ``z^-1`` the characteristic polynomial is
+    ``(1 - a z^-1)(1 - z^-1) + z^-(D+1) (b1 + b2 z^-1) (Kp + Ki ts - Kp z^-1)``.
+    """
+    pl, ctl = rig.plant, rig.controller
+    a = math.exp(-ctl.ts / pl.nu_o)
+    D, w1 = pl.transport(ctl.ts)
+    kp, kits = ctl.gains
+    den = np.convolve([1.0, -a], [1.0, -1.0])  # (np.polymul would drop leading zeros)
+    out = []
+    for g in rig.current_sensor.G / rig.estimates.G_star:
+        b = pl.Ko * (1.0 - a) * g
+        num = np.r_[np.zeros(D + 1), b * (1.0 - w1), b * w1]
+        loop = np.convolve(num, [kp + kits, -kp])
+        char = np.zeros(max(den.size, loop.size))
+        char[: den.size] += den
+        char[: loop.size] += loop
+        out.append(np.roots(np.trim_zeros(char, "b")))
+    return np.array(out)
+
+
+def check_loop_stable(rig: Rig) -> float:
+    """Raise ValueError if a current loop is unstable; return the largest pole radius."""
+    rad = float(np.max(np.abs(loop_poles(rig))))
+    if not rad < 1.0:
+        kp, kits = rig.controller.gains
+        raise ValueError(
+            f"current controller: the PI gains (Kp = {kp:.4g} duty/A, Ki ts = {kits:.4g}) "
+            f"make the current loop unstable on this plant (largest closed-loop pole "
+            f"|z| = {rad:.4f} >= 1; eqs 7.1-7.7)"
+        )
+    return rad
 
 
 # ----------------------------------------------------------------------------------------
@@ -717,10 +759,12 @@ class Rig(_Replace):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"Rig.{name} must be a {cls.__name__}")
         ts = self.controller.ts
-        if not 0.5 * ts <= self.plant.tau_o <= 6.5 * ts:
+        # the kernel's delay ring holds whole delays up to DELAY_MAX behind the PWM hold
+        hi = DELAY_MAX + 0.5
+        if not 0.5 * ts <= self.plant.tau_o <= hi * ts:
             raise ValueError(
                 f"Plant.tau_o ({self.plant.tau_o:.3g} s) must lie between half a control "
-                f"sample and 6.5 samples ({0.5 * ts:.3g} .. {6.5 * ts:.3g} s)"
+                f"sample and {hi:g} samples ({0.5 * ts:.3g} .. {hi * ts:.3g} s)"
             )
 
     @property
