@@ -79,9 +79,10 @@ class Plant(_Replace):
     Parameters
     ----------
     Ko : float
-        Steady-state current per unit duty on the bus, ``V_bus / R`` (A), eq. 7.1: the
-        thesis's 46.3 A as identified through the uncalibrated current chain of phase a
-        (:func:`~sim.rig.plant_identification` reads 46.22 on the default rig, its fit's
+        Steady-state current per unit duty on the bus, ``V_bus / R`` (A), eq. 7.1.
+        Default: the winding that the default current chain of phase a, uncalibrated,
+        identifies as the thesis's 46.3 A (:func:`winding_gain`; 46.94 A;
+        :func:`~sim.rig.plant_identification` reads 46.22 on the default rig, its fit's
         −0.2 % bias).
     nu_o : float
         63 % rise time of the winding, ``L / R`` (s), eq. 7.3.
@@ -105,9 +106,7 @@ class Plant(_Replace):
         Current (A) over which the dead-time error changes sign (the PWM current ripple).
     """
 
-    # eq. 7.1's 46.3 A was identified through phase a's uncalibrated current chain, which
-    # reads 1/alpha_a of the true current: the winding's truth is 46.3 alpha_a
-    Ko: float = 46.9396  # 46.3 x 1.013815 (CurrentSensor defaults), eq. 7.1
+    Ko: float = field(default_factory=lambda: winding_gain(CurrentSensor(), Estimates()))
     nu_o: float = 1.1e-3  # eq. 7.3
     tau_o: float = 3.0e-5  # eq. 7.2
     V_bus: float = 24.0
@@ -790,6 +789,23 @@ class Rig(_Replace):
         return self.brake.c * w + self.mechanics.friction(w)
 
 
+KO_IDENTIFIED = 46.3
+"""Eq. 7.1's plant gain (A per unit duty) as the thesis identified it through its chain."""
+
+
+def winding_gain(
+    cs: CurrentSensor, est: Estimates, *, Ko_identified: float = KO_IDENTIFIED
+) -> float:
+    """True ``Ko`` of the winding that the current chain ``cs`` identifies as
+    ``Ko_identified`` (eq. 7.1).
+
+    The plant identification (§7.2.1) reads the current through phase a's chain with the
+    controller's estimate ``w*``: ``1/alpha_a`` of the truth (eq. 5.1), so the true gain
+    is ``Ko_identified alpha_a`` with ``alpha_a = G*/G_a``.
+    """
+    return float(Ko_identified * (est.G_star / cs.G)[0])
+
+
 def cdu_rig() -> Rig:
     """The default rig, after the CDU experimental setup of chapter 6.
 
@@ -799,7 +815,8 @@ def cdu_rig() -> Rig:
     torque sensor that sees 80 % of the torque (§7.5.1), 1 count RMS of ADC noise, the
     housing resonance at 756 Hz.
     """
-    return Rig(name="cdu")
+    cs, est = CurrentSensor(), Estimates()
+    return Rig(plant=Plant(Ko=winding_gain(cs, est)), current_sensor=cs, estimates=est, name="cdu")
 
 
 PRESETS = {"cdu": cdu_rig}

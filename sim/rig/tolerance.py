@@ -36,10 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import CurrentSensor, Rig, _non_negative
-
-KO_IDENTIFIED = 46.3
-"""Eq. 7.1's plant gain (A per unit duty) as the thesis identified it through its chain."""
+from .params import KO_IDENTIFIED, CurrentSensor, Rig, _non_negative, winding_gain
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -155,5 +152,5 @@ def with_chain(rig: Rig, cs: CurrentSensor, *, Ko_identified: float = KO_IDENTIF
     """``rig`` with the current chain ``cs`` and the winding that chain identifies as eq.
     7.1's ``Ko_identified``: the identification (§7.2.1) reads the current through phase
     a's chain, ``1/alpha_a`` of the truth, so the true ``Ko`` is ``Ko_identified alpha_a``."""
-    r = rig.replace(current_sensor=cs)
-    return r.replace(plant=r.plant.replace(Ko=float(Ko_identified * r.alpha[0])))
+    Ko = winding_gain(cs, rig.estimates, Ko_identified=Ko_identified)
+    return rig.replace(current_sensor=cs, plant=rig.plant.replace(Ko=Ko))

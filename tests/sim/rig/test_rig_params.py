@@ -148,3 +148,21 @@ def test_rig_rejects_a_delay_outside_the_sampling_range():
 def test_preset_is_the_cdu_rig():
     assert cdu_rig() == cdu_rig()
     assert cdu_rig().name == "cdu"
+
+
+def test_cdu_winding_is_the_one_its_chain_identifies_as_46_3_A():
+    """Eq. 7.1's 46.3 A was read through phase a's uncalibrated chain (1/alpha_a of the
+    truth): the preset's winding is 46.3 alpha_a of its own chain, and another chain gives
+    another winding through the same rule."""
+    from sim.rig import CurrentSensor, cdu_rig
+    from sim.rig.params import KO_IDENTIFIED, winding_gain
+    from sim.rig.tolerance import with_chain
+
+    rig = cdu_rig()
+    assert_allclose(rig.plant.Ko, KO_IDENTIFIED * rig.alpha[0], rtol=1e-15)
+    assert rig.plant.Ko == Rig().plant.Ko
+    other = CurrentSensor(e_lem=(0.005, 0.0, 0.0), n_os=(0.0, 0.0, 0.0))
+    r2 = with_chain(rig, other)
+    assert r2.plant.Ko == winding_gain(other, rig.estimates)
+    assert_allclose(r2.plant.Ko / r2.alpha[0], 46.3, rtol=1e-15)
+    assert abs(r2.plant.Ko - rig.plant.Ko) > 0.1  # 0.5 % less gain in phase a
