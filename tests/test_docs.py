@@ -164,11 +164,10 @@ def subcommands(text: str) -> set[str]:
     return names
 
 
-def readme_commands() -> list[list[str]]:
-    """The ``ripplelab ...`` command lines of the README's code blocks, split into words."""
+def commands_in(text: str) -> list[list[str]]:
+    """The ``ripplelab ...`` command lines of a Markdown text's code blocks, split into words."""
     cmds = []
-    lines = code_blocks(README.read_text(encoding="utf-8"))
-    for raw in lines:
+    for raw in code_blocks(text):
         line = raw.strip().removeprefix("$ ").strip()
         line = re.sub(r"^(\./)?\.venv/bin/", "", line)
         if not line.startswith("ripplelab ") and line != "ripplelab":
@@ -178,41 +177,73 @@ def readme_commands() -> list[list[str]]:
     return cmds
 
 
+def command_problems(commands: list[list[str]], capsys) -> list[str]:
+    """What in each command ``ripplelab --help`` (and the sub-command's help) does not offer."""
+    top = subcommands(help_text([], capsys))
+    nested = {name: subcommands(help_text([name], capsys)) for name in top}
+    problems = []
+    for words in commands:
+        shown = " ".join(words)
+        if len(words) < 2:
+            problems.append(f"`{shown}`: no sub-command")
+            continue
+        sub = words[1]
+        if sub not in top:
+            problems.append(f"`{shown}`: `{sub}` is not a command of `ripplelab --help`")
+            continue
+        path = [sub]
+        if nested[sub]:
+            choices = [w for w in words[2:] if not w.startswith("-")]
+            if not choices or choices[0] not in nested[sub]:
+                problems.append(f"`{shown}`: not a sub-command listed by `ripplelab {sub} --help`")
+                continue
+            path.append(choices[0])
+        text = help_text(path, capsys)
+        usage = text.split("\n\n", 1)[0]
+        for before, group in re.findall(r"(\S+)\s+\{([^{}]+)\}", usage):
+            if before.lstrip("[").startswith("-") and not before.endswith("]"):
+                continue  # an option's choices ([--full-scale {a,b}]), not a positional's
+            values = group.split(",")
+            given = [w for w in words[len(path) + 1 :] if not w.startswith("-")]
+            if not given or given[0] not in values:
+                problems.append(f"`{shown}`: `ripplelab {' '.join(path)}` takes one of {values}")
+        options = set(re.findall(r"--[A-Za-z][\w-]*", text))
+        for w in words[2:]:
+            opt = w.split("=", 1)[0]
+            if opt.startswith("--") and opt not in options:
+                problems.append(f"`{shown}`: `ripplelab {' '.join(path)}` has no option {opt}")
+    return problems
+
+
 def test_readme_shows_commands():
     """The tour shows the command line; the check below would be empty without it."""
-    first = {c[1] for c in readme_commands() if len(c) > 1}
+    first = {c[1] for c in commands_in(README.read_text(encoding="utf-8")) if len(c) > 1}
     assert {"waveform", "rig", "campaign", "calibrate", "export", "serve"} <= first
 
 
 def test_every_readme_command_exists_in_the_help(capsys):
     """Each README command's sub-command and options are what ``ripplelab --help`` offers."""
     top = subcommands(help_text([], capsys))
-    assert {"waveform", "study", "rig", "serve"} <= top
-    nested = {name: subcommands(help_text([name], capsys)) for name in top}
-    for words in readme_commands():
-        assert len(words) >= 2, f"bare `ripplelab` in the README: {words}"
-        sub = words[1]
-        assert sub in top, f"`ripplelab {sub}` is not a command of ripplelab --help"
-        path = [sub]
-        if nested[sub]:
-            choices = [w for w in words[2:] if not w.startswith("-")]
-            assert choices and choices[0] in nested[sub], (
-                f"`ripplelab {sub} {choices[0] if choices else ''}` is not listed by "
-                f"`ripplelab {sub} --help`"
-            )
-            path.append(choices[0])
-        text = help_text(path, capsys)
-        usage = text.split("\n\n", 1)[0]
-        for before, group in re.findall(r"(\S+)\s+\{([^{}]+)\}", usage):
-            if before.lstrip("[").startswith("-"):
-                continue  # an option's choices, not a positional's
-            values = group.split(",")
-            given = [w for w in words[len(path) + 1 :] if w in values or not w.startswith("-")]
-            assert given and given[0] in values, (
-                f"`ripplelab {' '.join(path)}` takes one of {values}, the README has {words}"
-            )
-        options = set(re.findall(r"--[A-Za-z][\w-]*", text))
-        for w in words[2:]:
-            opt = w.split("=", 1)[0]
-            if opt.startswith("--"):
-                assert opt in options, f"`ripplelab {' '.join(path)}` has no option {opt}"
+    assert {"waveform", "study", "rig", "campaign", "calibrate", "export", "serve"} <= top
+    assert command_problems(commands_in(README.read_text(encoding="utf-8")), capsys) == []
+
+
+def test_the_command_checker_finds_what_the_help_lacks(capsys):
+    """The checker itself: an unknown command, sub-command, choice and option are reported."""
+    text = (
+        "```sh\n"
+        "$ ripplelab rig run --method tdm --speed-hz 1 --torque 3   # fine\n"
+        "ripplelab study table-4.2 --json\n"
+        "ripplelab simulate --fast\n"
+        "ripplelab rig spin --seed 1\n"
+        "ripplelab study table-9.9\n"
+        "ripplelab campaign --revs 2 --turbo\n"
+        "```\n"
+        "`ripplelab inline --is-not-checked`\n"
+    )
+    cmds = commands_in(text)
+    assert len(cmds) == 6
+    problems = command_problems(cmds, capsys)
+    assert len(problems) == 4, problems
+    for bad in ("simulate", "spin", "table-9.9", "--turbo"):
+        assert any(bad in p for p in problems), (bad, problems)

@@ -36,17 +36,37 @@ def main(src: str, out: str) -> None:
         lo = [s[c]["mean"] - s[c]["min"] for c in cfgs]
         hi = [s[c]["max"] - s[c]["mean"] for c in cfgs]
         ax.errorbar(
-            [k + dx for k in x], mean, yerr=[lo, hi], fmt=marker, color=colour,
-            ms=7, capsize=3, label=f"{stage} (mean, min–max of 30 set-points)",
+            [k + dx for k in x],
+            mean,
+            yerr=[lo, hi],
+            fmt=marker,
+            color=colour,
+            ms=7,
+            capsize=3,
+            label=f"{stage} (mean, min–max of 30 set-points)",
         )
     lo, hi = bands["sin_pct"]
     ax.fill_between([-0.4, 0.4], lo, hi, color="#c0392b", alpha=0.12, lw=0)
     lo, hi = bands["uncalibrated_prcw_pct"]
-    ax.fill_between([0.6, len(cfgs) - 0.6], lo, hi, color="#c0392b", alpha=0.12, lw=0,
-                    label="thesis, uncalibrated (§8.3)")
+    ax.fill_between(
+        [0.6, len(cfgs) - 0.6],
+        lo,
+        hi,
+        color="#c0392b",
+        alpha=0.12,
+        lw=0,
+        label="thesis, uncalibrated (§8.3)",
+    )
     lo, hi = bands["calibrated_prcw_pct"]
-    ax.fill_between([0.6, len(cfgs) - 0.6], lo, hi, color="#1e8449", alpha=0.15, lw=0,
-                    label="thesis, calibrated (about 1 %)")
+    ax.fill_between(
+        [0.6, len(cfgs) - 0.6],
+        lo,
+        hi,
+        color="#1e8449",
+        alpha=0.15,
+        lw=0,
+        label="thesis, calibrated (about 1 %)",
+    )
     ax.set_xticks(list(x), cfgs)
     ax.set_xlim(-0.5, len(cfgs) - 0.5)
     ax.set_ylim(0, 10)
