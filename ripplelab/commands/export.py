@@ -3,20 +3,24 @@
 from __future__ import annotations
 
 FORMAT_HELP = (
-    "currents-csv (per-phase tables in A and ADC counts), currents-h (the same as a C "
-    "header), odrive (float[3600] anticogging map, Nm), moteus (int8[1024] + float scale, "
-    "A of q current, as conf set lines), ax8000 (Fourier terms: order, amplitude Nm, phase)"
+    "currents-csv (per-phase tables in A and ADC counts), currents-h (the same as a C99/C++ "
+    "header), odrive (float[3600] anticogging map, Nm, for ODrive 0.5.x: stock firmware "
+    "cannot load it, see docs/exports.md), moteus (moteus_tool --write-config file: "
+    "int8[1024] + float scale, A of q current), ax8000 (at most 10 coefficient sets: order, "
+    "amplitude Nm, phase), ax8000-startup (the same as CoE startup-list writes), "
+    "ax8000-check (startup list of the one-run convention check)"
 )
 
 
 def register(sub) -> None:
-    from sim.ptd.export import FORMATS
+    from sim.ptd.export import AX8000_MAX_SETS, FORMATS
+    from sim.ptd.firmware import AX8000_CONVENTIONS
 
     p = sub.add_parser(
         "export",
         help="export a calibration for firmware",
         description="Write a PTD calibration (from `ripplelab calibrate --out`) in a "
-        "firmware's form: " + FORMAT_HELP + ". See the README for each format.",
+        "firmware's form: " + FORMAT_HELP + ". docs/exports.md says how each is loaded.",
     )
     p.add_argument("--calibration", required=True, metavar="FILE", help="calibration JSON")
     p.add_argument(
@@ -24,19 +28,63 @@ def register(sub) -> None:
     )
     p.add_argument("--out", required=True, metavar="PATH", help="output file")
     p.add_argument(
+        "--encoder-offset",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="the device's position in degrees (mechanical, in the device's own direction) "
+        "with the rotor at the calibration's encoder state 0 (default 0); for currents-* a "
+        "whole number of encoder states",
+    )
+    p.add_argument(
+        "--reverse",
+        action="store_true",
+        help="the device's position runs against the calibration's: mirror the table (and "
+        "negate torque and q-current tables, since the device's positive torque then acts "
+        "the other way)",
+    )
+    p.add_argument(
         "--terms",
         type=int,
-        default=32,
+        default=AX8000_MAX_SETS,
         metavar="N",
-        help="Fourier terms kept for ax8000 (default 32)",
+        help=f"coefficient sets for ax8000 / ax8000-startup, 1-{AX8000_MAX_SETS} "
+        f"(default {AX8000_MAX_SETS}, the largest)",
+    )
+    p.add_argument(
+        "--convention",
+        choices=tuple(AX8000_CONVENTIONS),
+        default="sin",
+        help="ax8000: the form r·f(n psi + phi) the drive uses, as the ax8000-check run "
+        "decodes it (default sin)",
+    )
+    p.add_argument(
+        "--channel", choices=("A", "B"), default="A", help="ax8000: drive channel (default A)"
     )
     p.set_defaults(handler=run)
 
 
 def run(args) -> int:
-    from sim.ptd.export import export_calibration, load_calibration
+    from sim.ptd.export import Alignment, load_calibration, render_export
 
+    alignment = Alignment(offset_deg=args.encoder_offset, reverse=args.reverse)
     cal = load_calibration(args.calibration)
-    path = export_calibration(cal, args.format, args.out, n_terms=args.terms)
+    out = render_export(
+        cal,
+        args.format,
+        alignment=alignment,
+        n_terms=args.terms,
+        convention=args.convention,
+        channel=args.channel,
+    )
+    from pathlib import Path
+
+    path = Path(args.out)
+    try:
+        path.write_text(out.text)
+    except OSError as e:
+        raise ValueError(f"cannot write {path}: {e.strerror}") from None
     print(f"{args.format}: wrote {path}")
+    for note in out.notes:
+        print(f"  {note}")
     return 0

@@ -1,8 +1,6 @@
 from __future__ import annotations
 
-import tempfile
 import uuid
-from pathlib import Path
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
@@ -36,6 +34,8 @@ EXPORT_FILES = {
     "odrive": ("odrive.json", "application/json"),
     "moteus": ("moteus.cfg", "text/plain"),
     "ax8000": ("ax8000.csv", "text/csv"),
+    "ax8000-startup": ("ax8000-startup.csv", "text/csv"),
+    "ax8000-check": ("ax8000-check.csv", "text/csv"),
 }
 ExportFormat = Literal[("calibration", *EXPORT_FORMATS)]  # type: ignore[valid-type]
 
@@ -195,11 +195,42 @@ async def calibrate_upload(
     },
 )
 def export_calibration(
-    calibration_id: IdPath, fmt: ExportFormat, session: SessionDep, settings: SettingsDep
+    calibration_id: IdPath,
+    fmt: ExportFormat,
+    session: SessionDep,
+    settings: SettingsDep,
+    encoder_offset: Annotated[
+        float,
+        Query(
+            ge=-1e6,
+            le=1e6,
+            description="The device's position in degrees (mechanical, in its own "
+            "direction) with the rotor at the calibration's encoder state 0; for currents-* "
+            "a whole number of encoder states.",
+        ),
+    ] = 0.0,
+    reverse: Annotated[
+        bool,
+        Query(
+            description="The device's position runs against the calibration's: the table "
+            "is mirrored (torque and q-current tables also negated)."
+        ),
+    ] = False,
+    terms: Annotated[
+        int, Query(ge=1, le=10, description="ax8000: coefficient sets, the largest.")
+    ] = 10,
+    convention: Annotated[
+        Literal["sin", "cos", "-sin", "-cos"],
+        Query(description="ax8000: the drive's form r·f(n psi + phi), from ax8000-check."),
+    ] = "sin",
+    channel: Annotated[Literal["A", "B"], Query(description="ax8000: drive channel.")] = "A",
 ) -> Response:
     """The calibration as a download: the ripplelab-calibration file (``calibration``)
     or a firmware export (``currents-csv``, ``currents-h``, ``odrive``, ``moteus``,
-    ``ax8000``; formats of ``sim.ptd.export``)."""
+    ``ax8000``, ``ax8000-startup``, ``ax8000-check``; formats of ``sim.ptd.export``, the
+    same as ``ripplelab export``), aligned to the device by ``encoder_offset`` and
+    ``reverse``. The export's notes (e.g. that stock ODrive firmware cannot load its map,
+    or the residual the AX8000's sets leave) are in the ``X-Ripplelab-Notes`` header."""
     c = session.get(Calibration, calibration_id)
     if c is None:
         raise not_found("calibration", calibration_id)
@@ -210,25 +241,31 @@ def export_calibration(
         path = artifacts.resolve(settings.artifacts_dir, art.path)
     except (PermissionError, FileNotFoundError):
         raise not_found("calibration file of calibration", calibration_id) from None
+    notes: tuple[str, ...] = ()
     if fmt == "calibration":
         name, media = f"calibration-{calibration_id}.json", "application/json"
         body = path.read_bytes()
     else:
-        from sim.ptd import export_calibration as export
         from sim.ptd import load_calibration
+        from sim.ptd.export import Alignment, render_export
 
         cal = load_calibration(path)
         filename, media = EXPORT_FILES.get(fmt, (f"{fmt}.txt", "text/plain"))
-        with tempfile.TemporaryDirectory() as tmp:
-            try:
-                body = export(cal, fmt, Path(tmp) / filename).read_bytes()
-            except ValueError as e:  # e.g. a table outside the ADC's range
-                raise HTTPException(
-                    status_code=409, detail=f"cannot export as {fmt}: {e}"
-                ) from None
+        try:
+            out = render_export(
+                cal,
+                fmt,
+                alignment=Alignment(offset_deg=encoder_offset, reverse=reverse),
+                n_terms=terms,
+                convention=convention,
+                channel=channel,
+            )
+        except ValueError as e:  # e.g. a table outside the ADC's range, a fractional state
+            raise HTTPException(status_code=409, detail=f"cannot export as {fmt}: {e}") from None
+        body, notes = out.text.encode(), out.notes
         name = f"calibration-{calibration_id}-{filename}"
-    return Response(
-        body,
-        media_type=media,
-        headers={"Content-Disposition": f'attachment; filename="{name}"'},
-    )
+    headers = {"Content-Disposition": f'attachment; filename="{name}"'}
+    if notes:
+        text = " | ".join(notes).translate({0xB0: " deg", 0xD7: "x", 0x2013: "-"})
+        headers["X-Ripplelab-Notes"] = text.encode("ascii", "replace").decode()
+    return Response(body, media_type=media, headers=headers)
