@@ -220,7 +220,7 @@ def export_calibration(
         int, Query(ge=1, le=10, description="ax8000: coefficient sets, the largest.")
     ] = 10,
     convention: Annotated[
-        Literal["sin", "cos", "-sin", "-cos"],
+        Literal["sin", "cos", "neg-sin", "neg-cos"],
         Query(description="ax8000: the drive's form r·f(n psi + phi), from ax8000-check."),
     ] = "sin",
     channel: Annotated[Literal["A", "B"], Query(description="ax8000: drive channel.")] = "A",

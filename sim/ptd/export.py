@@ -340,7 +340,7 @@ def from_fourier_terms(terms, n_enc: int) -> np.ndarray:
     return x
 
 
-_CONVENTION_SHIFT = {"sin": 0.0, "cos": -90.0, "-sin": 180.0, "-cos": 90.0}
+_CONVENTION_SHIFT = {"sin": 0.0, "cos": -90.0, "neg-sin": 180.0, "neg-cos": 90.0}
 """Phase added to a sine-form term so that ``sign·f(n psi + phi)`` gives it back."""
 
 
@@ -355,7 +355,7 @@ class AX8000Terms:
     residual_rel : float
         RMS of ``-tau_cog*`` minus the sets' sum, over RMS of ``-tau_cog*``.
     convention : str
-        The form the phases are written for (``sin``, ``cos``, ``-sin``, ``-cos``).
+        The form the phases are written for (``sin``, ``cos``, ``neg-sin``, ``neg-cos``).
     """
 
     terms: list = field(default_factory=list)
@@ -416,9 +416,9 @@ def ax8000_alignment(
     d = int(check.direction)
     offset = d * (alignment.offset_deg - check.zero_deg)
     reverse = (alignment.sign * d) < 0
-    form = check.convention.lstrip("-")
-    sign = (-1 if check.convention.startswith("-") else 1) * d
-    return Alignment(offset_deg=offset, reverse=reverse), ("-" if sign < 0 else "") + form
+    form = check.convention.removeprefix("neg-")
+    sign = (-1 if check.convention.startswith("neg-") else 1) * d
+    return Alignment(offset_deg=offset, reverse=reverse), ("neg-" if sign < 0 else "") + form
 
 
 def ax8000_startup_rows(terms, *, gain: float = 1.0, channel: str = "A", amplitude_for_unused=0.0):

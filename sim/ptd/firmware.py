@@ -37,8 +37,8 @@ MOTEUS_TABLE_SIZE = 1024
 AX8000_CONVENTIONS = {
     "sin": (np.sin, 1.0),
     "cos": (np.cos, 1.0),
-    "-sin": (np.sin, -1.0),
-    "-cos": (np.cos, -1.0),
+    "neg-sin": (np.sin, -1.0),
+    "neg-cos": (np.cos, -1.0),
 }
 """The four forms ``sign · f`` an AX8000 coefficient set could take (undocumented)."""
 
@@ -210,7 +210,7 @@ class AX8000Conventions:
     Parameters
     ----------
     convention : str
-        ``sin``, ``cos``, ``-sin`` or ``-cos``: the form of one coefficient set.
+        ``sin``, ``cos``, ``neg-sin`` or ``neg-cos``: the form of one coefficient set.
     direction : int
         +1 when the drive's cogging angle increases with the logged position, else -1.
     zero_deg : float
@@ -285,7 +285,7 @@ def decode_ax8000_check(
     else:
         psi0, C = d1 - d2, 180.0 - 2 * d1 + d2
     k = int(np.rint(np.mod(C, 360.0) / 90.0)) % 4
-    convention = ("sin", "cos", "-sin", "-cos")[k]
+    convention = ("sin", "cos", "neg-sin", "neg-cos")[k]
     misfit = max(abs(float(_wrap180(C - 90.0 * k))), abs(abs(e) - 90.0))
     if fine_order:
         n_h = int(fine_order)

@@ -67,11 +67,12 @@ def test_current_tables_in_amps_and_counts(tmp_path, cal):
     assert np.array_equal(Ch, cal.adc_counts())
 
 
-def test_odrive_map_is_the_compensation_torque(tmp_path, cal):
-    """3600 floats over one revolution, the torque added: -tau_cog* (Nm)."""
+def test_odrive_map_is_the_compensation_torque_at_the_bins_centres(tmp_path, cal):
+    """3600 floats over one revolution, the torque added: -tau_cog* (Nm) at (i + 0.5)/3600,
+    the middle of the positions where ODrive reads entry i."""
     m = read_odrive(export_calibration(cal, "odrive", tmp_path / "o.json"))
     assert m.shape == (3600,)
-    theta = np.arange(3600) / 3600 * 2 * np.pi
+    theta = (np.arange(3600) + 0.5) / 3600 * 2 * np.pi
     want = np.interp(
         theta, np.arange(cal.n_enc) / cal.n_enc * 2 * np.pi, -cal.tau_cog, period=2 * np.pi
     )
@@ -87,11 +88,12 @@ def test_moteus_table_is_q_current_within_one_step(tmp_path, cal):
 
 
 def test_ax8000_fourier_terms_rebuild_the_compensation(tmp_path, cal):
-    """Fourier terms (order, amplitude Nm, phase) rebuild -tau_cog*; the largest is the
-    6th electrical (48th mechanical)."""
+    """At most 10 Fourier terms (order, amplitude Nm, phase) rebuild -tau_cog* within
+    1 %; the largest is the 6th electrical (48th mechanical)."""
     terms = read_ax8000(export_calibration(cal, "ax8000", tmp_path / "f.csv"))
-    assert terms[0][0] == 48
-    assert_allclose(from_fourier_terms(terms, cal.n_enc), -cal.tau_cog, atol=1e-6)
+    assert terms[0][0] == 48 and len(terms) == 10
+    err = from_fourier_terms(terms, cal.n_enc) + cal.tau_cog
+    assert np.sqrt(np.mean(err**2)) < 0.01 * np.sqrt(np.mean(cal.tau_cog**2))
 
 
 def test_unknown_format(tmp_path, cal):
