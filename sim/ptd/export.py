@@ -421,7 +421,7 @@ def ax8000_alignment(
     return Alignment(offset_deg=offset, reverse=reverse), ("neg-" if sign < 0 else "") + form
 
 
-def ax8000_startup_rows(terms, *, gain: float = 1.0, channel: str = "A", amplitude_for_unused=0.0):
+def ax8000_startup_rows(terms, *, gain: float = 1.0, channel: str = "A") -> list[tuple]:
     """CoE writes ``(index, subindex, name, datatype, value)`` of coefficient sets.
 
     0x32CB:01 = 3 (the startup list's parameters), 0x32CB:02 the gain (0–2), then Coef
@@ -440,7 +440,7 @@ def ax8000_startup_rows(terms, *, gain: float = 1.0, channel: str = "A", amplitu
         (obj, 0x02, "Cogging compensation gain", "REAL32", f"{gain:.9g}"),
     ]
     for k in range(AX8000_MAX_SETS):
-        n, r, ph = terms[k] if k < len(terms) else (0, amplitude_for_unused, 0.0)
+        n, r, ph = terms[k] if k < len(terms) else (0, 0.0, 0.0)
         if not (0 <= int(n) <= AX8000_MAX_ORDER and r >= 0 and 0.0 <= ph <= 360.0):
             raise ValueError(f"coefficient set {k} ({n}, {r}, {ph}) is outside the drive's ranges")
         base = 0x07 + 3 * k
@@ -482,7 +482,29 @@ def render_export(
     convention: str = "sin",
     channel: str = "A",
 ) -> ExportFile:
-    """One export format (see module docstring) as text, with notes for the user."""
+    """One export format (see module docstring) as text, with notes for the user.
+
+    Parameters
+    ----------
+    cal : Calibration
+        The calibration; its cogging estimate ``tau_cog*`` (Nm) and tables (A).
+    fmt : str
+        One of :data:`FORMATS`.
+    alignment : Alignment
+        The device's position zero and direction against the calibration's.
+    n_terms : int
+        AX8000 coefficient sets, 1–10 (the largest harmonics).
+    convention : str
+        AX8000 form of a set: ``sin``, ``cos``, ``neg-sin`` or ``neg-cos``.
+    channel : str
+        AX8000 drive channel, ``A`` (0x32CB) or ``B`` (0x36CB).
+
+    Raises
+    ------
+    ValueError
+        Unknown format, a table outside the ADC's range, an offset that is not a whole
+        number of states for the current tables, options outside the drive's ranges.
+    """
     if fmt not in FORMATS:
         raise ValueError(f"format: unknown export format {fmt!r}; choose one of {FORMATS}")
     al = f"encoder offset {alignment.offset_deg:g}° mech" + (

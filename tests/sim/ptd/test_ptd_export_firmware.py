@@ -18,6 +18,8 @@ from sim.ptd.export import (
     ax8000_terms,
     device_table,
     export_calibration,
+    moteus_table,
+    odrive_map,
     read_ax8000,
     read_ax8000_startup,
     read_moteus,
@@ -120,15 +122,9 @@ def test_odrive_bins_sampled_at_their_edges_would_fail(cal, truth):
 def test_odrive_negative_positions_read_one_bin_late(cal, truth):
     """A C cast truncates towards zero: for pos_estimate < 0 entry i serves (i-1, i]
     bins, so the centre-sampled map lags a whole bin there (documented, ~9 %)."""
-    m = odrive_map_for(cal, Alignment())
+    m = odrive_map(cal.tau_cog)
     r = _odrive_residual(m, Alignment(), truth, turns=(-3, -2))
     assert r > 0.06
-
-
-def odrive_map_for(cal, al):
-    from sim.ptd.export import odrive_map
-
-    return odrive_map(cal.tau_cog, al)
 
 
 def test_odrive_export_says_stock_firmware_cannot_load_it(cal):
@@ -182,10 +178,8 @@ def test_misalignment_costs_on_the_cdu_motor(cal, truth):
     the unreversed table gets 2 × the even part of -tau_cog* about encoder state 0."""
     X = 37.3
     al = Alignment(offset_deg=X)
-    m = odrive_map_for(cal, al)
+    m = odrive_map(cal.tau_cog, al)
     kt = cal.torque_constant()
-    from sim.ptd.export import moteus_table
-
     scale, q = moteus_table(-cal.tau_cog / kt, al)
     cost = {}
     for name, dev in (
