@@ -10,7 +10,8 @@ Every export is aligned to the device (:class:`Alignment`): ``offset_deg`` is th
 device's position (degrees, mechanical) with the rotor at the calibration's encoder state
 0, ``reverse`` says the device's position runs against the calibration's. A device's
 positive torque acts along its positive position, so a reversed device gets the torque
-(and q-current) tables mirrored *and* negated; per-phase current tables are mirrored only.
+(and q-current) tables mirrored *and* negated; per-phase current tables are mirrored, and
+their set-points become ``-tau_ref`` (the torque they make along the device's direction).
 
 Exports (``FORMATS``):
 
@@ -69,6 +70,8 @@ FORMATS = (
     "ax8000-startup",
     "ax8000-check",
 )
+MAX_OFFSET_DEG = 1e6
+"""Largest ``|--encoder-offset|`` taken (degrees); the API's query bound is the same."""
 AX8000_MAX_SETS = 10
 AX8000_MAX_ORDER = 200
 AX8000_OBJECT = {"A": 0x32CB, "B": 0x36CB}
@@ -194,6 +197,16 @@ class Alignment:
     def __post_init__(self) -> None:
         if not math.isfinite(self.offset_deg):
             raise ValueError(f"encoder offset must be a finite angle, got {self.offset_deg!r}")
+        if abs(self.offset_deg) > MAX_OFFSET_DEG:
+            raise ValueError(
+                f"encoder offset must lie within ±{MAX_OFFSET_DEG:g}° (the device's position "
+                f"mod 360° is what counts), got {self.offset_deg:g}°"
+            )
+
+    @property
+    def offset_turns(self) -> float:
+        """The offset in turns, reduced to [0, 1) (``math.fmod`` is exact)."""
+        return math.fmod(math.fmod(self.offset_deg, 360.0) + 360.0, 360.0) / 360.0
 
     @property
     def sign(self) -> float:
@@ -203,13 +216,13 @@ class Alignment:
     def to_calibration(self, phi_turns) -> np.ndarray:
         """Calibration angle θ (turns) at device position φ (turns)."""
         phi = np.asarray(phi_turns, dtype=float)
-        off = self.offset_deg / 360.0
+        off = self.offset_turns
         return off - phi if self.reverse else phi - off
 
     def to_device(self, theta_turns) -> np.ndarray:
         """Device position φ (turns) at calibration angle θ (turns)."""
         theta = np.asarray(theta_turns, dtype=float)
-        off = self.offset_deg / 360.0
+        off = self.offset_turns
         return off - theta if self.reverse else off + theta
 
 
@@ -253,25 +266,44 @@ def resample_map(x: np.ndarray, n_out: int) -> np.ndarray:
     return resample_periodic(np.asarray(x, dtype=float), int(n_out))
 
 
-def aligned_currents(cal: Calibration, alignment: Alignment = NO_ALIGNMENT) -> np.ndarray:
-    """The eq. 5.15 tables re-indexed by the device's encoder state (n_sp, n_enc, 3), A.
+def aligned_currents(
+    cal: Calibration, alignment: Alignment = NO_ALIGNMENT
+) -> tuple[tuple[float, ...], np.ndarray]:
+    """The eq. 5.15 tables re-indexed by the device's encoder state, and their set-points.
 
     The device's state s is at ``s/n_enc`` of its turn; the offset must be a whole number
     of states (the DSP indexes the table, §6.4.3). Currents are positional, so a reversed
-    device gets the rows mirrored, not negated.
+    device gets the rows mirrored, not negated; but the torque they make acts along the
+    calibration's θ, which is the reversed device's -φ: a table calibrated for ``tau_ref``
+    gives ``-tau_ref`` along the device's own direction. The set-points are returned in
+    the device's sense, ascending (a reversed export lists ``-tau_ref`` from the largest
+    calibrated set-point down).
+
+    Returns
+    -------
+    tau_ref : tuple of float
+        Set-points (Nm, along the device's positive direction), shape (n_sp,).
+    I : ndarray, shape (n_sp, n_enc, 3)
+        Reference currents (A) by set-point and device encoder state.
     """
     n = cal.n_enc
-    states = alignment.offset_deg / 360.0 * n
+    states = alignment.offset_turns * n
     k = int(round(states))
     if abs(states - k) > 1e-6:
         step = 360.0 / n
         raise ValueError(
             f"encoder offset {alignment.offset_deg:g}° is not a whole number of the table's "
-            f"{n} encoder states ({step:.6g}° each); nearest: {k * step:.9g}°"
+            f"{n} encoder states ({step:.6g}° each); nearest: "
+            f"{alignment.offset_deg + (k - states) * step:.9g}°"
         )
     s = np.arange(n)
     e = np.mod(k - s, n) if alignment.reverse else np.mod(s - k, n)
-    return cal.I_ref[:, e, :]
+    I = cal.I_ref[:, e, :]
+    tau = [float(t) for t in cal.tau_ref]
+    if alignment.reverse:
+        order = np.argsort([-t for t in tau], kind="stable")
+        return tuple(-tau[i] for i in order), I[order]
+    return tuple(tau), I
 
 
 # ----------------------------------------------------------------------------------------
@@ -511,13 +543,21 @@ def render_export(
         ", reversed" if alignment.reverse else ""
     )
     if fmt in ("currents-csv", "currents-h"):
-        I = aligned_currents(cal, alignment)
+        taus, I = aligned_currents(cal, alignment)
         counts = to_adc(I, counts_per_A=cal.counts_per_A, offset=cal.offset_counts)
+        sense = (
+            (
+                f"reversed device: the tables calibrated for {_nm_list(cal.tau_ref)} Nm give "
+                f"{_nm_list(taus)} Nm along the device's direction and are labelled so",
+            )
+            if alignment.reverse
+            else ()
+        )
         if fmt == "currents-csv":
             buf = io.StringIO()
             w = csv.writer(buf, lineterminator="\n")
             w.writerow(["tau_ref", "encoder", "i_a", "i_b", "i_c", "adc_a", "adc_b", "adc_c"])
-            for s, t in enumerate(cal.tau_ref):
+            for s, t in enumerate(taus):
                 for e in range(cal.n_enc):
                     w.writerow(
                         [
@@ -527,8 +567,10 @@ def render_export(
                             *(int(c) for c in counts[s, e]),
                         ]
                     )
-            return ExportFile(text=buf.getvalue(), notes=(f"tables by device state, {al}",))
-        return ExportFile(text=_c_header(cal, I, counts, alignment), notes=(f"{al}",))
+            return ExportFile(
+                text=buf.getvalue(), notes=(f"tables by device state, {al}", *sense)
+            )
+        return ExportFile(text=_c_header(cal, taus, I, counts, alignment), notes=(al, *sense))
     comp = -np.asarray(cal.tau_cog, dtype=float)  # eq. 5.12: the torque that cancels tau_cog*
     if fmt == "odrive":
         m = odrive_map(cal.tau_cog, alignment)
@@ -562,6 +604,11 @@ def render_export(
             ),
         )
     if fmt == "ax8000-check":
+        if alignment != NO_ALIGNMENT:
+            raise ValueError(
+                "ax8000-check is not aligned: its sets measure the drive's own cogging angle; "
+                "give --encoder-offset / --reverse to the ax8000 and ax8000-startup exports"
+            )
         r = float(np.sqrt(np.mean(comp**2))) or 0.1
         terms = [(n, r, ph) for n, ph in AX8000_CHECK_TERMS]
         fine = ax8000_terms(comp, n_terms=1).terms[0][0]
@@ -636,7 +683,13 @@ def _c_array(values, fmt) -> str:
     return ", ".join(fmt(v) for v in values)
 
 
-def _c_header(cal: Calibration, I: np.ndarray, counts: np.ndarray, alignment: Alignment) -> str:
+def _nm_list(taus) -> str:
+    return ", ".join(f"{t:g}" for t in taus)
+
+
+def _c_header(
+    cal: Calibration, taus, I: np.ndarray, counts: np.ndarray, alignment: Alignment
+) -> str:
     n_sp, n = I.shape[:2]
     out = [
         "/* ripplelab PTD calibration (Heins 2008, eq. 5.15): reference current tables",
@@ -645,8 +698,13 @@ def _c_header(cal: Calibration, I: np.ndarray, counts: np.ndarray, alignment: Al
         f" beta = {np.array2string(cal.beta, precision=6)} A;",
         f" * ADC: {cal.counts_per_A} counts/A about {cal.offset_counts} counts (eqs 7.16, 7.19).",
         " * Indexed [set-point][device encoder state][phase a, b, c]; state 0 of the",
-        f" * calibration is device state {alignment.offset_deg / 360.0 * n:.0f}"
-        + (", the states run reversed." if alignment.reverse else "."),
+        f" * calibration is device state {round(alignment.offset_turns * n) % n}"
+        + (
+            ", the states run reversed and the set-points are the torque along the"
+            " device's direction (-tau_ref of the calibration)."
+            if alignment.reverse
+            else "."
+        ),
         " * C99 and C++: static const tables, marked unused for GCC and Clang. */",
         "#ifndef RIPPLELAB_PTD_TABLES_H",
         "#define RIPPLELAB_PTD_TABLES_H",
@@ -659,7 +717,7 @@ def _c_header(cal: Calibration, I: np.ndarray, counts: np.ndarray, alignment: Al
         f"#define PTD_N_SETPOINTS {n_sp}",
         f"#define PTD_N_ENC {n}",
         "static const float ptd_tau_ref_Nm[PTD_N_SETPOINTS] PTD_TABLE_ATTR = "
-        f"{{{_c_array(cal.tau_ref, _c_float)}}};",
+        f"{{{_c_array(taus, _c_float)}}};",
         "static const float ptd_i_ref_A[PTD_N_SETPOINTS][PTD_N_ENC][3] PTD_TABLE_ATTR = {",
     ]
     for s in range(n_sp):

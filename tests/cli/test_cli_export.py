@@ -57,15 +57,23 @@ def test_moteus_export_is_a_clean_write_config_file(tmp_path, capsys, calibratio
     assert scale > 0 and q.shape == (1024,)
 
 
-def test_offset_and_reverse_move_the_current_tables(tmp_path, calibration):
+def test_offset_and_reverse_move_the_current_tables(tmp_path, capsys, calibration):
     """The per-phase tables are re-indexed by device state: a quarter-turn offset moves
-    calibration state 0 to device state 1024; reversed, state 1 goes to device 1023."""
+    calibration state 0 to device state 1024; reversed, state 1 goes to device 1023, and
+    the table made for +tau along θ is the device's -tau (its direction is -θ)."""
     assert run_export(calibration, tmp_path / "a.csv", "currents-csv") == 0
     extra = ("--encoder-offset", "90", "--reverse")
     assert run_export(calibration, tmp_path / "b.csv", "currents-csv", *extra) == 0
-    _, Ia, _ = read_currents_csv(tmp_path / "a.csv")
-    _, Ib, _ = read_currents_csv(tmp_path / "b.csv")
+    assert "give -5, -3, -1 Nm along the device's direction" in capsys.readouterr().out
+    ta, Ia, _ = read_currents_csv(tmp_path / "a.csv")
+    tb, Ib, _ = read_currents_csv(tmp_path / "b.csv")
+    assert ta.tolist() == [1, 3, 5] and tb.tolist() == [-5, -3, -1]
+    Ib = Ib[::-1]  # back to the calibration's set-point order
     assert np.array_equal(Ib[:, 1024], Ia[:, 0]) and np.array_equal(Ib[:, 1023], Ia[:, 1])
+    extra = ("--encoder-offset", "-90")  # a negative offset is the same as 270°
+    assert run_export(calibration, tmp_path / "c.csv", "currents-csv", *extra) == 0
+    _, Ic, _ = read_currents_csv(tmp_path / "c.csv")
+    assert np.array_equal(Ic[:, 3072], Ia[:, 0]) and np.array_equal(Ic[:, 3073], Ia[:, 1])
 
 
 def test_ax8000_exports_report_the_residual(tmp_path, capsys, calibration):
@@ -86,8 +94,11 @@ def test_ax8000_exports_report_the_residual(tmp_path, capsys, calibration):
         ("odrive", ("--encoder-offset", "nan"), "finite"),
         ("currents-csv", ("--encoder-offset", "0.05"), "whole number"),
         ("ax8000", ("--terms", "11"), "1 to 10"),
+        ("currents-csv", ("--encoder-offset", "1e300"), "within"),
+        ("moteus", ("--encoder-offset", "1e7", "--reverse"), "within"),
+        ("ax8000-check", ("--reverse",), "not aligned"),
     ],
-    ids=["nan-offset", "fractional-state", "eleven-sets"],
+    ids=["nan-offset", "fractional-state", "eleven-sets", "huge-offset", "huge", "check"],
 )
 def test_bad_options_are_clean_errors(tmp_path, capsys, calibration, fmt, extra, needle):
     assert run_export(calibration, tmp_path / "x", fmt, *extra) == 2

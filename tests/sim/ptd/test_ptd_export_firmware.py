@@ -283,3 +283,19 @@ def test_ax8000_one_run_check_tells_the_conventions_apart(
     phi = user.to_device(theta) * 360
     applied = user.sign * drive(res.terms, phi)
     assert _rel(applied, want, rms) < res.residual_rel + 0.01
+
+
+def test_an_offset_counts_modulo_a_turn(cal):
+    """The device's position zero is periodic: X + k·360° gives the table of X (the offset
+    is reduced exactly before it meets the sub-degree angles), -X that of 360° - X."""
+    m = odrive_map(cal.tau_cog, Alignment(offset_deg=37.3))
+    np.testing.assert_allclose(
+        odrive_map(cal.tau_cog, Alignment(offset_deg=37.3 + 360.0 * 2000)), m, atol=1e-6
+    )
+    np.testing.assert_allclose(
+        odrive_map(cal.tau_cog, Alignment(offset_deg=-37.3)),
+        odrive_map(cal.tau_cog, Alignment(offset_deg=360.0 - 37.3)),
+        atol=1e-6,
+    )
+    with pytest.raises(ValueError, match="within"):
+        Alignment(offset_deg=1e300)
