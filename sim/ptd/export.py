@@ -567,9 +567,7 @@ def render_export(
                             *(int(c) for c in counts[s, e]),
                         ]
                     )
-            return ExportFile(
-                text=buf.getvalue(), notes=(f"tables by device state, {al}", *sense)
-            )
+            return ExportFile(text=buf.getvalue(), notes=(f"tables by device state, {al}", *sense))
         return ExportFile(text=_c_header(cal, taus, I, counts, alignment), notes=(al, *sense))
     comp = -np.asarray(cal.tau_cog, dtype=float)  # eq. 5.12: the torque that cancels tau_cog*
     if fmt == "odrive":

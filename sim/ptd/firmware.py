@@ -20,13 +20,13 @@ them.
   conventions left open, ``sign · sum r f(n psi + phi)`` with ``f`` sine or cosine,
   and the decoding of the one-run check that tells them apart.
 - moteus_tool ``--write-config`` (``lib/python/moteus/moteus_tool.py``,
-  ``write_config_stream``): every line, right-stripped, that is not empty is sent to the
-  device as a command, comments included.
+  ``write_config_stream``, python/v1.0.0): every line, right-stripped, that is not empty
+  is sent to the device as a command, comments included; the device parses the values
+  with ``strtof`` / ``strtoll`` and narrows them to the field's type (mjlib).
 """
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass
 
@@ -107,12 +107,13 @@ class MoteusWrite:
     Parameters
     ----------
     config : dict
-        ``conf set`` keys and their values as the device stores them (str).
+        ``conf set`` keys and their values as the device stores them (``float`` of a
+        float32 for the scale, ``int`` of an int8 for the table entries).
     commands : list of str
         Every line sent to the device, in order.
     errors : list of str
-        Lines the device would refuse (anything but ``conf set KEY VALUE`` or ``conf
-        write``), which the tool lists as "Some config could not be set".
+        Lines the device answers with ``ERR`` (not a command, an unknown key, an index past
+        the table), which the tool lists as "Some config could not be set".
     persisted : bool
         A ``conf write`` was sent after the last ``conf set``.
     """
@@ -124,14 +125,43 @@ class MoteusWrite:
 
 
 _CONF_SET = re.compile(r"conf set (\S+) (\S+)")
+_STRTOLL = re.compile(r"\s*([+-]?)(0[xX][0-9a-fA-F]+|0[0-7]*|[1-9][0-9]*)")
+_STRTOF = re.compile(
+    r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)", re.IGNORECASE
+)
+
+
+def _strtoll(text: str) -> int:
+    """C ``strtoll(text, NULL, 0)``: the longest numeric prefix (0x hex, 0 octal), else 0."""
+    m = _STRTOLL.match(text)
+    if m is None:
+        return 0
+    sign, digits = m.groups()
+    value = (
+        int(digits, 16)
+        if digits[:2].lower() == "0x"
+        else int(digits, 8 if digits[0] == "0" else 10)
+    )
+    return -value if sign == "-" else value
+
+
+def _strtof(text: str) -> float:
+    """C ``strtof(text, NULL)`` for decimal text: the longest float prefix as float32, else 0."""
+    m = _STRTOF.match(text)
+    return float(np.float32(float(m.group(0)))) if m else 0.0
 
 
 def moteus_write_config(text: str) -> MoteusWrite:
     """Replay ``moteus_tool --write-config``: each non-empty right-stripped line is a command.
 
-    The device side is modelled for the two commands a cogging export needs: ``conf set
-    motor.cogging_dq_scale FLOAT`` (stored as float32), ``conf set motor.cogging_dq_comp.N
-    INT`` with ``0 <= N < 1024`` and an int8 value, and ``conf write``.
+    The tool (``write_config_stream``) sends every line, comments included, and collects
+    the ones the device answers with ``ERR``. The device side is modelled for the commands
+    a cogging export needs, as mjlib's ``SetArchive`` parses them
+    (``mjlib/micro/serializable_handler_detail.h``): ``conf set motor.cogging_dq_scale V``
+    stores ``strtof(V)``; ``conf set motor.cogging_dq_comp.N V`` needs ``N`` a decimal index
+    below 1024 and stores ``strtoll(V, 0)`` narrowed to int8, so an out-of-range value is
+    not refused but wraps (200 is stored as -56); ``conf write`` persists. Any other line
+    counts as refused here.
     """
     config, commands, errors = {}, [], []
     persisted = False
@@ -144,24 +174,15 @@ def moteus_write_config(text: str) -> MoteusWrite:
             persisted = True
             continue
         m = _CONF_SET.fullmatch(line)
-        if m is None:
-            errors.append(line)
-            continue
-        key, value = m.groups()
-        ok = False
-        if key == "motor.cogging_dq_scale":
-            try:
-                ok = math.isfinite(float(value))
-            except ValueError:
-                ok = False
+        km = m and re.fullmatch(r"motor\.cogging_dq_comp\.(0|[1-9]\d*)", m.group(1))
+        if m and m.group(1) == "motor.cogging_dq_scale":
+            config[m.group(1)] = _strtof(m.group(2))
+        elif km and int(km.group(1)) < MOTEUS_TABLE_SIZE:
+            v = min(max(_strtoll(m.group(2)), -(2**63)), 2**63 - 1)  # strtoll saturates
+            config[m.group(1)] = (v + 128) % 256 - 128  # then the int8 field wraps
         else:
-            km = re.fullmatch(r"motor\.cogging_dq_comp\.(\d+)", key)
-            if km and int(km.group(1)) < MOTEUS_TABLE_SIZE and re.fullmatch(r"-?\d+", value):
-                ok = -128 <= int(value) <= 127
-        if not ok:
             errors.append(line)
             continue
-        config[key] = value
         persisted = False
     return MoteusWrite(config=config, commands=commands, errors=errors, persisted=persisted)
 
@@ -170,10 +191,10 @@ def moteus_tables(write: MoteusWrite) -> tuple[float, np.ndarray]:
     """``(cogging_dq_scale, cogging_dq_comp)`` as the device holds them after a write."""
     if "motor.cogging_dq_scale" not in write.config:
         raise ValueError("no motor.cogging_dq_scale was set")
-    scale = float(np.float32(float(write.config["motor.cogging_dq_scale"])))
+    scale = float(write.config["motor.cogging_dq_scale"])
     t = np.zeros(MOTEUS_TABLE_SIZE, np.int8)
     for i in range(MOTEUS_TABLE_SIZE):
-        t[i] = int(write.config.get(f"motor.cogging_dq_comp.{i}", 0))
+        t[i] = write.config.get(f"motor.cogging_dq_comp.{i}", 0)
     return scale, t
 
 

@@ -154,8 +154,24 @@ def test_moteus_file_loads_with_write_config(tmp_path, cal):
     assert not any(line.lstrip().startswith("#") for line in text.splitlines())
     scale, q = moteus_tables(w)
     assert 0 < scale and np.max(np.abs(q)) == 127
-    # the emulation refuses what the device refuses: a comment is sent as a command
+    # what the device stores is what the exporter meant (float32 scale, int8 entries)
+    want_scale, want_q = moteus_table(-cal.tau_cog / cal.torque_constant())
+    assert scale == want_scale and np.array_equal(q, want_q)
+    # a comment is sent as a command and refused
     assert moteus_write_config("# note\n" + text).errors == ["# note"]
+
+
+def test_moteus_device_wraps_an_out_of_range_entry_instead_of_refusing_it():
+    """mjlib parses with strtoll and narrows to int8: 200 is stored as -56, with no error,
+    so only the stored table (checked above) shows an exporter that overflows; an index
+    past 1024 is an unknown key and refused."""
+    w = moteus_write_config(
+        "conf set motor.cogging_dq_scale 0.5\nconf set motor.cogging_dq_comp.3 200\n"
+        "conf set motor.cogging_dq_comp.1024 1\nconf write\n"
+    )
+    assert w.errors == ["conf set motor.cogging_dq_comp.1024 1"] and w.persisted
+    scale, q = moteus_tables(w)
+    assert scale == 0.5 and q[3] == -56
 
 
 @pytest.mark.parametrize("al", ALIGNMENTS, ids=IDS)
