@@ -83,7 +83,7 @@ ODRIVE_NOTE = (
     "controller.get_anticogging_value(index) (read-only) and no writable cogging_map; only "
     "its own start_anticogging_calibration() fills the map. Load it either with a firmware "
     "that adds a setter (see docs/exports.md) or apply it from the host as a torque "
-    "feed-forward, writing map[(int)(pos_estimate*3600) % 3600] to "
+    "feed-forward, writing map[int(pos_estimate * 3600) % 3600] (Python's int and %) to "
     "axis.controller.input_torque (Nm) in INPUT_MODE_PASSTHROUGH."
 )
 # ----------------------------------------------------------------------------------------
