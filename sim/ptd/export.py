@@ -79,8 +79,8 @@ AX8000_OBJECT = {"A": 0x32CB, "B": 0x36CB}
 AX8000_SOURCE_STARTUP_LIST = 3
 """0x32CB:01 Cogging compensation control: 3 = Use_startuplist_cogging_comp_para."""
 ODRIVE_NOTE = (
-    "Stock ODrive firmware 0.5.x cannot load this map: its interface exposes "
-    "controller.get_anticogging_value(index) (read-only) and no writable cogging_map; only "
+    "Stock ODrive firmware 0.5.x cannot load this map: its interface has no writable "
+    "cogging_map (fw-v0.5.6 adds controller.get_anticogging_value(index), read-only); only "
     "its own start_anticogging_calibration() fills the map. Load it either with a firmware "
     "that adds a setter (see docs/exports.md) or apply it from the host as a torque "
     "feed-forward, writing map[int(pos_estimate * 3600) % 3600] (Python's int and %) to "
