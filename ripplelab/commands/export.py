@@ -33,15 +33,15 @@ def register(sub) -> None:
         default=0.0,
         metavar="DEG",
         help="the device's position in degrees (mechanical, in the device's own direction) "
-        "with the rotor at the calibration's encoder state 0 (default 0); for currents-* a "
-        "whole number of encoder states",
+        "with the rotor at the calibration's encoder state 0 (default 0; modulo 360, within "
+        "±1e6); for currents-* a whole number of encoder states",
     )
     p.add_argument(
         "--reverse",
         action="store_true",
         help="the device's position runs against the calibration's: mirror the table (and "
         "negate torque and q-current tables, since the device's positive torque then acts "
-        "the other way)",
+        "the other way; per-phase tables keep their currents and are labelled -tau_ref)",
     )
     p.add_argument(
         "--terms",

@@ -77,3 +77,6 @@ def test_bad_export_options_are_4xx(client, log_files):
     assert client.get(f"{url}/ax8000", params={"terms": 11}).status_code == 422
     assert client.get(f"{url}/ax8000", params={"convention": "tan"}).status_code == 422
     assert client.get(f"{url}/odrive", params={"encoder_offset": "nan"}).status_code == 422
+    assert client.get(f"{url}/moteus", params={"encoder_offset": 2e6}).status_code == 422
+    r = client.get(f"{url}/ax8000-check", params={"reverse": True})
+    assert r.status_code == 409 and "not aligned" in r.json()["detail"]
