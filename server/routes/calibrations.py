@@ -266,6 +266,6 @@ def export_calibration(
         name = f"calibration-{calibration_id}-{filename}"
     headers = {"Content-Disposition": f'attachment; filename="{name}"'}
     if notes:
-        text = " | ".join(notes).translate({0xB0: " deg", 0xD7: "x", 0x2013: "-"})
+        text = " | ".join(notes).translate({0xB0: " deg", 0xD7: "x", 0x2013: "-", 0x3B8: "theta"})
         headers["X-Ripplelab-Notes"] = text.encode("ascii", "replace").decode()
     return Response(body, media_type=media, headers=headers)

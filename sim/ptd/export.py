@@ -302,7 +302,7 @@ def aligned_currents(
     tau = [float(t) for t in cal.tau_ref]
     if alignment.reverse:
         order = np.argsort([-t for t in tau], kind="stable")
-        return tuple(-tau[i] for i in order), I[order]
+        return tuple(-tau[i] + 0.0 for i in order), I[order]
     return tuple(tau), I
 
 
@@ -547,8 +547,9 @@ def render_export(
         counts = to_adc(I, counts_per_A=cal.counts_per_A, offset=cal.offset_counts)
         sense = (
             (
-                f"reversed device: the tables calibrated for {_nm_list(cal.tau_ref)} Nm give "
-                f"{_nm_list(taus)} Nm along the device's direction and are labelled so",
+                f"reversed device: the tables calibrated for {_nm_list(cal.tau_ref)} Nm along "
+                f"θ give {_nm_list(-t for t in cal.tau_ref)} Nm along the device's direction "
+                "and are labelled so, in ascending order",
             )
             if alignment.reverse
             else ()

@@ -64,7 +64,7 @@ def test_offset_and_reverse_move_the_current_tables(tmp_path, capsys, calibratio
     assert run_export(calibration, tmp_path / "a.csv", "currents-csv") == 0
     extra = ("--encoder-offset", "90", "--reverse")
     assert run_export(calibration, tmp_path / "b.csv", "currents-csv", *extra) == 0
-    assert "give -5, -3, -1 Nm along the device's direction" in capsys.readouterr().out
+    assert "give -1, -3, -5 Nm along the device's direction" in capsys.readouterr().out
     ta, Ia, _ = read_currents_csv(tmp_path / "a.csv")
     tb, Ib, _ = read_currents_csv(tmp_path / "b.csv")
     assert ta.tolist() == [1, 3, 5] and tb.tolist() == [-5, -3, -1]

@@ -67,6 +67,8 @@ def test_api_and_cli_give_the_same_aligned_exports(client, log_files, tmp_path, 
         assert r.content == (tmp_path / fmt).read_bytes(), fmt
     notes = client.get(f"{API}/calibrations/{cid}/export/odrive").headers["x-ripplelab-notes"]
     assert "cannot load" in notes
+    r = client.get(f"{API}/calibrations/{cid}/export/currents-csv", params={"reverse": True})
+    assert "theta give -1, -3, -5 Nm along the device's direction" in r.headers["x-ripplelab-notes"]
 
 
 def test_bad_export_options_are_4xx(client, log_files):
