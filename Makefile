@@ -38,3 +38,12 @@ lint: dev
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
+
+# The container tests (tests/deploy) need podman, runc, podman-compose, debootstrap (apt-get
+# when missing) and a local base image, cached in /var/cache/ripplelab.
+# RIPPLELAB_SKIP_CONTAINERS=1 skips both off CI (docs/deployment.md).
+.PHONY: containers-setup
+containers-setup:
+	.ci/containers-setup
+
+test: containers-setup

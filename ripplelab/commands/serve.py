@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import os
+import sys
 
 
 class _HelpWithConfig(argparse.Action):
@@ -38,6 +40,30 @@ def register(subparsers) -> None:
     p.set_defaults(handler=serve)
 
 
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or ``localhost``) reaches this machine only.
+
+    ``0.0.0.0``, ``::``, a LAN address and any other name count as reachable from elsewhere.
+    """
+    name = host.strip().strip("[]")
+    if name.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
+
+
+def token_warning(host: str, token: str | None) -> str | None:
+    """The warning ``serve`` prints when it listens beyond loopback with no API token."""
+    if is_loopback(host) or token:
+        return None
+    return (
+        f"ripplelab serve: warning: listening on {host} without RIPPLELAB_TOKEN: anyone who "
+        "reaches this address can submit and cancel jobs and upload files; set RIPPLELAB_TOKEN"
+    )
+
+
 def serve(args: argparse.Namespace) -> int:
     import uvicorn
     from pydantic import ValidationError
@@ -59,11 +85,9 @@ def serve(args: argparse.Namespace) -> int:
         settings = Settings(**overrides)
     except ValidationError as e:
         raise ValueError(str(e)) from None
-    if settings.host not in ("127.0.0.1", "localhost", "::1") and not settings.token:
-        print(
-            f"ripplelab serve: warning: bound to {settings.host} without RIPPLELAB_TOKEN",
-            flush=True,
-        )
+    warning = token_warning(settings.host, settings.token)
+    if warning:
+        print(warning, file=sys.stderr, flush=True)
     app = create_app(settings)
     print(
         f"ripplelab serve: http://{settings.host}:{settings.port}/docs  "
