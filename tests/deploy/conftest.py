@@ -51,6 +51,7 @@ def image(machine, tmp_path_factory) -> Iterator[BuiltImage]:
     secret = podkit.HOST_CA if podkit.HOST_CA.is_file() else None
     if secret is not None and not podkit.extra_cas(secret):
         secret = None  # nothing beyond the public CAs: the build needs no secret
+    podkit.untag_stale_test_images()
     tag = f"localhost/ripplelab:{podkit.unique('t')}"
     build_s = podkit.build_image(context, tag, secret=secret)
     print(f"\npodman build: {build_s:.1f} s")

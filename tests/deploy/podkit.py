@@ -98,22 +98,27 @@ def unique(prefix: str) -> str:
 # Build
 
 
-def extra_cas(bundle: Path) -> list[bytes]:
-    """DER certificates of ``bundle`` that are not in certifi's public set.
+def _ders(text: str) -> list[bytes]:
+    blocks = re.findall(
+        r"-----BEGIN CERTIFICATE-----(.*?)-----END CERTIFICATE-----", text, flags=re.S
+    )
+    return [base64.b64decode("".join(b.split())) for b in blocks]
 
-    On these machines those are the CAs of the TLS-intercepting proxy (the secret the build
-    may use and must not keep); on an ordinary machine the list is empty.
+
+def extra_cas(bundle: Path) -> list[bytes]:
+    """DER certificates of ``bundle`` that are in no public set (certifi's, and Debian's
+    ca-certificates in /usr/share/ca-certificates).
+
+    On these machines those are the CAs of the TLS-intercepting proxy, added to the host in
+    /usr/local/share/ca-certificates: the secret the build may use and must not keep. On an
+    ordinary machine the list is empty.
     """
     import certifi
 
-    def ders(text: str) -> list[bytes]:
-        blocks = re.findall(
-            r"-----BEGIN CERTIFICATE-----(.*?)-----END CERTIFICATE-----", text, flags=re.S
-        )
-        return [base64.b64decode("".join(b.split())) for b in blocks]
-
-    public = set(ders(Path(certifi.where()).read_text()))
-    return [d for d in ders(bundle.read_text()) if d not in public]
+    public = set(_ders(Path(certifi.where()).read_text()))
+    for crt in Path("/usr/share/ca-certificates").rglob("*.crt"):
+        public.update(_ders(crt.read_text(errors="replace")))
+    return [d for d in _ders(bundle.read_text()) if d not in public]
 
 
 def copy_context(dst: Path) -> Path:
@@ -148,16 +153,46 @@ def build_image(context: Path, tag: str, *, secret: Path | None) -> float:
     return time.monotonic() - t0
 
 
+def untag_stale_test_images() -> None:
+    """Untag ``localhost/ripplelab:t-<pid>-*`` images of test runs whose process is gone."""
+    names = podman("images", "--format", "{{.Repository}}:{{.Tag}}").stdout.split()
+    for name in names:
+        m = re.fullmatch(r"localhost/ripplelab:t-(\d+)-[0-9a-f]{8}", name)
+        if m and not Path(f"/proc/{m.group(1)}").exists():
+            podman("untag", name, name, check=False)
+
+
 def image_inspect(tag: str) -> dict:
     return json.loads(podman("image", "inspect", tag).stdout)[0]
 
 
+def healthcheck_test(tag: str) -> list[str]:
+    """The image's HEALTHCHECK command, ``["CMD", ...]`` (podman lists it beside Config)."""
+    info = image_inspect(tag)
+    hc = info.get("Healthcheck") or info["Config"].get("Healthcheck")
+    assert hc, "the image has no HEALTHCHECK (was it built with --format docker?)"
+    return hc["Test"]
+
+
 def image_files(tag: str, workdir: Path) -> Iterator[tuple[str, str, bytes]]:
-    """Every file of every layer of the image, and its config: (layer, path, content).
+    """Every file of every layer of the image, and its configuration: (layer, path, content).
 
     Files that a later layer deletes are still in an earlier one, so the layers are read one
-    by one from ``podman save`` rather than from the container's merged view.
+    by one: from podman's overlay storage (each layer's ``diff`` directory) where podman
+    uses overlay, else from ``podman save``.
     """
+    info = image_inspect(tag)
+    yield "", "config", json.dumps(info).encode()
+    driver = info.get("GraphDriver") or {}
+    if driver.get("Name") == "overlay":
+        data = driver["Data"]
+        dirs = [data["UpperDir"], *filter(None, data.get("LowerDir", "").split(":"))]
+        for d in map(Path, dirs):
+            assert d.is_dir(), d
+            for p in d.rglob("*"):
+                if p.is_file() and not p.is_symlink():
+                    yield d.parent.name, str(p.relative_to(d)), p.read_bytes()
+        return
     archive = workdir / "image.tar"
     podman("save", "--format", "docker-archive", "-o", str(archive), tag, timeout=900)
     try:
@@ -166,7 +201,7 @@ def image_files(tag: str, workdir: Path) -> Iterator[tuple[str, str, bytes]]:
                 if not member.isfile():
                     continue
                 f = outer.extractfile(member)
-                if member.name.endswith(".tar") or member.name.endswith("/layer.tar"):
+                if member.name.endswith(".tar"):
                     with tarfile.open(fileobj=f, mode="r|*") as layer:
                         for m in layer:
                             if m.isfile():
@@ -179,14 +214,13 @@ def image_files(tag: str, workdir: Path) -> Iterator[tuple[str, str, bytes]]:
 
 def find_needles(files: Iterable[tuple[str, str, bytes]], needles: dict[str, bytes]) -> list:
     """(needle name, layer, path) of every file holding one of ``needles``."""
-    rx = re.compile(b"|".join(re.escape(n) for n in needles.values()))
-    name_of = {v: k for k, v in needles.items()}
     hits = []
     n = 0
     for layer, path, data in files:
         n += 1
-        for m in set(rx.findall(data)):
-            hits.append((name_of[m], layer, path))
+        for name, needle in needles.items():
+            if needle in data:  # bytes.find: a C scan, far faster than a regex alternation
+                hits.append((name, layer, path))
     assert n > 1000, f"only {n} files read from the image"  # the reading itself works
     return hits
 

@@ -83,6 +83,8 @@ def test_podman_compose_up_serves_health_and_runs_a_job_then_down(image):
     finally:
         api.close()
         down = _compose(project, "down", "-v", env=env, timeout=180)
+        # podman-compose 1.0.3 leaves the project's network behind
+        podkit.podman("network", "rm", "-f", f"{project}_default", check=False)
     left = podkit.podman(
         "ps", "-a", "--filter", f"label=io.podman.compose.project={project}", "-q"
     ).stdout.split()

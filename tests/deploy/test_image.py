@@ -23,7 +23,7 @@ def test_image_declares_user_volume_ports_command_and_a_get_health_check(image):
     assert env["RIPPLELAB_DATA"] == "/data"
     assert env["RIPPLELAB_VISER_PORT"] == "8080"
     assert cfg["Cmd"] == ["ripplelab", "serve", "--host", "0.0.0.0"]
-    test = cfg["Healthcheck"]["Test"]
+    test = podkit.healthcheck_test(image.tag)
     assert test[0] == "CMD" and "/api/v1/health" in test[-1]
     assert "urlopen" in test[-1] and "HEAD" not in test[-1]  # urllib's urlopen is a GET
 
@@ -32,8 +32,11 @@ def test_no_ca_certificate_or_token_in_any_layer(image, tmp_path):
     """The proxy's CAs (handed to pip as a build secret) and the decoy token planted in the
     build context (.env, pip.conf, a data directory) are in no file of any layer, nor in the
     image configuration and history."""
-    hits = podkit.find_needles(podkit.image_files(image.tag, tmp_path), image.decoys)
-    assert hits == []
+    control = {"control": b"def token_warning("}  # in the installed serve.py: the scan reads
+    hits = podkit.find_needles(podkit.image_files(image.tag, tmp_path), image.decoys | control)
+    found = [h for h in hits if h[0] == "control"]
+    assert any(path.endswith("ripplelab/commands/serve.py") for _, _, path in found), found
+    assert [h for h in hits if h[0] != "control"] == []
     meta = json.dumps(podkit.image_inspect(image.tag))
     meta += podkit.podman("history", "--no-trunc", "--format", "json", image.tag).stdout
     assert "RIPPLELAB_TOKEN" not in meta
@@ -71,7 +74,7 @@ def test_container_runs_a_study_and_keeps_it_across_restarts(image, volume):
         # the image's HEALTHCHECK command: healthy now, and it fails when nothing answers
         hc = podkit.podman("healthcheck", "run", first, check=False)
         assert hc.returncode == 0, hc.stdout + hc.stderr
-        test = podkit.image_inspect(image.tag)["Config"]["Healthcheck"]["Test"]
+        test = podkit.healthcheck_test(image.tag)
         closed = podkit.podman("exec", "-e", "RIPPLELAB_PORT=9", first, *test[1:], check=False)
         assert closed.returncode != 0
         assert podkit.podman("exec", first, "id", "-u").stdout.strip() != "0"
