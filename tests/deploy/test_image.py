@@ -5,7 +5,10 @@ Built with podman from the local Debian base (``.ci/containers-setup``); see pod
 
 from __future__ import annotations
 
+import hashlib
 import json
+import sqlite3
+from pathlib import Path
 
 import podkit
 import pytest
@@ -60,25 +63,40 @@ def _run_server(image, volume: str, name: str, port: int) -> podkit.Api:
     return podkit.Api(port)
 
 
-def test_container_runs_a_study_and_keeps_it_across_restarts(image, volume):
-    """The containerised server answers health (the route and the image's HEALTHCHECK),
-    runs Table 4.2 as a job with the host's numbers, and after a restart of the container,
-    and in a new container on the same volume, still has the job and its artifacts."""
-    first, second = podkit.unique("rl-srv"), podkit.unique("rl-srv")
-    port = podkit.free_port()
-    api = _run_server(image, volume, first, port)
+def _volume_contents(volume: str) -> tuple[list[tuple], dict[str, str]]:
+    """(job rows, artifact path -> sha256 of the file) read on the host from the volume."""
+    mount = Path(
+        podkit.podman("volume", "inspect", "--format", "{{.Mountpoint}}", volume).stdout.strip()
+    )
+    db = sqlite3.connect(f"file:{mount / 'ripplelab.sqlite'}?mode=ro", uri=True)
     try:
-        health = api.wait_healthy(logs=lambda: podkit.container_logs(first))
+        jobs = db.execute("SELECT id, kind, state FROM job").fetchall()
+        paths = [p for (p,) in db.execute("SELECT path FROM artifact")]
+    finally:
+        db.close()
+    files = {p: hashlib.sha256((mount / "artifacts" / p).read_bytes()).hexdigest() for p in paths}
+    return jobs, files
+
+
+def test_container_runs_a_study_and_keeps_it_across_a_restart(image, volume):
+    """The containerised server answers health (the route and the image's HEALTHCHECK),
+    runs Table 4.2 as a job with the host's numbers, still has the job and its artifacts
+    after the container is restarted, and keeps them in the named volume (read on the host
+    once the container is gone)."""
+    name = podkit.unique("rl-srv")
+    api = _run_server(image, volume, name, podkit.free_port())
+    try:
+        health = api.wait_healthy(logs=lambda: podkit.container_logs(name))
         assert health["status"] == "ok" and health["executor"] == "process"
         assert health["workers"] == 2 and "study" in health["kinds"]
         # the image's HEALTHCHECK command: healthy now, and it fails when nothing answers
-        hc = podkit.podman("healthcheck", "run", first, check=False)
+        hc = podkit.podman("healthcheck", "run", name, check=False)
         assert hc.returncode == 0, hc.stdout + hc.stderr
         test = podkit.healthcheck_test(image.tag)
-        closed = podkit.podman("exec", "-e", "RIPPLELAB_PORT=9", first, *test[1:], check=False)
+        closed = podkit.podman("exec", "-e", "RIPPLELAB_PORT=9", name, *test[1:], check=False)
         assert closed.returncode != 0
-        assert podkit.podman("exec", first, "id", "-u").stdout.strip() != "0"
-        assert "without RIPPLELAB_TOKEN" in podkit.container_logs(first)
+        assert podkit.podman("exec", name, "id", "-u").stdout.strip() != "0"
+        assert "without RIPPLELAB_TOKEN" in podkit.container_logs(name)
 
         job = api.submit("study", {"name": "table-4.2"})
         done = api.wait_job(job["id"])
@@ -93,19 +111,14 @@ def test_container_runs_a_study_and_keeps_it_across_restarts(image, volume):
         arts = api.artifacts_of(job["id"])
         assert {"theta_e_deg.npy", "i_a_tdm.npy", "summary.json"} <= set(arts)
 
-        podkit.podman("restart", first, timeout=120)
-        api.wait_healthy(logs=lambda: podkit.container_logs(first))
+        podkit.podman("restart", name, timeout=120)
+        api.wait_healthy(logs=lambda: podkit.container_logs(name))
         again = api.http.get(f"{podkit.API}/jobs/{job['id']}").json()
         assert again["state"] == "succeeded" and again["finished_at"] == done["finished_at"]
         assert api.artifacts_of(job["id"]) == arts
-
-        podkit.podman("rm", "-f", first)
-        api.close()
-        api = _run_server(image, volume, second, port)
-        api.wait_healthy(logs=lambda: podkit.container_logs(second))
-        assert api.http.get(f"{podkit.API}/jobs").json()["count"] == 1
-        assert api.artifacts_of(job["id"]) == arts
     finally:
         api.close()
-        for name in (first, second):
-            podkit.podman("rm", "-f", "-t", "2", name, check=False)
+        podkit.podman("rm", "-f", "-t", "5", name, check=False)
+    jobs, files = _volume_contents(volume)
+    assert jobs == [(job["id"], "study", "succeeded")]
+    assert sorted(files.values()) == sorted(arts.values())
