@@ -12,22 +12,27 @@ ARG BASE=python:3.12-slim
 
 # ---------------------------------------------------------------------------------------
 # build: the dependency wheels (a layer that stays cached until pyproject.toml changes),
-# then the project's own wheel.
+# then the project's own wheel. Downloaded wheels are also kept in a build cache mount
+# (a wheelhouse that pip prefers over the index for the same version), so a change of
+# pyproject.toml downloads only what is new.
 FROM ${BASE} AS build
 WORKDIR /src
 COPY pyproject.toml ./
 RUN --mount=type=secret,id=ca,required=false \
-    --mount=type=cache,target=/root/.cache/pip,sharing=locked \
+    --mount=type=cache,target=/root/.cache/ripplelab-wheels,sharing=locked \
     set -eu; \
-    export PIP_CONFIG_FILE=/dev/null PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1; \
+    export PIP_CONFIG_FILE=/dev/null PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1 \
+        PIP_NO_CACHE_DIR=1 PIP_FIND_LINKS=/root/.cache/ripplelab-wheels; \
     if [ -s /run/secrets/ca ]; then export PIP_CERT=/run/secrets/ca; fi; \
     python -m venv /opt/build; \
-    /opt/build/bin/pip install -q "setuptools>=68" wheel; \
     mkdir -p /wheels /dist; \
+    /opt/build/bin/pip wheel -q --wheel-dir /wheels "setuptools>=68" wheel; \
+    /opt/build/bin/pip install -q --no-index --find-links /wheels "setuptools>=68" wheel; \
     python -c 'import tomllib; \
 print("\n".join(tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"]))' \
         > /wheels/requirements.txt; \
-    /opt/build/bin/pip wheel -q --wheel-dir /wheels -r /wheels/requirements.txt
+    /opt/build/bin/pip wheel -q --wheel-dir /wheels -r /wheels/requirements.txt; \
+    cp -n /wheels/*.whl /root/.cache/ripplelab-wheels/
 COPY . .
 RUN set -eu; \
     PIP_CONFIG_FILE=/dev/null /opt/build/bin/pip wheel -q --no-deps --no-build-isolation \
