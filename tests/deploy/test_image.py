@@ -18,6 +18,8 @@ from sim.studies import run_study
 
 
 def test_image_declares_user_volume_ports_command_and_a_get_health_check(image):
+    """A non-root user, /data as the volume, the API and viser ports, the serve command on
+    0.0.0.0, and a HEALTHCHECK that GETs the health route."""
     cfg = podkit.image_inspect(image.tag)["Config"]
     assert cfg["User"] == "ripplelab"
     assert "/data" in cfg["Volumes"]
