@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from .. import artifacts
-from .kinds import JobCancelled, JobOutput, get_kind
+from .base import JobCancelled, JobOutput
+from .kinds import get_kind
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -1,4 +1,4 @@
-"""The job-kind registry: kind name -> a function run in a pool worker.
+"""What a job kind is: its parameter model, its run function and its recording hook.
 
 A kind is a :class:`JobKind`: a pydantic model that validates its parameters at
 submission (a bad parameter is a 422 before any row is written) and a function
@@ -19,8 +19,8 @@ listed in ``file_params``; the API process resolves them and the kind finds the 
 domain rows (a calibration) from its output, in the API process, in the transaction that
 marks the job succeeded.
 
-The built-in kinds live in :mod:`server.jobs.builtin`; kinds whose science has not
-landed are not registered (never a fake result).
+Each built-in kind is one module of :mod:`server.jobs.kinds`, registered in its list
+``BUILTIN``.
 """
 
 from __future__ import annotations
@@ -96,29 +96,7 @@ class JobKind:
     """Creates domain rows from a succeeded job's output (API process)."""
 
 
-KINDS: dict[str, JobKind] = {}
-
-
-def register(kind: JobKind) -> JobKind:
-    """Add a kind to the registry (a later registration of the same name replaces it)."""
-    if not kind.name or not kind.name.replace("-", "").replace("_", "").isalnum():
-        raise ValueError(f"kind name {kind.name!r} must be alphanumeric with - or _")
-    KINDS[kind.name] = kind
-    return kind
-
-
-def get_kind(name: str) -> JobKind:
-    """The registered kind ``name``; ValueError naming the known kinds otherwise."""
-    try:
-        return KINDS[name]
-    except KeyError:
-        raise ValueError(f"unknown job kind {name!r}; registered: {sorted(KINDS)}") from None
-
-
 class Params(BaseModel):
     """Base of the parameter models: unknown keys and coercions are errors."""
 
     model_config = ConfigDict(extra="forbid", strict=True)
-
-
-from . import builtin  # noqa: E402, F401  (registers the built-in kinds)

@@ -1,0 +1,112 @@
+"""``calibration``: PTD calibration of an uploaded rig log (``sim.ptd``, chapter 5)."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field
+
+from sim.methods import METHODS
+from sim.ptd import calibrate_log, read_emf, read_log
+from sim.ptd.export import calibration_to_dict
+
+from ...models import Calibration
+from ..base import JobKind, JobOutput, Params, Progress, RecordContext
+
+MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
+MAX_ENCODER_STATES = 65536
+"""Largest encoder resolution a calibration job takes (its ``encoder_states`` bound)."""
+
+
+class CalibrationParams(Params):
+    name: str = Field("calibration", min_length=1, max_length=100)
+    source: Literal["upload", "campaign"] = "upload"
+    log_artifact_id: int = Field(ge=1, le=2**63 - 1, description="Artifact of the log CSV.")
+    emf_artifact_id: int = Field(
+        ge=1, le=2**63 - 1, description="Artifact of the back EMF (CSV or K.npy)."
+    )
+    motor_id: int | None = Field(None, ge=1, le=2**63 - 1)
+    pole_pairs: int | None = Field(None, ge=1, le=64)
+    encoder_states: int | None = Field(None, ge=8, le=MAX_ENCODER_STATES)
+    sensor: Literal["auto", "full", "dynamic"] = "auto"
+    epsilon: float | None = Field(None, gt=0.0, le=10.0, description="System gain.")
+    model: Literal["auto", "shared", "residual"] = "auto"
+    method: MethodName = "tdm"
+    star: bool = False
+    tau_ref: list[Annotated[float, Field(ge=-1e3, le=1e3)]] | None = Field(
+        None, min_length=1, max_length=50, description="Set-points (Nm)."
+    )
+
+
+def run_calibration(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.ptd.calibrate_log`` on an uploaded log and back EMF (§5.2–5.4, §7.5)."""
+    files = params["files"]
+    progress(0.05, "reading the log")
+    log = read_log(files["log_artifact_id"], encoder_states=params["encoder_states"])
+    emf = files["emf_artifact_id"]
+    K = np.load(emf, allow_pickle=False) if emf.endswith(".npy") else read_emf(emf)
+    progress(0.3, "decoupling")
+    res = calibrate_log(
+        log,
+        K,
+        P=params["pole_pairs"],
+        sensor=params["sensor"],
+        epsilon=params["epsilon"],
+        model=params["model"],
+        method=params["method"],
+        tau_ref=params["tau_ref"],
+        star=params["star"],
+    )
+    cal = res.calibration
+    progress(0.9, "storing the calibration")
+    summary = res.summary()
+    summary.pop("tau_cog", None)  # an array: stored as tau_cog.npy
+    metrics: dict[str, float] = {}
+    for k, v in summary.items():
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            metrics[k] = float(v)
+    for p, phase in enumerate("abc"):
+        metrics[f"alpha_{phase}"] = float(cal.alpha[p])
+        metrics[f"beta_{phase}"] = float(cal.beta[p])
+    return JobOutput(
+        metrics=metrics,
+        arrays={"tau_cog": cal.tau_cog, "I_ref": cal.I_ref, "K": cal.K},
+        files={"calibration.json": json.dumps(calibration_to_dict(cal), allow_nan=False)},
+        summary=summary,
+    )
+
+
+def record_calibration(ctx: RecordContext) -> None:
+    """A ``Calibration`` row for a succeeded calibration job."""
+    params, summary = ctx.job.params, ctx.summary or {}
+    row = Calibration(
+        name=params.get("name") or "calibration",
+        source=params.get("source") or "upload",
+        job_id=ctx.job.id,
+        motor_id=params.get("motor_id"),
+        alpha=[float(x) for x in summary.get("alpha", [])],
+        beta=[float(x) for x in summary.get("beta", [])],
+        epsilon=summary.get("epsilon"),
+        metrics={k: v for k, v in summary.items() if k not in ("alpha", "beta")},
+        cogging_artifact_id=ctx.artifacts["tau_cog.npy"].id,
+        file_artifact_id=ctx.artifacts["calibration.json"].id,
+    )
+    ctx.session.add(row)
+    ctx.session.flush()
+    for a in ctx.artifacts.values():
+        a.calibration_id = row.id
+        ctx.session.add(a)
+
+
+KIND = JobKind(
+    name="calibration",
+    title="PTD calibration",
+    params=CalibrationParams,
+    run=run_calibration,
+    description="Pulsating torque decoupling of a rig log: alpha, beta, epsilon, "
+    "the cogging estimate and the calibrated tables (chapter 5).",
+    file_params=("log_artifact_id", "emf_artifact_id"),
+    record=record_calibration,
+)

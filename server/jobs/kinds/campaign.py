@@ -1,0 +1,150 @@
+"""``campaign``: chapter 7 on the simulated rig (``sim.campaign``) and the calibration it
+yields (§7.4–7.6, fig. 7.23, Tables 7.1, 7.2)."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, model_validator
+
+from sim.campaign import (
+    CONFIGURATIONS,
+    SPEEDS_HZ,
+    TORQUES_NM,
+    CampaignSettings,
+    run_campaign,
+)
+from sim.ptd import build_calibration
+from sim.ptd.export import calibration_to_dict
+from sim.rig import F_HZ_MAX, cdu_rig
+
+from ...models import Calibration
+from ..base import JobKind, JobOutput, Params, Progress, RecordContext
+from .common import no_repeats
+
+ConfigurationName = Literal[tuple(c.name for c in CONFIGURATIONS)]  # type: ignore[valid-type]
+
+
+def campaign_settings(params: dict[str, Any]) -> CampaignSettings:
+    """CampaignSettings from job parameters (ValueError naming what is wrong)."""
+    return CampaignSettings(
+        speeds_hz=tuple(params["speeds_hz"]),
+        torques=tuple(params["torques"]),
+        configurations=tuple(params["configurations"]),
+        revs=params["revs"],
+        seed=params["seed"],
+        induced=params["induced"],
+        parallel=False,  # one pool worker, one core
+    )
+
+
+class CampaignParams(Params):
+    name: str = Field("campaign", min_length=1, max_length=100)
+    speeds_hz: list[Annotated[float, Field(ge=0.1, le=float(F_HZ_MAX))]] = Field(
+        list(SPEEDS_HZ), min_length=2, max_length=12, description="Speeds (Hz)."
+    )
+    torques: list[Annotated[float, Field(gt=0.0, le=5.0)]] = Field(
+        list(TORQUES_NM), min_length=2, max_length=10, description="Set-points (Nm)."
+    )
+    configurations: list[ConfigurationName] = Field(
+        [c.name for c in CONFIGURATIONS], min_length=1, max_length=len(CONFIGURATIONS)
+    )
+    revs: int = Field(2, ge=1, le=10, description="Logged revolutions per set-point.")
+    induced: bool = Field(True, description="Also run Table 7.1's induced-error check.")
+
+    @model_validator(mode="after")
+    def settings_ok(self):
+        """What the campaign itself would refuse, refused at submission (422, no row)."""
+        no_repeats(self)
+        campaign_settings({**self.model_dump(), "seed": 0})  # e.g. no TDM series to decouple
+        rig = cdu_rig()
+        for f in self.speeds_hz:
+            if max(self.torques) > rig.max_torque(f):
+                raise ValueError(
+                    f"torques: {max(self.torques)} Nm at {f} Hz is beyond the brake's "
+                    f"{rig.max_torque(f):.2f} Nm (§7.3)"
+                )
+        return self
+
+
+def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.campaign.run_campaign``: uncalibrated and PTD-calibrated PRCW configurations
+    over the operating range (§7.4–7.6, fig. 7.23, Tables 7.1, 7.2)."""
+    settings = campaign_settings(params)
+    res = run_campaign(settings=settings, progress=lambda f, m: progress(0.95 * f, m))
+    progress(0.96, "building the calibration")
+    stage = res.calibrated  # referred to the torque sensor (eqs 5.1-5.3)
+    cal = build_calibration(  # true units: divided by epsilon (dynamic sensor)
+        K=stage.K,
+        P=res.P,
+        alpha=stage.alpha,
+        beta=stage.beta,
+        tau_cog=stage.tau_cog,
+        method="tdm",
+        tau_ref=settings.torques,
+        sensor="dynamic",
+        epsilon=res.epsilon,
+    )
+    metrics: dict[str, float] = {"epsilon": float(res.epsilon), "wall_s": float(res.wall_s)}
+    for row in res.table():
+        cfg = row["configuration"]
+        for k, v in row.items():
+            if k != "configuration" and isinstance(v, int | float):
+                metrics[f"{cfg}_{k}"] = float(v)
+    for name, b in res.bands().items():
+        if name != "epsilon" and isinstance(b.get("value"), int | float):
+            metrics[name] = float(b["value"])
+    # as for an uploaded calibration: metrics and the cogging artifact in the units the
+    # calibration file hands on; the row's alpha, beta as eqs 5.1-5.2 define them
+    for p, phase in enumerate("abc"):
+        metrics[f"alpha_{phase}"] = float(cal.alpha[p])
+        metrics[f"beta_{phase}"] = float(cal.beta[p])
+    summary = res.to_dict()
+    summary["alpha"] = stage.alpha.tolist()
+    summary["beta"] = stage.beta.tolist()
+    summary["calibration"] = {
+        "alpha": cal.alpha.tolist(),
+        "beta": cal.beta.tolist(),
+        "units": cal.units,
+    }
+    return JobOutput(
+        metrics=metrics,
+        arrays={**res.arrays(), "tau_cog": cal.tau_cog},
+        files={"calibration.json": json.dumps(calibration_to_dict(cal), allow_nan=False)},
+        summary=summary,
+    )
+
+
+def record_campaign_calibration(ctx: RecordContext) -> None:
+    """A ``Calibration`` row (source ``campaign``) for a succeeded campaign job."""
+    summary = ctx.summary or {}
+    row = Calibration(
+        name=ctx.job.params.get("name") or f"campaign {ctx.job.id}",
+        source="campaign",
+        job_id=ctx.job.id,
+        alpha=[float(x) for x in summary.get("alpha", [])],
+        beta=[float(x) for x in summary.get("beta", [])],
+        epsilon=summary.get("epsilon"),
+        metrics={"bands": summary.get("bands", {})},
+        cogging_artifact_id=ctx.artifacts["tau_cog.npy"].id,
+        file_artifact_id=ctx.artifacts["calibration.json"].id,
+    )
+    ctx.session.add(row)
+    ctx.session.flush()
+    for name in ("tau_cog.npy", "calibration.json"):
+        a = ctx.artifacts[name]
+        a.calibration_id = row.id
+        ctx.session.add(a)
+
+
+KIND = JobKind(
+    name="campaign",
+    title="Chapter 7 campaign",
+    params=CampaignParams,
+    run=run_campaign_job,
+    description="The PRCW configurations uncalibrated and PTD-calibrated over the "
+    "operating range on the simulated rig (fig. 7.23, Tables 7.1, 7.2); makes a "
+    "calibration.",
+    record=record_campaign_calibration,
+)

@@ -1,0 +1,62 @@
+"""What several kinds share: the motor a job runs on, and the no-repeats check of grids."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from sim.motor import Motor
+from sim.spec import motor_from_spec
+
+from ...schemas import MotorFromHarmonics, MotorFromPreset, spec_dict
+from ..base import Params
+
+MotorDescription = MotorFromHarmonics | MotorFromPreset
+
+
+def motor_spec(d: dict[str, Any]) -> dict[str, Any]:
+    """The ``sim.spec`` document of a validated inline motor description."""
+    model = MotorFromPreset if "preset" in d else MotorFromHarmonics
+    return spec_dict(model.model_validate(d))
+
+
+class MotorChoice(Params):
+    """The fields of a kind that runs on a motor: an inline description ``motor``
+    (default the cdu preset) or a stored ``motor_id`` (``JobKind.motor_params``)."""
+
+    motor: MotorDescription = Field(default_factory=lambda: MotorFromPreset(preset="cdu"))
+    motor_id: int | None = Field(
+        None, ge=1, le=2**63 - 1, description="A stored motor (instead of motor)."
+    )
+
+    @model_validator(mode="after")
+    def one_motor(self):
+        """Either a stored motor (motor_id) or an inline description (motor), not both."""
+        if self.motor_id is not None and "motor" in self.model_fields_set:
+            raise ValueError("give either motor (a description) or motor_id (a stored motor)")
+        return self
+
+
+def job_motor(params: dict[str, Any], name: str = "motor") -> Motor:
+    """The job's motor: a stored one (``<name>_id``, tables resolved by the API process)
+    or the inline description ``<name>``."""
+    files = params.get("files") or {}
+    key = f"{name}_id"
+    if params.get(key) is not None:
+        return Motor(
+            P=int(files[f"{key}.P"]),
+            K=np.load(files[f"{key}.K"], allow_pickle=False),
+            tau_cog=np.load(files[f"{key}.tau_cog"], allow_pickle=False),
+            name=f"motor {params[key]}",
+        )
+    return motor_from_spec(motor_spec(params[name]))
+
+
+def no_repeats(p: Params, names: tuple[str, ...] = ("speeds_hz", "torques", "configurations")):
+    """ValueError when a grid parameter lists a value twice."""
+    for name in names:
+        v = getattr(p, name)
+        if len(set(v)) != len(v):
+            raise ValueError(f"{name}: values repeat: {v}")

@@ -1,0 +1,72 @@
+"""``sensitivity``: ripple against calibration errors (``sim.ptd.sensitivity``, §5.5)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import Field
+
+from sim.methods import METHODS
+from sim.ptd import sensitivity
+
+from ..base import JobKind, JobOutput, Progress
+from .common import MotorChoice, job_motor
+
+MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
+
+
+class SensitivityParams(MotorChoice):
+    method: MethodName = "tdm"
+    star: bool = False
+    tau_ref: list[Annotated[float, Field(gt=0.0, le=1e3)]] = Field(
+        [1.0, 2.0, 3.0, 4.0, 5.0], min_length=1, max_length=50
+    )
+    threshold_pct: float = Field(1.0, gt=0.0, le=100.0)
+    n_points: int = Field(161, ge=3, le=2001)
+    grid_points: int = Field(25, ge=3, le=201)
+    grids: bool = True
+
+
+def run_sensitivity(params: dict[str, Any], progress: Progress) -> JobOutput:
+    """``sim.ptd.sensitivity``: ripple against alpha, beta, cogging and epsilon errors
+    (§5.5, figs 7.28–7.31, appendix C.1)."""
+    progress(0.0, "building the motor")
+    motor = job_motor(params)
+    progress(0.1, "sweeping")
+    s = sensitivity(
+        motor,
+        method=params["method"],
+        star=params["star"],
+        tau_ref=params["tau_ref"],
+        threshold_pct=params["threshold_pct"],
+        n_points=params["n_points"],
+        grid_points=params["grid_points"],
+        grids=params["grids"],
+    )
+    progress(0.9, "storing")
+    metrics = {"nominal_pct": s.nominal_pct}
+    arrays = {}
+    for name, c in s.curves.items():
+        arrays[f"{name}_values"] = c.values
+        arrays[f"{name}_ripple_pct"] = c.ripple_pct
+        if c.band is not None:
+            metrics[f"{name}_band_low"], metrics[f"{name}_band_high"] = map(float, c.band)
+    for k, g in enumerate(s.grids):
+        arrays[f"grid_{k}_ripple_pct"] = g.ripple_pct
+    summary = {key: v for key, v in s.summary().items() if key not in ("curves", "grids")}
+    summary["grids"] = [
+        {"x": g.x, "y": g.y, "fixed": g.fixed, "array": f"grid_{k}_ripple_pct.npy"}
+        for k, g in enumerate(s.grids)
+    ]
+    return JobOutput(metrics=metrics, arrays=arrays, summary=summary)
+
+
+KIND = JobKind(
+    name="sensitivity",
+    title="Calibration sensitivity sweep",
+    params=SensitivityParams,
+    run=run_sensitivity,
+    description="RMS pulsating torque against errors in alpha, beta, the cogging "
+    "estimate and epsilon, with the tolerance bands (§5.5, appendix C.1).",
+    motor_params=("motor_id",),
+)
