@@ -11,8 +11,14 @@ Reliability:
 - at start, jobs left queued or running by a dead server are requeued with a new attempt
   number (their partial files are deleted) and run again with their stored seed;
 - a job that raises is failed with its error and traceback and the pool keeps serving;
-- a worker process that dies breaks a process pool: the pool is rebuilt, the job that was
-  running is failed, jobs that had not started are resubmitted.
+- a worker process that dies (``os._exit``, SIGKILL, a crash in compiled code) breaks a
+  process pool, and the pool terminates its other workers (SIGTERM). The pool is rebuilt;
+  the job whose worker died on its own is failed with the exit code; every other job of
+  the broken pool, started or not, is resubmitted with its stored seed and attempt, so it
+  finishes as if nothing had happened (at most :data:`MAX_RESTARTS` times).
+
+Every committed change of a job row is published to :attr:`JobManager.events`
+(:class:`~server.jobs.events.JobEvents`), which feeds the event streams.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import multiprocessing
 import os
 import queue
 import shutil
+import signal
 import threading
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -39,12 +46,17 @@ from .. import artifacts
 from ..config import Settings
 from ..db import read_session, writing
 from ..models import ACTIVE_STATES, Artifact, Job, JobState, Metric, Motor, utcnow
-from .kinds import KINDS, RecordContext, get_kind
+from .base import RecordContext
+from .events import JobEvents
+from .kinds import KINDS, get_kind
 from .worker import Outcome, Task, execute, init_worker, read_progress, warm_up
 
 log = logging.getLogger("ripplelab.jobs")
 
 ExecutorFactory = Callable[[], Executor]
+
+MAX_RESTARTS = 3
+"""How often a job is resubmitted after other jobs' workers broke its pool."""
 
 
 def default_executor_factory(settings: Settings) -> ExecutorFactory:
@@ -67,6 +79,7 @@ class _Active:
     generation: int = 0
     progress_mtime: float = 0.0
     started: bool = False
+    restarts: int = 0  # resubmissions after a broken pool
 
 
 def job_artifact_dir(job_id: int, attempt: int) -> str:
@@ -96,6 +109,10 @@ class JobManager:
         self._thread: threading.Thread | None = None
         self._version = 0
         self._version_lock = threading.Lock()
+        self._pool_processes: dict[int, dict[int, multiprocessing.process.BaseProcess]] = {}
+        self._breaks_handled: set[int] = set()
+        self.events = JobEvents()
+        """Committed changes of job rows, for the event streams."""
         self.boot_id = os.urandom(4).hex()
 
     # ------------------------------------------------------------------ change counter
@@ -106,9 +123,13 @@ class JobManager:
         writer), so a page of jobs read at one version stays valid until the next."""
         return self._version
 
-    def touch(self) -> None:
+    def touch(self, changes: dict[int, dict] | None = None) -> None:
+        """Count a committed change and publish what was written, ``{job_id: fields}``."""
         with self._version_lock:
             self._version += 1
+            version = self._version
+        for job_id, fields in (changes or {}).items():
+            self.events.publish(job_id, fields, version)
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -151,7 +172,7 @@ class JobManager:
             jobs = session.exec(
                 select(Job).where(Job.state.in_(ACTIVE_STATES)).order_by(Job.id)
             ).all()
-            ids = []
+            ids, changes = [], {}
             for job in jobs:
                 if job.cancel_requested:
                     job.state = JobState.cancelled
@@ -166,9 +187,10 @@ class JobManager:
                     ids.append(job.id)
                 job.updated_at = utcnow()
                 session.add(job)
-        self.touch()
+                changes[job.id] = _row_fields(job)
+        self.touch(changes)
         for job in jobs:
-            self._clean_attempts(job.id, keep=None)
+            self._clean_attempts(job.id)
         if ids:
             log.info("requeued %d job(s) left by a previous server: %s", len(ids), ids)
         return ids
@@ -256,7 +278,7 @@ class JobManager:
             ).rowcount
         if not n:
             return False
-        self.touch()
+        self.touch({job_id: {"cancel_requested": True}})
         with self._lock:
             act = self._active.get(job_id)
         if act is not None:
@@ -293,6 +315,8 @@ class JobManager:
             return
         log.warning("job pool broken: building a new one")
         old = self._executor
+        # the broken pool's processes by pid, to tell afterwards how each one ended
+        self._pool_processes[generation] = dict(getattr(old, "_processes", None) or {})
         self._executor = self._factory()
         self._generation += 1
         threading.Thread(target=_shutdown, args=(old,), daemon=True).start()
@@ -336,6 +360,7 @@ class JobManager:
             updates.append((act.task.job_id, p, first))
         if not updates:
             return
+        changes = {}
         with writing(self.engine) as session:
             for job_id, p, first in updates:
                 values = {
@@ -346,12 +371,14 @@ class JobManager:
                 }
                 if first:
                     values["started_at"] = datetime.fromtimestamp(float(p.get("started", 0)), UTC)
-                session.exec(
+                n = session.exec(
                     update(Job)
                     .where(Job.id == job_id, Job.state.in_(ACTIVE_STATES))
                     .values(**values)
-                )
-        self.touch()
+                ).rowcount
+                if n:
+                    changes[job_id] = values
+        self.touch(changes)
 
     def _finish(self, job_id: int, fut: Future) -> None:
         with self._lock:
@@ -364,11 +391,8 @@ class JobManager:
         exc = fut.exception()
         if exc is not None:
             if isinstance(exc, BrokenProcessPool) and not self._stop.is_set():
-                with self._lock:
-                    self._rebuild_locked(act.generation)
-                if not act.started and read_progress(act.task.progress_path) is None:
-                    self._dispatch(_Active(task=act.task))  # innocent: it never started
-                    return
+                self._recover_broken_pool(act.generation)
+                return
             self._final(
                 job_id,
                 JobState.failed,
@@ -389,6 +413,72 @@ class JobManager:
                 error=outcome.error,
                 traceback=outcome.traceback,
             )
+
+    def _recover_broken_pool(self, generation: int) -> None:
+        """Rebuild a broken pool once; fail the job whose worker died, rerun the others.
+
+        A worker that died on its own ended with its own exit code (70 for ``os._exit(70)``,
+        -9 for SIGKILL); the pool then terminated the others with SIGTERM (-15), which
+        says nothing against their jobs.
+        """
+        with self._lock:
+            if generation in self._breaks_handled:
+                return
+            self._breaks_handled.add(generation)
+            self._rebuild_locked(generation)
+            procs = self._pool_processes.pop(generation, {})
+            acts = [a for a in self._active.values() if a.generation == generation]
+        codes: dict[int, int | None] = {}
+        for pid, proc in procs.items():
+            proc.join(timeout=10)  # the pool is terminating them: their files stay still
+            codes[pid] = proc.exitcode
+        for act in acts:
+            fut = act.future
+            if fut is not None and fut.done() and not fut.cancelled():
+                if not isinstance(fut.exception(), BrokenProcessPool):
+                    continue  # it finished before the break: its own event records it
+            job_id = act.task.job_id
+            p = read_progress(act.task.progress_path)
+            pid = p.get("pid") if p and p.get("attempt") == act.task.attempt else None
+            died = pid is not None and (pid not in codes or codes[pid] != -signal.SIGTERM)
+            if died:
+                self._final(
+                    job_id,
+                    JobState.failed,
+                    message="the worker process died",
+                    error=f"BrokenProcessPool: worker process {pid} {_ending(codes.get(pid))}",
+                )
+            elif act.restarts >= MAX_RESTARTS:
+                self._final(
+                    job_id,
+                    JobState.failed,
+                    message="the worker process died",
+                    error=f"BrokenProcessPool: the pool broke {act.restarts + 1} times while "
+                    "this job ran",
+                )
+            else:
+                self._restart(act)
+
+    def _restart(self, act: _Active) -> None:
+        """Run an innocent job of a broken pool again, from the start, in the new pool."""
+        task = act.task
+        artifacts.remove_dir(self.settings.artifacts_dir, task.rel_dir)
+        Path(task.progress_path).unlink(missing_ok=True)
+        if act.started:
+            values = {
+                "progress": 0.0,
+                "message": "restarted: another job's worker process died",
+                "updated_at": utcnow(),
+            }
+            with writing(self.engine) as session:
+                n = session.exec(
+                    update(Job)
+                    .where(Job.id == task.job_id, Job.state.in_(ACTIVE_STATES))
+                    .values(**values)
+                ).rowcount
+            self.touch({task.job_id: values} if n else None)
+        log.info("job %s resubmitted after a broken pool", task.job_id)
+        self._dispatch(_Active(task=task, started=act.started, restarts=act.restarts + 1))
 
     def _succeed(self, job_id: int, act: _Active, outcome: Outcome) -> None:
         try:
@@ -428,7 +518,8 @@ class JobManager:
                 job.updated_at = now
                 job.started_at = job.started_at or now
                 session.add(job)
-            self.touch()
+                fields = _row_fields(job)
+            self.touch({job_id: fields})
         except _Gone:
             artifacts.remove_dir(self.settings.artifacts_dir, act.task.rel_dir)
             self._forget(job_id)
@@ -451,21 +542,19 @@ class JobManager:
         error: str | None = None,
         traceback: str | None = None,
     ) -> None:
-        now = utcnow()
+        values = {
+            "state": state,
+            "message": message,
+            "error": error,
+            "traceback": traceback,
+            "finished_at": utcnow(),
+        }
+        values["updated_at"] = values["finished_at"]
         with writing(self.engine) as session:
-            session.exec(
-                update(Job)
-                .where(Job.id == job_id, Job.state.in_(ACTIVE_STATES))
-                .values(
-                    state=state,
-                    message=message,
-                    error=error,
-                    traceback=traceback,
-                    finished_at=now,
-                    updated_at=now,
-                )
-            )
-        self.touch()
+            n = session.exec(
+                update(Job).where(Job.id == job_id, Job.state.in_(ACTIVE_STATES)).values(**values)
+            ).rowcount
+        self.touch({job_id: values} if n else None)
         self._forget(job_id)
 
     def _forget(self, job_id: int) -> None:
@@ -473,13 +562,33 @@ class JobManager:
             self._active.pop(job_id, None)
         shutil.rmtree(self.settings.jobs_dir / str(job_id), ignore_errors=True)
 
-    def _clean_attempts(self, job_id: int, keep: int | None) -> None:
-        root = self.settings.artifacts_dir / "jobs" / str(job_id)
-        if root.is_dir():
-            for d in root.iterdir():
-                if keep is None or d.name != str(keep):
-                    shutil.rmtree(d, ignore_errors=True)
+    def _clean_attempts(self, job_id: int) -> None:
+        """Delete every attempt's partial files of a job about to run again."""
+        shutil.rmtree(self.settings.artifacts_dir / "jobs" / str(job_id), ignore_errors=True)
         shutil.rmtree(self.settings.jobs_dir / str(job_id), ignore_errors=True)
+
+
+def _row_fields(job: Job) -> dict:
+    """The columns of a job row that change while it runs, for :attr:`JobManager.events`."""
+    names = ("state", "progress", "message", "error", "traceback", "attempt")
+    return {n: getattr(job, n) for n in names} | {
+        "cancel_requested": job.cancel_requested,
+        "started_at": job.started_at,
+        "finished_at": job.finished_at,
+        "updated_at": job.updated_at,
+    }
+
+
+def _ending(code: int | None) -> str:
+    """How a process ended, from its exit code."""
+    if code is None:
+        return "ended"
+    if code < 0:
+        try:
+            return f"was killed by signal {-code} ({signal.Signals(-code).name})"
+        except ValueError:
+            return f"was killed by signal {-code}"
+    return f"exited with code {code}"
 
 
 class _Gone(Exception):
