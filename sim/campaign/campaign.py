@@ -246,13 +246,18 @@ class InducedCheck:
         (the induced errors and whatever of the rig's own errors the tables left), alpha
         about its torque-weighted mean (whose level a dynamic sensor leaves to epsilon,
         eq. 5.27) and beta referred to epsilon as the calculated one is.
-    alpha_error_pct, beta_error_pct : ndarray (3,)
-        ``calculated / induced - 1`` in % (the thesis's column 3).
+    alpha_error_pct : ndarray (3,)
+        ``calculated / induced - 1`` in % (the thesis's column 3 for alpha).
+    beta_error_pct : ndarray (3,)
+        ``|calculated - induced| / |induced|`` in % (the thesis's column 3 for beta, which
+        it prints unsigned); NaN for a phase with no induced offset.
+    beta_error_A : ndarray (3,)
+        ``calculated - induced`` (A), defined for every phase.
     alpha_error_true_pct, beta_error_true_A : ndarray (3,)
         The decoupling's own error, against the expected values.
     alpha_ripple_pct, beta_ripple_pct : ndarray (3,)
-        RMS pulsating torque (% of T_max, mean over the torques) that each phase's
-        estimate error would leave if used (eq. 5.5 with eq. 5.15; column 4).
+        RMS pulsating torque (% of T_max, mean over the check's operating points) that
+        each phase's estimate error would leave if used (eq. 5.5 with eq. 5.15; column 4).
     """
 
     induced_alpha: np.ndarray
@@ -263,6 +268,7 @@ class InducedCheck:
     expected_beta: np.ndarray
     alpha_error_pct: np.ndarray
     beta_error_pct: np.ndarray
+    beta_error_A: np.ndarray
     alpha_error_true_pct: np.ndarray
     beta_error_true_A: np.ndarray
     alpha_ripple_pct: np.ndarray

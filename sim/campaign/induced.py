@@ -22,10 +22,19 @@ alpha has a torque-weighted mean of one: of the induced ``(0.8, 1.118, 1.118)``,
 mean is 1.012 (their product is one), about 1.2 % shows as a common error in column 3, as
 the thesis's −3.5 / −1.3 / −2.6 % share a common −2.5 %.
 
+Column 3 of Table 7.1 is each found value's error against the induced one. For alpha it
+is signed, ``calculated / induced - 1`` (−3.5, −1.3, −2.6 %). For beta the thesis prints
+the error's size as a share of the induced offset, ``|calculated - induced| / |induced|``:
+0.1, 1.6 and 24.1 % for 0.9994 against 1.0, −0.5078 and −0.6205 against −0.5 (the signed
+shares are −0.06, −1.6 and −24.1 %). That share is undefined for a zero induced offset
+(NaN here); the error in amperes, ``calculated - induced``, is defined for every phase and
+is what the ripple column uses.
+
 The last column of Table 7.1 is the ripple each estimate error would leave if the
-estimate were used: eq. 5.5 on the true motor with a TDM table compensated (eq. 5.15) with
-that one phase's error, the others exact, RMS about the mean in % of T_max averaged over
-the torques.
+estimate were used ("the resulting pulsating torque expected if the incorrect estimate
+was used", §7.5.2): eq. 5.5 on the true motor with a TDM table compensated (eq. 5.15)
+with that one phase's error, the others exact, RMS about the mean in % of T_max, averaged
+over the check's own operating points.
 """
 
 from __future__ import annotations
@@ -83,6 +92,14 @@ def _delivered_vs_intended(rig: Rig, held, intended) -> tuple[np.ndarray, np.nda
         A = np.column_stack([X[:, p], np.ones(len(X))])
         (a[p], b[p]), *_ = np.linalg.lstsq(A, actual[:, p], rcond=None)
     return a, b
+
+
+def _share_pct(error: np.ndarray, induced: np.ndarray) -> np.ndarray:
+    """``100 |error| / |induced|``, NaN where nothing was induced (Table 7.1, column 3)."""
+    size = np.abs(induced)
+    out = np.full(size.shape, np.nan)
+    np.divide(100.0 * np.abs(error), size, out=out, where=size > 0)
+    return out
 
 
 def induced_error_check(
@@ -159,13 +176,21 @@ def induced_error_check(
     w_a = found["alpha"].weights
     exp_a = expected["alpha"][0] / float(np.sum(w_a * expected["alpha"][0]))
     exp_b = expected["beta"][1] * float(rig.torque_gain) / epsilon
-    a_err = 100.0 * (calc_a / a_ind - 1.0)
-    b_err = 100.0 * (calc_b - b_ind) / np.abs(b_ind)
+    a_err = 100.0 * (calc_a / a_ind - 1.0)  # Table 7.1, column 3 for alpha (signed)
+    b_err_A = calc_b - b_ind
+    b_err = _share_pct(b_err_A, b_ind)  # Table 7.1, column 3 for beta (unsigned)
+    torques = [o.tau_ref for o in ops]  # column 4 over the check's own set-points
     a_rip = np.array(
-        [estimate_error_ripple(motor, phase=p, alpha_error=a_err[p] / 100.0) for p in range(3)]
+        [
+            estimate_error_ripple(motor, phase=p, alpha_error=a_err[p] / 100.0, torques=torques)
+            for p in range(3)
+        ]
     )
     b_rip = np.array(
-        [estimate_error_ripple(motor, phase=p, beta_error=calc_b[p] - b_ind[p]) for p in range(3)]
+        [
+            estimate_error_ripple(motor, phase=p, beta_error=b_err_A[p], torques=torques)
+            for p in range(3)
+        ]
     )
     return InducedCheck(
         induced_alpha=a_ind,
@@ -176,6 +201,7 @@ def induced_error_check(
         expected_beta=exp_b,
         alpha_error_pct=a_err,
         beta_error_pct=b_err,
+        beta_error_A=b_err_A,
         alpha_error_true_pct=100.0 * (calc_a / exp_a - 1.0),
         beta_error_true_A=calc_b - exp_b,
         alpha_ripple_pct=a_rip,
