@@ -7,12 +7,16 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
 from fastapi.responses import Response
+from pydantic import ValidationError
+
+from sim.ptd import read_emf, read_log
 
 from .. import artifacts, crud
 from ..db import writing
 from ..deps import EngineDep, ManagerDep, Mutating, SessionDep, SettingsDep
-from ..errors import bad_upload, not_found, too_large, unprocessable
+from ..errors import bad_upload, from_validation_error, not_found, too_large, unprocessable
 from ..jobs.kinds import KINDS
+from ..jobs.kinds.calibration import MAX_ENCODER_STATES as CALIBRATION_MAX_ENCODER_STATES
 from ..models import (
     Artifact,
     Calibration,
@@ -60,8 +64,8 @@ def get_calibration(calibration_id: IdPath, session: SessionDep) -> CalibrationP
     return CalibrationPublic.model_validate(c)
 
 
-async def _read_text(f: UploadFile, limit: int, what: str) -> bytes:
-    data = await f.read(limit + 1)
+def _read_text(f: UploadFile, limit: int, what: str) -> bytes:
+    data = f.file.read(limit + 1)
     if len(data) > limit:
         raise too_large(what, limit)
     try:
@@ -73,6 +77,18 @@ async def _read_text(f: UploadFile, limit: int, what: str) -> bytes:
     return data
 
 
+def _parse(read, data: bytes, filename: str, name: str, **kw):
+    """``read(path)`` of an upload held in a private temporary file (never the artifact
+    store: nothing is stored before everything is checked); 400 with the reason."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / name
+        path.write_bytes(data)
+        try:
+            return read(path, **kw)
+        except ValueError as e:
+            raise bad_upload(str(e).replace(str(path), filename)) from None
+
+
 @router.post(
     "",
     response_model=JobPublic,
@@ -80,7 +96,7 @@ async def _read_text(f: UploadFile, limit: int, what: str) -> bytes:
     dependencies=Mutating,
     responses=errors(401),
 )
-async def calibrate_upload(
+def calibrate_upload(
     settings: SettingsDep,
     engine: EngineDep,
     manager: ManagerDep,
@@ -101,85 +117,81 @@ async def calibrate_upload(
 ) -> JobPublic:
     """PTD calibration of uploaded rig logs (the import format of ``sim.ptd.logs``).
 
-    The files are checked now (400 with the reason when malformed) and stored; the
-    decoupling runs as a ``calibration`` job, whose success creates the calibration.
-    The back EMF is an uploaded CSV or a stored motor's table (``motor_id``).
+    The files and the job's parameters are checked first (400 or 422 with the reason,
+    and nothing stored); then the files, their artifact rows and the ``calibration`` job
+    are stored together. The job's success creates the calibration. The back EMF is an
+    uploaded CSV or a stored motor's table (``motor_id``).
     """
-    if "calibration" not in KINDS:
-        raise HTTPException(status_code=404, detail="PTD calibration is not available")
     if (emf is None) == (motor_id is None):
         raise unprocessable("give exactly one of emf (a CSV) and motor_id", ("body", "emf"))
     if tau_ref is not None and not all(abs(t) <= 1e3 for t in tau_ref):
         raise unprocessable("set-points must be within ±1000 Nm", ("body", "tau_ref"))
-    from sim.ptd import read_emf, read_log
-
     limit = settings.max_upload_bytes
-    log_bytes = await _read_text(log, limit, "the log")
-    emf_bytes = await _read_text(emf, limit, "the back-EMF table") if emf else None
+    log_bytes = _read_text(log, limit, "the log")
+    emf_bytes = _read_text(emf, limit, "the back-EMF table") if emf else None
+    # 1. check everything: the files, the motor, the job's parameters
+    rig_log = _parse(
+        read_log, log_bytes, log.filename or "log", "log.csv", encoder_states=encoder_states
+    )
+    most = min(settings.max_encoder_states, CALIBRATION_MAX_ENCODER_STATES)
+    if rig_log.n_enc > most:
+        raise bad_upload(
+            f"the log has {rig_log.n_enc} encoder states (its highest is "
+            f"{rig_log.n_enc - 1} or below, rounded up to a power of two); a calibration "
+            f"takes at most {most}"
+        )
+    if emf_bytes is not None:
+        K = _parse(read_emf, emf_bytes, emf.filename or "emf", "emf.csv")
+        if K.shape[0] < 8:
+            raise bad_upload("the back-EMF table has fewer than 8 states")
+    kind = KINDS["calibration"]
+    params = {
+        "name": name,
+        "source": "upload",
+        "log_artifact_id": 1,  # placeholders until the rows exist
+        "emf_artifact_id": 1,
+        "motor_id": motor_id,
+        "pole_pairs": pole_pairs,
+        "encoder_states": encoder_states or rig_log.n_enc,
+        "sensor": sensor,
+        "epsilon": epsilon,
+        "model": model,
+        "method": method,
+        "star": star,
+        "tau_ref": tau_ref,
+    }
+    try:
+        params = kind.params.model_validate(params).model_dump(mode="json")
+    except ValidationError as e:
+        raise from_validation_error(e, ("body",)) from None
+    # 2. store the files, then their rows and the job in one transaction
     root = settings.artifacts_dir
     rel_dir = f"uploads/{uuid.uuid4().hex}"
-    stored = []
     try:
-        f_log = artifacts.write_text(root, rel_dir, "log.csv", log_bytes.decode(), "text/csv")
-        stored.append(f_log)
-        path = artifacts.resolve(root, f_log.path)
-        try:
-            rig_log = read_log(path, encoder_states=encoder_states)
-        except ValueError as e:
-            raise bad_upload(str(e).replace(str(path), log.filename or "log")) from None
+        stored = [artifacts.write_text(root, rel_dir, "log.csv", log_bytes.decode(), "text/csv")]
         if emf_bytes is not None:
-            f_emf = artifacts.write_text(root, rel_dir, "emf.csv", emf_bytes.decode(), "text/csv")
-            stored.append(f_emf)
-            path = artifacts.resolve(root, f_emf.path)
-            try:
-                K = read_emf(path)
-            except ValueError as e:
-                raise bad_upload(str(e).replace(str(path), emf.filename or "emf")) from None
-            if K.shape[0] < 8:
-                raise bad_upload("the back-EMF table has fewer than 8 states")
+            stored.append(
+                artifacts.write_text(root, rel_dir, "emf.csv", emf_bytes.decode(), "text/csv")
+            )
         with writing(engine) as session:
             if motor_id is not None:
                 motor = session.get(Motor, motor_id)
                 if motor is None:
                     raise not_found("motor", motor_id)
-                emf_artifact_id = motor.emf_artifact_id
+                params["emf_artifact_id"] = motor.emf_artifact_id
             rows = [Artifact(**f.row_fields()) for f in stored]
             for r in rows:
                 session.add(r)
             session.flush()
-            log_artifact_id = rows[0].id
+            params["log_artifact_id"] = rows[0].id
             if emf_bytes is not None:
-                emf_artifact_id = rows[1].id
-        params = (
-            KINDS["calibration"]
-            .params.model_validate(
-                {
-                    "name": name,
-                    "source": "upload",
-                    "log_artifact_id": log_artifact_id,
-                    "emf_artifact_id": emf_artifact_id,
-                    "motor_id": motor_id,
-                    "pole_pairs": pole_pairs,
-                    "encoder_states": encoder_states or rig_log.n_enc,
-                    "sensor": sensor,
-                    "epsilon": epsilon,
-                    "model": model,
-                    "method": method,
-                    "star": star,
-                    "tau_ref": tau_ref,
-                }
+                params["emf_artifact_id"] = rows[1].id
+            job, _ = crud.create_job(  # commits the rows and the job together
+                session=session, kind=kind.name, params=params, seed=0, idempotency_key=None
             )
-            .model_dump(mode="json")
-        )
     except BaseException:
         artifacts.remove_dir(root, rel_dir)
         raise
-    from ..db import write_session
-
-    with write_session(engine) as session:
-        job, _ = crud.create_job(
-            session=session, kind="calibration", params=params, seed=0, idempotency_key=None
-        )
     manager.submit(job.id)
     return JobPublic.model_validate(job)
 

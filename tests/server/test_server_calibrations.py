@@ -146,3 +146,40 @@ def test_an_export_the_adc_cannot_hold_is_a_409_not_a_500(client, log_files):
         e = client.get(f"{API}/calibrations/{cal[0]['id']}/export/{fmt}")
         assert e.status_code == 409 and "ADC" in e.json()["detail"], e.text
     assert client.get(f"{API}/calibrations/{cal[0]['id']}/export/odrive").status_code == 200
+
+
+def _nothing_written(client, settings) -> None:
+    assert client.get(f"{API}/jobs").json()["count"] == 0
+    assert client.get(f"{API}/artifacts").json()["count"] == 0
+    uploads = settings.artifacts_dir / "uploads"
+    assert not uploads.exists() or not any(p.is_file() for p in uploads.rglob("*"))
+
+
+def test_a_log_with_more_encoder_states_than_a_calibration_takes_is_refused_whole(
+    client, settings, log_files
+):
+    """A well-formed log of 131072 encoder states (2^17, 3.5 MB: under the upload limit)
+    is more than the calibration takes (65536): a 4xx naming the encoder states, and no
+    artifact row, file or job is left behind."""
+    _, emf, _ = log_files
+    n = 1 << 17
+    rows = "\n".join(f"r1,{e},0.5,-0.25,-0.25,0.1" for e in range(n))
+    log = f"run,encoder,i_a,i_b,i_c,torque\n{rows}\n".encode()
+    assert len(log) < settings.max_upload_bytes
+    r = _post(client, log, emf)
+    assert 400 <= r.status_code < 500, r.text
+    assert "131072 encoder states" in r.text and "65536" in r.text
+    _nothing_written(client, settings)
+    # the server stays healthy and takes the next (valid) upload
+    assert _post(client, log_files[0], emf).status_code == 202
+
+
+def test_upload_parameters_the_job_refuses_leave_nothing(client, settings, log_files):
+    """A log whose states exceed the requested encoder_states, and set-points beyond
+    ±1000 Nm: 4xx before anything is stored."""
+    log, emf, _ = log_files
+    r = _post(client, log, emf, encoder_states=256)
+    assert r.status_code == 400 and "does not fit 256 encoder states" in r.json()["detail"]
+    r = _post(client, log, emf, tau_ref=2000)
+    assert r.status_code == 422
+    _nothing_written(client, settings)
