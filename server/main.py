@@ -6,6 +6,7 @@ job manager (which requeues jobs a killed server left behind) and stops it at sh
 
 from __future__ import annotations
 
+import asyncio
 import re
 from contextlib import asynccontextmanager
 
@@ -44,11 +45,13 @@ def create_app(
         app.state.motors = MotorStore(engine=engine, root=settings.artifacts_dir)
         app.state.manager = manager
         app.state.job_pages = PageCache()
+        manager.events.bind(asyncio.get_running_loop())  # the event streams' loop
         manager.start()
         try:
             yield
         finally:
             manager.stop()
+            manager.events.bind(None)
             engine.dispose()
 
     app = FastAPI(

@@ -187,36 +187,68 @@ def _snapshot(engine, job_id: int) -> JobPublic | None:
         return None if job is None else JobPublic.model_validate(job)
 
 
+_ALWAYS = ("state", "progress", "message")
+"""Fields every event after the first carries, changed or not."""
+KEEP_ALIVE_S = 15.0
+"""A comment line this often keeps idle connections (and proxies) open."""
+
+
+def _delta(job: dict, fields: dict) -> dict | None:
+    """Apply a change to the stream's copy of the job; the event to send, or None when
+    nothing a client sees changed (``updated_at`` alone)."""
+    changed = {k for k, v in fields.items() if k in job and job[k] != v and k != "updated_at"}
+    job.update({k: v for k, v in fields.items() if k in job})
+    if not changed:
+        return None
+    return {"id": job["id"], **{k: job[k] for k in (*_ALWAYS, *sorted(changed - set(_ALWAYS)))}}
+
+
 @router.get(
     "/{job_id:int}/events",
     response_class=StreamingResponse,
     responses={200: {"content": {"text/event-stream": {}}, "description": "Progress events"}},
 )
 async def job_events(job_id: IdPath, request: Request, engine: EngineDep) -> StreamingResponse:
-    """Server-sent events: a ``progress`` event with the job at every change, then
-    ``end`` when it is finished."""
-    first = await run_in_threadpool(_snapshot, engine, job_id)
+    """Server-sent events: a ``progress`` event with the whole job first, then one with
+    ``id``, ``state``, ``progress``, ``message`` and whatever else changed at every change,
+    then ``end`` when it is finished.
+
+    The stream reads the job once; the changes come from the job manager, the only writer
+    of job rows, shared by every stream."""
+    manager = request.app.state.manager
+    sub = manager.events.subscribe(job_id)
+    changes = sub.__enter__()  # before the snapshot: no change is missed
+    try:
+        version = manager.version  # changes up to this one are in the snapshot
+        first = await run_in_threadpool(_snapshot, engine, job_id)
+    except BaseException:
+        sub.__exit__(None, None, None)
+        raise
     if first is None:
+        sub.__exit__(None, None, None)
         raise not_found("job", job_id)
 
     async def stream():
-        job, last, idle = first, None, 0.0
-        while True:
-            key = (job.state, job.progress, job.message)
-            if key != last:
-                last, idle = key, 0.0
-                yield f"event: progress\ndata: {job.model_dump_json()}\n\n"
-            if job.state in FINAL_STATES:
-                yield f"event: end\ndata: {json.dumps({'state': job.state})}\n\n"
-                return
-            if await request.is_disconnected():
-                return
-            await asyncio.sleep(0.2)
-            idle += 0.2
-            if idle >= 15:
-                idle = 0.0
-                yield ": keep-alive\n\n"
-            job = await run_in_threadpool(_snapshot, engine, job_id) or job
+        try:
+            job = first.model_dump()
+            yield f"event: progress\ndata: {first.model_dump_json()}\n\n"
+            while job["state"] not in FINAL_STATES:
+                try:
+                    v, fields = await asyncio.wait_for(changes.get(), KEEP_ALIVE_S)
+                except TimeoutError:
+                    if await request.is_disconnected():
+                        return
+                    yield ": keep-alive\n\n"
+                    continue
+                if v <= version:
+                    continue  # already in the snapshot
+                event = _delta(job, fields)
+                if event is not None:
+                    data = pydantic_core.to_json(event).decode()
+                    yield f"event: progress\ndata: {data}\n\n"
+            yield f"event: end\ndata: {json.dumps({'state': job['state']})}\n\n"
+        finally:
+            sub.__exit__(None, None, None)
 
     return StreamingResponse(
         stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"}
