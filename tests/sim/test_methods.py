@@ -53,7 +53,7 @@ def test_star_results_sum_to_zero_at_every_state(motor, tau_ref):
     for name in ("sin", "mcm", "fdm", "tdm", "plm"):
         I = reference_current(motor, name, tau_ref, star=True)
         scale = np.max(np.abs(I))
-        assert_allclose(I.sum(axis=1), 0.0, atol=1e-9 * scale), name
+        assert_allclose(I.sum(axis=1), 0.0, atol=1e-9 * scale, err_msg=name)
 
 
 @prop

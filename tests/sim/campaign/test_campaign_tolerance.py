@@ -63,14 +63,18 @@ def test_median_draw_is_the_lower_median_and_each_rig_identifies_46_3():
 
 def test_the_default_chain_is_still_the_median_of_the_recorded_study():
     """The default current chain is the lower median (by uncalibrated TDM) of the 200-draw
-    study recorded in data/tolerance_study_200.json. The draws around the median, re-run
-    with today's code, reproduce the record and keep their order; when the rig or motor
-    physics changes this fails, and the study must be re-run and the default re-chosen."""
+    study recorded in data/tolerance_study_200.json. Re-run with today's code, the median
+    draw and the nearest draws on either side whose recorded ripple differs from the
+    median's by more than twice the tolerance still lie below and above it, and every
+    re-run reproduces its record within 1e-3 % of T_max (5e-5 Nm RMS: far above the
+    rounding that differs between platforms, far below any change of the rig or motor
+    physics). When this fails, the study must be re-run and the default re-chosen."""
     import pathlib
 
     from sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED, run_draw
     from sim.rig.tolerance import PartTolerances
 
+    tol = 1e-3  # % of T_max
     rec = json.loads((pathlib.Path(__file__).parent / "data/tolerance_study_200.json").read_text())
     assert (rec["seed"], rec["draws"]) == (STUDY_SEED, STUDY_DRAWS)
     k = rec["configurations"].index("TDM")
@@ -78,9 +82,16 @@ def test_the_default_chain_is_still_the_median_of_the_recorded_study():
     order = np.argsort(y, kind="stable")
     mid = (len(y) - 1) // 2
     assert order[mid] == MEDIAN_DRAW
+    below = next(i for i in order[mid - 1 :: -1] if y[MEDIAN_DRAW] - y[i] > 2 * tol)
+    above = next(i for i in order[mid + 1 :] if y[i] - y[MEDIAN_DRAW] > 2 * tol)
     draws = PartTolerances().draw_many(STUDY_DRAWS, seed=STUDY_SEED)
-    for i in order[mid - 1 : mid + 2]:
+    now = {}
+    for i in (below, MEDIAN_DRAW, above):
         one = run_draw(draws[i])
         assert one["configurations"] == tuple(rec["configurations"])
-        np.testing.assert_allclose(one["uncalibrated_pct"], rec["uncalibrated_pct"][i], atol=1e-6)
-        np.testing.assert_allclose(one["calibrated_pct"], rec["calibrated_pct"][i], atol=1e-6)
+        for stage in ("uncalibrated_pct", "calibrated_pct"):
+            np.testing.assert_allclose(
+                one[stage], rec[stage][i], atol=tol, err_msg=f"draw {i}, {stage}"
+            )
+        now[i] = one["uncalibrated_pct"][k]
+    assert now[below] < now[MEDIAN_DRAW] < now[above]

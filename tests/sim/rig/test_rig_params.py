@@ -146,5 +146,13 @@ def test_rig_rejects_a_delay_outside_the_sampling_range():
 
 
 def test_preset_is_the_cdu_rig():
-    assert cdu_rig() == cdu_rig()
-    assert cdu_rig().name == "cdu"
+    """PRESETS["cdu"] builds the cdu rig; rigs compare by their parts' values, so a rig
+    with one part changed (the housing resonance of appendix B.2) is another rig."""
+    from dataclasses import replace
+
+    from sim.rig import PRESETS
+
+    rig = cdu_rig()
+    assert PRESETS["cdu"]() == rig and rig.name == "cdu"
+    assert rig.torque_sensor.f_n == 756.0
+    assert replace(rig, torque_sensor=replace(rig.torque_sensor, f_n=700.0)) != rig
