@@ -625,7 +625,7 @@ def run_campaign(
     timings["open_circuit_s"] = time.perf_counter() - t0
     meter.step(len(s.speeds_hz) * s.oc_revs, "open-circuit test done")
 
-    def series(est: StageEstimates, stage_index: int, base_seed: int):
+    def series(est: StageEstimates, base_seed: int):
         out = []
         for k, cfg in enumerate(cfgs):
             tabs = stage_tables(est, cfg, s.torques, P=P, L=s.L)
@@ -639,7 +639,7 @@ def run_campaign(
 
     # 2. uncalibrated series (§7.4, §7.6.1)
     t0 = time.perf_counter()
-    runs_u = series(uncal, 0, seed + 10_000)
+    runs_u = series(uncal, seed + 10_000)
     timings["uncalibrated_s"] = time.perf_counter() - t0
 
     # 3a. system gain by harmonic injection (§5.4, §7.5.1)
@@ -690,7 +690,7 @@ def run_campaign(
 
     # 4. calibrated series (§7.5, §7.6.1)
     t0 = time.perf_counter()
-    runs_c = series(cal, 1, seed + 30_000)
+    runs_c = series(cal, seed + 30_000)
     timings["calibrated_s"] = time.perf_counter() - t0
 
     # Table 7.1
