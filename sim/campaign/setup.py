@@ -5,7 +5,8 @@
 - the operating range of §7.5.2: 0.5–1.0 Hz in six speeds × 1–5 Nm in five torques;
 - the FDM's current harmonic limit N for a back-EMF limit L = 9 (§7.4.2), by the rule of
   :func:`fdm_harmonic_limit`;
-- the thesis's results the campaign is compared with (:data:`THESIS`).
+- the thesis's results the campaign is compared with (:data:`THESIS`, which with the
+  operating range and L lives in :mod:`sim.thesis`).
 """
 
 from __future__ import annotations
@@ -17,14 +18,10 @@ import numpy as np
 
 from ..methods import fdm_limits, reference_current
 from ..motor import Motor
-
-SPEEDS_HZ = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-"""Set speeds of the campaign (Hz), §7.5.2."""
-TORQUES_NM = (1.0, 2.0, 3.0, 4.0, 5.0)
-"""Torque set-points of the campaign (Nm), §7.5.2."""
-FDM_L = 9
-"""Back-EMF harmonic limit of the FDM on the rig (§7.4.2: 0.2 % truncation error after the
-9th, below the current sensor's 0.7 % accuracy)."""
+from ..thesis import CAMPAIGN as THESIS  # noqa: F401  (sim.campaign.THESIS)
+from ..thesis import FDM_L as FDM_L
+from ..thesis import SPEEDS_HZ as SPEEDS_HZ
+from ..thesis import TORQUES_NM as TORQUES_NM
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -67,40 +64,6 @@ class Configuration:
 
 CONFIGURATIONS = tuple(Configuration.parse(s) for s in ("SIN", "FDM", "TDM", "PLM", "FDM*", "TDM*"))
 """The six configurations of fig. 7.23 in its order."""
-
-THESIS = {
-    # fig. 7.23 and §7.6.1 (pulsating torque, % RMS of T_max = 5 Nm)
-    "sin_pct": (8.0, 9.0),
-    "uncalibrated_prcw_pct": (3.0, 4.0),
-    "calibrated_prcw_pct": (0.7, 1.3),  # "about 1 %"
-    # §7.5.1, fig. 7.18
-    "epsilon": 0.8,
-    # Table 7.2: % RMS current increase over SIN, average over the operating range
-    "current_increase_pct": {"FDM": 4.7, "TDM": 2.8, "PLM": 3.6, "FDM*": 6.4, "TDM*": 3.4},
-    # fig. 8.1: pulsating torque of (feedback current - reference) x back EMF, calibrated TDM
-    "controller_error_pct": 1.0,
-    # Table 7.1: induced and calculated values, error, resulting ripple (% RMS)
-    "table_7_1": {
-        "induced_alpha": (0.8, 1.118, 1.118),
-        "induced_beta": (1.0, -0.5, -0.5),
-        "calculated_alpha": (0.7717, 1.1035, 1.0884),
-        "calculated_beta": (0.9994, -0.5078, -0.6205),
-        "alpha_error_pct": (-3.5, -1.3, -2.6),
-        "beta_error_pct": (0.1, 1.6, 24.1),
-        "alpha_ripple_pct": (0.54, 0.27, 0.54),
-        "beta_ripple_pct": (0.002, 0.028, 0.439),
-    },
-    # §7.7 / chapter 9: tolerance bands that keep the ripple below 1 %
-    "bands": {
-        "alpha_a": "2-3 % (chapter 9; 5 % in §5.5)",
-        "beta_a": "0.1 A (chapter 9; 0.2 A in §5.5)",
-        "cog_scale": "5 % (chapter 9; 10 % in §5.5)",
-        "epsilon": "20 % gives only a small increase (§7.7)",
-    },
-    # §9.1.1: the current controller limits the calibrated ripple at about 1 %
-    "floor_pct": 1.0,
-}
-"""The thesis's campaign results (Heins 2008, chapter 7, §8.3, chapter 9)."""
 
 
 def fdm_harmonic_limit(

@@ -8,16 +8,11 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from sim.campaign import (
-    CONFIGURATIONS,
-    SPEEDS_HZ,
-    TORQUES_NM,
-    CampaignSettings,
-    run_campaign,
-)
+from sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
 from sim.ptd import build_calibration
 from sim.ptd.export import calibration_to_dict
 from sim.rig import F_HZ_MAX, cdu_rig
+from sim.thesis import SPEEDS_HZ, TORQUES_NM
 
 from ...models import Calibration
 from ..base import JobKind, JobOutput, Params, Progress, RecordContext
