@@ -6,14 +6,18 @@ import secrets
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, HTTPException, Path, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.engine import Engine
 from sqlmodel import Session
 
+from sim.motor import Motor as SimMotor
+
 from .config import Settings
 from .db import read_session, write_session
+from .errors import not_found
 from .jobs.manager import JobManager
+from .models import Motor
 from .motors import MotorStore
 
 
@@ -45,12 +49,31 @@ def get_motor_store(request: Request) -> MotorStore:
     return request.app.state.motors
 
 
+def stored_motor(*, session: Session, motors: MotorStore, motor_id: int) -> tuple[Motor, SimMotor]:
+    """The row and the ``sim`` motor of stored motor ``motor_id``; 404 if there is none."""
+    found = motors.load(session=session, motor_id=motor_id)
+    if found is None:
+        raise not_found("motor", motor_id)
+    return found
+
+
+def get_stored_motor(
+    motor_id: Annotated[int, Path(ge=1, le=2**63 - 1)],  # routes._responses.IdPath
+    session: Annotated[Session, Depends(get_session)],
+    motors: Annotated[MotorStore, Depends(get_motor_store)],
+) -> tuple[Motor, SimMotor]:
+    """The motor of the path's ``motor_id`` (:func:`stored_motor`)."""
+    return stored_motor(session=session, motors=motors, motor_id=motor_id)
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 EngineDep = Annotated[Engine, Depends(get_engine)]
 SessionDep = Annotated[Session, Depends(get_session)]
 WriteSessionDep = Annotated[Session, Depends(get_write_session)]
 ManagerDep = Annotated[JobManager, Depends(get_manager)]
 MotorStoreDep = Annotated[MotorStore, Depends(get_motor_store)]
+StoredMotorDep = Annotated[tuple[Motor, SimMotor], Depends(get_stored_motor)]
+"""``(row, sim motor)`` of the stored motor named by the path's ``motor_id``."""
 
 _bearer = HTTPBearer(auto_error=False, description="RIPPLELAB_TOKEN, when it is set.")
 

@@ -9,8 +9,8 @@ from sim.evaluate import spectrum
 from sim.motor import PRESETS
 
 from .. import crud
-from ..deps import MotorStoreDep, Mutating, SessionDep, SettingsDep
-from ..errors import bad_upload, not_found, too_large, unprocessable
+from ..deps import MotorStoreDep, Mutating, SessionDep, SettingsDep, StoredMotorDep
+from ..errors import bad_upload, too_large, unprocessable
 from ..models import MotorPublic, MotorsPublic
 from ..motors import build, from_tables
 from ..schemas import (
@@ -48,8 +48,8 @@ def create_motor(motor_in: MotorCreate, motors: MotorStoreDep) -> MotorPublic:
     return MotorPublic.model_validate(row)
 
 
-async def _read_limited(f: UploadFile, limit: int, what: str) -> bytes:
-    data = await f.read(limit + 1)
+def _read_limited(f: UploadFile, limit: int, what: str) -> bytes:
+    data = f.file.read(limit + 1)
     if len(data) > limit:
         raise too_large(what, limit)
     return data
@@ -62,7 +62,7 @@ async def _read_limited(f: UploadFile, limit: int, what: str) -> bytes:
     dependencies=Mutating,
     responses=errors(400, 401, 413),
 )
-async def upload_motor(
+def upload_motor(
     settings: SettingsDep,
     motors: MotorStoreDep,
     emf: Annotated[UploadFile, File(description="CSV encoder,k_a,k_b,k_c (V·s/rad).")],
@@ -73,8 +73,8 @@ async def upload_motor(
 ) -> MotorPublic:
     """Create a motor from uploaded CSV tables (the ``sim.spec`` formats)."""
     limit = settings.max_upload_bytes
-    emf_bytes = await _read_limited(emf, limit, "the back-EMF table")
-    cog_bytes = await _read_limited(cogging, limit, "the cogging table") if cogging else None
+    emf_bytes = _read_limited(emf, limit, "the back-EMF table")
+    cog_bytes = _read_limited(cogging, limit, "the cogging table") if cogging else None
     if cog_bytes is not None and not cog_bytes.strip():
         cog_bytes = None  # an empty file field: no cogging table
     if encoder_states is not None and encoder_states > settings.max_encoder_states:
@@ -114,20 +114,14 @@ def list_motors(
 
 
 @router.get("/{motor_id:int}", response_model=MotorPublic)
-def get_motor(motor_id: IdPath, session: SessionDep, motors: MotorStoreDep) -> MotorPublic:
-    found = motors.load(session=session, motor_id=motor_id)
-    if found is None:
-        raise not_found("motor", motor_id)
-    return MotorPublic.model_validate(found[0])
+def get_motor(motor_id: IdPath, stored: StoredMotorDep) -> MotorPublic:
+    return MotorPublic.model_validate(stored[0])
 
 
 @router.get("/{motor_id:int}/table", response_model=MotorTable)
-def motor_table(motor_id: IdPath, session: SessionDep, motors: MotorStoreDep) -> MotorTable:
+def motor_table(motor_id: IdPath, stored: StoredMotorDep) -> MotorTable:
     """The back-EMF and cogging tables, indexed ``[enc, phase]``."""
-    found = motors.load(session=session, motor_id=motor_id)
-    if found is None:
-        raise not_found("motor", motor_id)
-    row, m = found
+    _, m = stored
     return MotorTable.model_construct(
         motor_id=motor_id,
         pole_pairs=m.P,
@@ -141,16 +135,12 @@ def motor_table(motor_id: IdPath, session: SessionDep, motors: MotorStoreDep) ->
 @router.get("/{motor_id:int}/spectrum", response_model=MotorSpectrum)
 def motor_spectrum(
     motor_id: IdPath,
-    session: SessionDep,
-    motors: MotorStoreDep,
+    stored: StoredMotorDep,
     orders: Literal["electrical", "mechanical"] = "electrical",
     up_to: Annotated[int, Query(ge=1, le=100_000)] = 50,
 ) -> MotorSpectrum:
     """Peak amplitude of each harmonic of the tables, up to order ``up_to``."""
-    found = motors.load(session=session, motor_id=motor_id)
-    if found is None:
-        raise not_found("motor", motor_id)
-    _, m = found
+    _, m = stored
     order, amp_k = spectrum(m.K, m.P, orders=orders)
     _, amp_c = spectrum(m.tau_cog, m.P, orders=orders)
     n = min(up_to + 1, order.shape[0])

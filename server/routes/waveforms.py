@@ -7,8 +7,8 @@ from fastapi.responses import Response
 
 from sim.evaluate import waveform
 
-from ..deps import MotorStoreDep, SessionDep, SettingsDep
-from ..errors import not_found, unprocessable
+from ..deps import MotorStoreDep, SessionDep, SettingsDep, stored_motor
+from ..errors import unprocessable
 from ..schemas import WaveformPublic, WaveformRequest, spec_dict
 from ._responses import errors
 
@@ -28,10 +28,7 @@ def compute_waveform(
     Does not change anything, so it needs no token.
     """
     if req.motor_id is not None:
-        found = motors.load(session=session, motor_id=req.motor_id)
-        if found is None:
-            raise not_found("motor", req.motor_id)
-        motor = found[1]
+        motor = stored_motor(session=session, motors=motors, motor_id=req.motor_id)[1]
     else:
         spec = spec_dict(req.motor)
         try:
@@ -42,10 +39,7 @@ def compute_waveform(
         raise unprocessable("encoder_states above the server's limit", ("body", "motor"))
     estimate = None
     if req.estimate_id is not None:
-        found = motors.load(session=session, motor_id=req.estimate_id)
-        if found is None:
-            raise not_found("motor", req.estimate_id)
-        estimate = found[1]
+        estimate = stored_motor(session=session, motors=motors, motor_id=req.estimate_id)[1]
         if estimate.n_enc != motor.n_enc or estimate.P != motor.P:
             raise unprocessable(
                 "the estimate must have the motor's pole pairs and encoder states",
