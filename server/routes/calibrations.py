@@ -10,6 +10,7 @@ from fastapi.responses import Response
 from pydantic import ValidationError
 
 from sim.ptd import read_emf, read_log
+from sim.ptd.export import FORMATS as EXPORT_FORMATS
 
 from .. import artifacts, crud
 from ..db import writing
@@ -29,10 +30,6 @@ from ._responses import IdPath, errors
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"], responses=errors(400, 404, 413))
 
-try:  # the export formats of the calibration issue (sim.ptd), when it has landed
-    from sim.ptd.export import FORMATS as EXPORT_FORMATS
-except ImportError:  # pragma: no cover
-    EXPORT_FORMATS = ()
 
 EXPORT_FILES = {
     "currents-csv": ("currents.csv", "text/csv"),
