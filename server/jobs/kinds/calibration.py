@@ -12,7 +12,6 @@ from sim.methods import METHODS
 from sim.ptd import calibrate_log, read_emf, read_log
 from sim.ptd.export import calibration_to_dict
 
-from ...models import Calibration
 from ..base import JobKind, JobOutput, Params, Progress, RecordContext
 
 MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
@@ -80,6 +79,8 @@ def run_calibration(params: dict[str, Any], progress: Progress) -> JobOutput:
 
 def record_calibration(ctx: RecordContext) -> None:
     """A ``Calibration`` row for a succeeded calibration job."""
+    from ...models import Calibration  # API process only: workers never load the tables
+
     params, summary = ctx.job.params, ctx.summary or {}
     row = Calibration(
         name=params.get("name") or "calibration",

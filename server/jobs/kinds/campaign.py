@@ -14,7 +14,6 @@ from sim.ptd.export import calibration_to_dict
 from sim.rig import F_HZ_MAX, cdu_rig
 from sim.thesis import SPEEDS_HZ, TORQUES_NM
 
-from ...models import Calibration
 from ..base import JobKind, JobOutput, Params, Progress, RecordContext
 from .common import no_repeats
 
@@ -113,6 +112,8 @@ def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
 
 def record_campaign_calibration(ctx: RecordContext) -> None:
     """A ``Calibration`` row (source ``campaign``) for a succeeded campaign job."""
+    from ...models import Calibration  # API process only: workers never load the tables
+
     summary = ctx.summary or {}
     row = Calibration(
         name=ctx.job.params.get("name") or f"campaign {ctx.job.id}",
