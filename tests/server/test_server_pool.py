@@ -49,17 +49,18 @@ def _noise_mean(c, job_id: int, seed: int, n: int) -> None:
 
 def test_a_job_that_exits_its_worker_fails_alone_and_the_running_one_finishes(pool):
     c, _ = pool
-    long = submit(c, params={"n": 50, "duration_s": 6.0, "steps": 60}, seed=3)
+    long = submit(c, params={"n": 50, "duration_s": 12.0, "steps": 120}, seed=3)
     wait_job(c, long["id"], timeout=120, states=("running",))
     crash = submit(c, params={"duration_s": 0.5, "steps": 2, "crash": True})
-    wait_job(c, crash["id"], timeout=120, states=("running", "failed"))
     done = wait_job(c, crash["id"], timeout=120)
+    # the crash broke the pool while the other job ran (else this test proves nothing)
+    assert c.get(f"{API}/jobs/{long['id']}").json()["state"] == "running"
     other = wait_job(c, long["id"], timeout=120)
     assert other["state"] == "succeeded", other  # rerun in the rebuilt pool
-    assert done["state"] == "failed" and "died" in done["message"]
-    assert "exited with code 70" in done["error"]  # selftest's os._exit(70)
     assert other["attempt"] == long["attempt"]
     _noise_mean(c, long["id"], seed=3, n=50)
+    assert done["state"] == "failed" and "died" in done["message"]
+    assert "exited with code 70" in done["error"]  # selftest's os._exit(70)
     after = [submit(c, params={"n": 3}) for _ in range(2)]
     assert [wait_job(c, j["id"], timeout=120)["state"] for j in after] == ["succeeded"] * 2
 
@@ -67,12 +68,13 @@ def test_a_job_that_exits_its_worker_fails_alone_and_the_running_one_finishes(po
 def test_a_sigkilled_worker_fails_its_job_only(pool):
     c, settings = pool
     victim = submit(c, params={"duration_s": 60.0, "steps": 600})
-    other = submit(c, params={"n": 20, "duration_s": 4.0, "steps": 40}, seed=9)
+    other = submit(c, params={"n": 20, "duration_s": 8.0, "steps": 80}, seed=9)
     for j in (victim, other):
         wait_job(c, j["id"], timeout=120, states=("running",))
     pid = _worker_pid(settings, victim)
     assert pid != os.getpid()
     os.kill(pid, signal.SIGKILL)
+    assert c.get(f"{API}/jobs/{other['id']}").json()["state"] == "running"
     done = wait_job(c, victim["id"], timeout=60)
     finished = wait_job(c, other["id"], timeout=120)
     assert finished["state"] == "succeeded", finished
