@@ -246,13 +246,18 @@ class InducedCheck:
         (the induced errors and whatever of the rig's own errors the tables left), alpha
         about its torque-weighted mean (whose level a dynamic sensor leaves to epsilon,
         eq. 5.27) and beta referred to epsilon as the calculated one is.
-    alpha_error_pct, beta_error_pct : ndarray (3,)
-        ``calculated / induced - 1`` in % (the thesis's column 3).
+    alpha_error_pct : ndarray (3,)
+        ``calculated / induced - 1`` in % (the thesis's column 3 for alpha).
+    beta_error_pct : ndarray (3,)
+        ``|calculated - induced| / |induced|`` in % (the thesis's column 3 for beta, which
+        it prints unsigned); NaN for a phase with no induced offset.
+    beta_error_A : ndarray (3,)
+        ``calculated - induced`` (A), defined for every phase.
     alpha_error_true_pct, beta_error_true_A : ndarray (3,)
         The decoupling's own error, against the expected values.
     alpha_ripple_pct, beta_ripple_pct : ndarray (3,)
-        RMS pulsating torque (% of T_max, mean over the torques) that each phase's
-        estimate error would leave if used (eq. 5.5 with eq. 5.15; column 4).
+        RMS pulsating torque (% of T_max, mean over the check's operating points) that
+        each phase's estimate error would leave if used (eq. 5.5 with eq. 5.15; column 4).
     """
 
     induced_alpha: np.ndarray
@@ -263,6 +268,7 @@ class InducedCheck:
     expected_beta: np.ndarray
     alpha_error_pct: np.ndarray
     beta_error_pct: np.ndarray
+    beta_error_A: np.ndarray
     alpha_error_true_pct: np.ndarray
     beta_error_true_A: np.ndarray
     alpha_ripple_pct: np.ndarray
@@ -619,7 +625,7 @@ def run_campaign(
     timings["open_circuit_s"] = time.perf_counter() - t0
     meter.step(len(s.speeds_hz) * s.oc_revs, "open-circuit test done")
 
-    def series(est: StageEstimates, stage_index: int, base_seed: int):
+    def series(est: StageEstimates, base_seed: int):
         out = []
         for k, cfg in enumerate(cfgs):
             tabs = stage_tables(est, cfg, s.torques, P=P, L=s.L)
@@ -633,7 +639,7 @@ def run_campaign(
 
     # 2. uncalibrated series (§7.4, §7.6.1)
     t0 = time.perf_counter()
-    runs_u = series(uncal, 0, seed + 10_000)
+    runs_u = series(uncal, seed + 10_000)
     timings["uncalibrated_s"] = time.perf_counter() - t0
 
     # 3a. system gain by harmonic injection (§5.4, §7.5.1)
@@ -684,7 +690,7 @@ def run_campaign(
 
     # 4. calibrated series (§7.5, §7.6.1)
     t0 = time.perf_counter()
-    runs_c = series(cal, 1, seed + 30_000)
+    runs_c = series(cal, seed + 30_000)
     timings["calibrated_s"] = time.perf_counter() - t0
 
     # Table 7.1
