@@ -32,6 +32,8 @@ HOUSING = (92, 108, 128)
 BASE = (70, 74, 80)
 ENCODER = (40, 40, 44)
 PHASE_COLOURS = ((230, 90, 70), (70, 170, 90), (70, 120, 220))
+BAR_Z = 0.10
+"""Height of the current bars' zero line above the base plate (m)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -178,8 +180,10 @@ class RigNodes:
     rotor: Any
     sensors: list[Any] = field(default_factory=list)
     torque_arrow: Any = None
-    current_bars: list[Any] = field(default_factory=list)
-    reference_bars: list[Any] = field(default_factory=list)
+    current_bars: Any = None
+    """Batch of the three true phase currents (z scale = current × BAR_M_PER_A)."""
+    reference_bars: Any = None
+    """Batch of the three reference currents, drawn as wireframes."""
     names: list[str] = field(default_factory=list)
 
 
@@ -418,27 +422,35 @@ def build_rig(
         position=(0.0, 0.0, zc + g.housing_height / 2 + 0.06),
     )
     # Phase current bars beside the base: solid = true current, wireframe = reference.
-    bars, refs = [], []
-    for k, colour in enumerate(PHASE_COLOURS):
-        x = g.base_length / 2 - 0.03 - 0.035 * (2 - k)
-        y = -g.base_width / 2 - 0.04
-        bars.append(
-            scene.add_box(
-                named(f"{root}/currents/i_{'abc'[k]}"),
-                color=colour,
-                dimensions=(0.02, 0.02, 1e-3),
-                position=(x, y, 0.0),
-            )
-        )
-        refs.append(
-            scene.add_box(
-                named(f"{root}/currents/i_ref_{'abc'[k]}"),
-                color=colour,
-                dimensions=(0.026, 0.026, 1e-3),
-                position=(x, y, 0.0),
-                wireframe=True,
-            )
-        )
+    # Unit-height boxes standing on z = 0, one batch each; playback sets their z scale
+    # (negative for a negative current), one message per batch and frame.
+    bar_v, bar_f = _box_mesh(0.02, 0.02, 1.0)
+    bar_v[:, 2] += 0.5
+    xs = g.base_length / 2 - 0.03 - 0.035 * (2 - np.arange(3))
+    bar_pos = np.stack([xs, np.full(3, -g.base_width / 2 - 0.04), np.full(3, BAR_Z)], 1)
+    unit = np.tile([(1.0, 0.0, 0.0, 0.0)], (3, 1))
+    colours = np.array(PHASE_COLOURS, dtype=np.uint8)
+    bars = scene.add_batched_meshes_simple(
+        named(f"{root}/currents/true"),
+        vertices=bar_v,
+        faces=bar_f,
+        batched_wxyzs=unit,
+        batched_positions=bar_pos,
+        batched_scales=np.tile([1.0, 1.0, 1e-3], (3, 1)),
+        batched_colors=colours,
+        side="double",
+    )
+    refs = scene.add_batched_meshes_simple(
+        named(f"{root}/currents/reference"),
+        vertices=bar_v * np.array([1.3, 1.3, 1.0], dtype=np.float32),
+        faces=bar_f,
+        batched_wxyzs=unit,
+        batched_positions=bar_pos,
+        batched_scales=np.tile([1.0, 1.0, 1e-3], (3, 1)),
+        batched_colors=colours,
+        wireframe=True,
+        side="double",
+    )
     return RigNodes(
         root=top,
         shaft=shaft,

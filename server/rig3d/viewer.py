@@ -23,7 +23,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .geometry import PHASE_COLOURS, RigGeometry, build_rig, force_colour, quat_x
+from .geometry import RigGeometry, build_rig, force_colour, quat_x
 from .replay import Frame, Replay
 
 log = logging.getLogger("ripplelab.rig3d")
@@ -46,6 +46,9 @@ SIDE_OFFSET = (0.0, 0.75, 0.0)
 BAR_M_PER_A = 0.004
 """Height of a current bar per ampere (m/A)."""
 
+GUI_PERIOD_S = 0.2
+"""Time slider and readout follow playback at most this often (s of wall time)."""
+
 ARROW_M_PER_NM = 0.25
 """Length of the torque arrow per newton metre of pulsating torque (m/Nm)."""
 
@@ -66,6 +69,7 @@ class RigState:
 
     nodes: Any
     replay: Replay | None = None
+    colours: list = field(default_factory=lambda: [None] * 4)
 
 
 @dataclass
@@ -80,7 +84,7 @@ class Session:
     speed: float = 1.0
     scale: float = 2.0e6
     frames_sent: int = 0
-    last_gui_t: float = -1.0
+    last_gui_t: float = -1e9
 
 
 def parse_selection(path: str) -> tuple[int | None, int | None]:
@@ -298,8 +302,9 @@ class RigViewer:
             for rig, fr in zip(s.rigs, frames, strict=True):
                 if fr is not None:
                     self._draw(rig, fr, s.scale)
-            if s.t - s.last_gui_t > 0.05 or s.t < s.last_gui_t:
-                s.last_gui_t = s.t
+            now = time.monotonic()
+            if now - s.last_gui_t > GUI_PERIOD_S or not s.playing:
+                s.last_gui_t = now
                 main = frames[0] or frames[1]
                 dur = s.gui["time"].max
                 s.gui["time"].value = float(min(s.t % dur if dur > 0 else 0.0, dur))
@@ -319,17 +324,18 @@ class RigViewer:
         n.housing.wxyz = quat_x(-scale * fr.tau_meas / k_theta)
         forces = g.sensor_forces(fr.tau_meas)
         full = float(np.max(np.abs(g.sensor_forces(max(rig.replay.tau_peak, 1e-9)))))
-        for h, f in zip(n.sensors, forces, strict=True):
-            h.color = force_colour(float(f), full)
+        for i, (h, f) in enumerate(zip(n.sensors, forces, strict=True)):
+            c = force_colour(float(f), full)
+            if rig.colours[i] != c:  # a colour message only when the colour changes
+                rig.colours[i] = c
+                h.color = c
         n.torque_arrow.points = np.array(
             [[[0.0, 0.0, 0.0], [ARROW_M_PER_NM * fr.tau_meas, 0.0, 0.0]]], dtype=np.float32
         )
         for bars, cur in ((n.current_bars, fr.i_true), (n.reference_bars, fr.i_ref)):
-            for k, h in enumerate(bars):
-                hgt = max(abs(float(cur[k])) * BAR_M_PER_A, 1e-3)
-                h.dimensions = (h.dimensions[0], h.dimensions[1], hgt)
-                z = hgt / 2 if cur[k] >= 0 else -hgt / 2
-                h.position = (h.position[0], h.position[1], 0.12 + z)
+            z = np.asarray(cur, dtype=float) * BAR_M_PER_A
+            z = np.where(np.abs(z) < 1e-3, np.copysign(1e-3, z), z)
+            bars.batched_scales = np.stack([np.ones(3), np.ones(3), z], 1).astype(np.float32)
 
     def _run(self) -> None:
         period = 1.0 / self.rate_hz
@@ -359,11 +365,6 @@ def readout(fr: Frame) -> str:
         f"**t** {fr.t:.3f} s · **θ** {np.degrees(fr.theta):.1f}° (state {fr.enc}) · "
         f"**ω** {fr.omega:.2f} rad/s\n\n**pulsating torque** {fr.tau_meas:+.3f} Nm\n\n{cur}"
     )
-
-
-def phase_colour(k: int) -> tuple[int, int, int]:
-    """The colour of phase ``k`` (0, 1, 2) in the scene and the charts."""
-    return PHASE_COLOURS[k]
 
 
 def start_viewer(

@@ -109,7 +109,8 @@ def test_scene_tree_names_and_counts():
         "/rig/housing/bearing_2",
     ]
     assert len(nodes.sensors) == 4
-    assert len(nodes.current_bars) == 3 and len(nodes.reference_bars) == 3
+    assert nodes.current_bars.batched_positions.shape == (3, 3)
+    assert nodes.reference_bars.batched_positions.shape == (3, 3)
     assert len(names) == len(nodes.names), "every node name is unique"
 
 
@@ -193,6 +194,23 @@ def test_sensor_colours_at_a_known_torque():
         got = [tuple(int(c) for c in h.color) for h in s.rigs[0].nodes.sensors]
         assert got == want
         assert got[0] != got[2], "the two rows are loaded in opposite senses"
+
+
+def test_current_bars_follow_the_phase_currents():
+    """Bar heights are the true and reference currents of the frame (signed, m per A)."""
+    from server.rig3d.viewer import BAR_M_PER_A
+
+    with viewer({1: synthetic_run()}) as v:
+        v._setup(FakeClient(v.server), 1, None)
+        s = v.sessions()[1]
+        s.t = 0.37
+        v.step(s, 0.0)
+        fr = s.rigs[0].replay.frame(0.37)
+        nodes = s.rigs[0].nodes
+        assert_allclose(nodes.current_bars.batched_scales[:, 2], fr.i_true * BAR_M_PER_A, rtol=1e-6)
+        assert_allclose(
+            nodes.reference_bars.batched_scales[:, 2], fr.i_ref * BAR_M_PER_A, rtol=1e-6
+        )
 
 
 def test_second_run_side_by_side_in_step():
