@@ -34,8 +34,12 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="Address uvicorn binds to (keep it loopback).")
     port: int = Field(8000, ge=0, le=65535, description="HTTP port of the API.")
     viser_port: int = Field(
-        8080, ge=0, le=65535, description="Port of the viser 3D server (dashboard issue)."
+        8080,
+        ge=0,
+        le=65535,
+        description="Port of the 3D rig viewer (viser); the next free one when it is taken.",
     )
+    viser: bool = Field(True, description="Start the 3D rig viewer in the API process.")
     data_dir: Path = Field(
         Path("./ripplelab-data"),
         validation_alias=AliasChoices("data_dir", "RIPPLELAB_DATA"),

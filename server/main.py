@@ -21,6 +21,7 @@ from .jobs.manager import ExecutorFactory, JobManager
 from .limits import BodyLimitMiddleware
 from .motors import MotorStore
 from .pagecache import PageCache
+from .rig3d.service import start_service
 from .routes import api_router
 
 
@@ -45,9 +46,18 @@ def create_app(
         app.state.manager = manager
         app.state.job_pages = PageCache()
         manager.start()
+        # The 3D rig viewer lives in this process only (never in a pool worker).
+        app.state.viewer = start_service(
+            engine=engine,
+            artifacts_root=settings.artifacts_dir,
+            host=settings.host,
+            port=settings.viser_port,
+            enabled=settings.viser,
+        )
         try:
             yield
         finally:
+            app.state.viewer.stop()
             manager.stop()
             engine.dispose()
 

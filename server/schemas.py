@@ -180,6 +180,13 @@ class WaveformPublic(BaseModel):
     tau: list[float] | None = Field(description="Torque on the motor, eq. 2.3 (Nm), (n_enc,).")
 
 
+class ViewerStatus(BaseModel):
+    running: bool = Field(description="The 3D rig viewer (viser) is serving.")
+    port: int | None = Field(description="The port it got (viser moves on from a taken one).")
+    url: str | None = Field(description="Its page, bound like the API.")
+    error: str | None = Field(description="Why it is not running.")
+
+
 class HealthPublic(BaseModel):
     status: Literal["ok"]
     version: str
@@ -189,6 +196,7 @@ class HealthPublic(BaseModel):
     workers: int
     active_jobs: int
     kinds: list[str]
+    viewer: ViewerStatus
 
 
 class KindPublic(BaseModel):

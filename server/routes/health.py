@@ -1,17 +1,19 @@
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from ..db import pragma
 from ..deps import EngineDep, ManagerDep, SettingsDep
 from ..jobs.kinds import KINDS
-from ..schemas import HealthPublic
+from ..schemas import HealthPublic, ViewerStatus
 
 router = APIRouter(prefix="/health", tags=["health"])
 
 
 @router.get("", response_model=HealthPublic)
-def health(settings: SettingsDep, engine: EngineDep, manager: ManagerDep) -> HealthPublic:
+def health(
+    request: Request, settings: SettingsDep, engine: EngineDep, manager: ManagerDep
+) -> HealthPublic:
     """Liveness and configuration summary (the container health check calls it)."""
     from .. import __version__
 
@@ -24,4 +26,5 @@ def health(settings: SettingsDep, engine: EngineDep, manager: ManagerDep) -> Hea
         workers=settings.workers,
         active_jobs=len(manager.active_ids()),
         kinds=sorted(KINDS),
+        viewer=ViewerStatus(**request.app.state.viewer.status()),
     )

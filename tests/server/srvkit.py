@@ -25,7 +25,7 @@ FINAL = ("succeeded", "failed", "cancelled")
 
 
 def make_settings(data_dir: Path, **kw) -> Settings:
-    base = {"executor": "thread", "workers": 2, "poll_interval_s": 0.02}
+    base = {"executor": "thread", "workers": 2, "poll_interval_s": 0.02, "viser": False}
     return Settings(data_dir=data_dir, **(base | kw))
 
 
@@ -78,6 +78,7 @@ class LiveServer:
             "RIPPLELAB_DATA": str(self.data_dir),
             "RIPPLELAB_WORKERS": str(self.workers),
             "RIPPLELAB_LOG_LEVEL": "warning",
+            "RIPPLELAB_VISER": "false",
             "PYTHONPATH": str(ROOT),
             **self.extra_env,
         }
