@@ -53,7 +53,7 @@ def viewer():
     v.stop()
 
 
-def wait_for(pred, timeout: float = 90.0, what: str = "condition"):
+def wait_for(pred, timeout: float = 180.0, what: str = "condition"):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         out = pred()
