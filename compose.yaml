@@ -30,6 +30,7 @@ x-server: &server
   environment:
     - RIPPLELAB_PORT
     - RIPPLELAB_VISER_PORT
+    - RIPPLELAB_VISER
     - RIPPLELAB_TOKEN
     - RIPPLELAB_EXECUTOR
     - RIPPLELAB_WORKERS
