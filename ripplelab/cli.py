@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import sys
 
 COMMAND_MODULES = (
     "ripplelab.commands.waveform",
+    "ripplelab.commands.motor",
     "ripplelab.commands.study",
     "ripplelab.commands.rig",
     "ripplelab.commands.campaign",
@@ -24,17 +24,29 @@ COMMAND_MODULES = (
 )
 
 
+def version() -> str:
+    """The installed ripplelab's version."""
+    try:
+        from importlib.metadata import PackageNotFoundError
+        from importlib.metadata import version as dist_version
+
+        return dist_version("ripplelab")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree
+        from server import __version__
+
+        return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ripplelab",
         description="Smooth-torque control of PMAC motors (Heins 2008): reference current "
-        "waveforms, chapter 4 studies, the simulated rig and the experiment server.",
+        "waveforms, chapter 4 studies, the simulated rig, PTD calibration and the "
+        "experiment server. Run 'ripplelab COMMAND --help' for a command's options.",
     )
+    parser.add_argument("--version", action="version", version=f"ripplelab {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    sub.required = True
     for name in COMMAND_MODULES:
-        if importlib.util.find_spec(name) is None:
-            continue  # that part of the product has not landed yet
         importlib.import_module(name).register(sub)
     return parser
 
@@ -42,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command is None:  # `ripplelab` alone: the help
+        parser.print_help()
+        return 0
     try:
         return int(args.handler(args) or 0)
     except BrokenPipeError:  # e.g. piped into `head`

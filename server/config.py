@@ -34,7 +34,7 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="Address uvicorn binds to (keep it loopback).")
     port: int = Field(8000, ge=0, le=65535, description="HTTP port of the API.")
     viser_port: int = Field(
-        8080, ge=0, le=65535, description="Port of the viser 3D server (dashboard issue)."
+        8080, ge=0, le=65535, description="Port of the viser 3D view of the rig."
     )
     data_dir: Path = Field(
         Path("./ripplelab-data"),
@@ -54,7 +54,11 @@ class Settings(BaseSettings):
         10_000_000, ge=1024, description="Largest request body (uploads included), bytes."
     )
     max_encoder_states: int = Field(
-        65536, ge=8, description="Largest motor table (encoder states per revolution)."
+        65536,
+        ge=8,
+        le=65536,
+        description="Largest motor table or log (encoder states per revolution, at most "
+        "65536).",
     )
     cors_origins: list[str] = Field(
         default_factory=list, description="Origins allowed by CORS (JSON list); closed if empty."

@@ -1,12 +1,67 @@
-"""Client errors: 422 with field errors for bad values, 400/413 for bad uploads."""
+"""Client errors: 422 with field errors for bad values, 400/413 for bad uploads.
+
+Every error body is JSON whatever the client sent: :func:`json_safe` turns what a field
+error echoes back (raw bytes, a number that is not finite, text with lone surrogates) into
+JSON text, so that answering a bad request can never fail in turn.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from typing import Any
 
-from fastapi import HTTPException
+from fastapi import HTTPException, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
 from pydantic import ValidationError
+
+ECHO_LIMIT = 200
+"""Longest text of a rejected input echoed back in an error (characters)."""
+
+
+def json_safe(v: Any, *, max_chars: int | None = None, depth: int = 0) -> Any:
+    """``v`` with everything JSON cannot carry replaced by text (for error bodies).
+
+    Bytes are decoded with replacement characters, lone surrogates escaped, NaN and
+    infinities written as text, texts cut at ``max_chars`` characters when given, and
+    documents deeper than 16 levels cut off.
+    """
+    if depth > 16:
+        return "..."
+    if isinstance(v, bytes | bytearray):
+        v = bytes(v if max_chars is None else v[: 4 * max_chars]).decode("utf-8", "replace")
+    if isinstance(v, str):
+        s = v.encode("utf-8", "backslashreplace").decode("utf-8")
+        return s if max_chars is None or len(s) <= max_chars else s[:max_chars] + "..."
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    kw = {"max_chars": max_chars, "depth": depth + 1}
+    if isinstance(v, dict):
+        return {json_safe(k, **kw): json_safe(x, **kw) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [json_safe(x, **kw) for x in (v if max_chars is None else v[:100])]
+    if v is None or isinstance(v, bool | int | float):
+        return v
+    return json_safe(str(v), **kw)
+
+
+def _safe_errors(errors: Sequence[dict]) -> list[dict]:
+    out = []
+    for err in errors:
+        err = {k: v for k, v in err.items() if k not in ("ctx", "url")}  # ctx: exceptions
+        out.append(
+            {
+                k: json_safe(v, max_chars=ECHO_LIMIT if k == "input" else None)
+                for k, v in err.items()
+            }
+        )
+    return out
+
+
+async def validation_error_handler(request: Request, exc: RequestValidationError):
+    """FastAPI's 422 (``detail``: the field errors) with every echoed input made JSON."""
+    return JSONResponse(status_code=422, content={"detail": _safe_errors(exc.errors())})
 
 
 def unprocessable(msg: str, loc: Sequence[str | int] = ("body",)) -> RequestValidationError:
@@ -22,9 +77,8 @@ def from_validation_error(
     for err in e.errors(include_url=False):
         err = dict(err)
         err["loc"] = (*prefix, *err.get("loc", ()))
-        err.pop("ctx", None)  # may hold exceptions, which are not JSON
         errors.append(err)
-    return RequestValidationError(errors)
+    return RequestValidationError(_safe_errors(errors))
 
 
 def bad_upload(msg: str) -> HTTPException:

@@ -11,12 +11,14 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
 from fastapi.exception_handlers import http_exception_handler
+from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from . import __version__
 from .config import Settings
 from .db import init_db, make_engine
+from .errors import json_safe, validation_error_handler
 from .jobs.manager import ExecutorFactory, JobManager
 from .limits import BodyLimitMiddleware
 from .motors import MotorStore
@@ -70,11 +72,14 @@ def create_app(
         )
     app.include_router(api_router)
     app.add_exception_handler(StarletteHTTPException, _http_error)
+    app.add_exception_handler(RequestValidationError, validation_error_handler)
     return app
 
 
 async def _http_error(request: Request, exc: StarletteHTTPException):
     """FastAPI's JSON errors; a 405 lists every method the schema has for the path."""
+    if not isinstance(exc.detail, str) or json_safe(exc.detail) != exc.detail:
+        exc = StarletteHTTPException(exc.status_code, json_safe(exc.detail), exc.headers)
     if exc.status_code == 405:
         allowed = _allowed_methods(request.app, request.url.path)
         if allowed:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
 from sim.methods import METHODS
 from sim.motor import PRESETS
@@ -46,7 +46,7 @@ class HarmonicsEmf(_Strict):
 
 
 class TrapezoidIn(_Strict):
-    k_peak: float = Field(1.0, gt=0, le=1e3, description="Peak back EMF (V·s/rad).")
+    k_peak: float = Field(gt=0, le=1e3, description="Peak back EMF (V·s/rad), required.")
     rise_deg: float = Field(30.0, gt=0, le=90, description="Rise, electrical degrees.")
     n_max: int = Field(17, ge=1, le=199, description="Highest odd harmonic kept.")
 
@@ -76,13 +76,41 @@ class CoggingIn(_Strict):
     orders: Literal["electrical", "mechanical"] = "electrical"
 
 
+def _shape(tags: dict[str, str], default: str):
+    """A discriminator: the variant of the first key of ``tags`` the object holds
+    (``default`` when it holds none), so that a description is checked against the one
+    variant it names and its errors are that variant's alone (an unknown key is named
+    once, not once per variant)."""
+
+    def pick(v: Any) -> str:
+        d = v if isinstance(v, dict) else getattr(v, "__dict__", {})
+        return next((t for k, t in tags.items() if k in d), default)
+
+    return Discriminator(pick)
+
+
+BackEmfIn = Annotated[
+    Annotated[HarmonicsEmf, Tag("HarmonicsEmf")]
+    | Annotated[TrapezoidalEmf, Tag("TrapezoidalEmf")]
+    | Annotated[SinusoidalEmf, Tag("SinusoidalEmf")],
+    _shape(
+        {
+            "harmonics": "HarmonicsEmf",
+            "trapezoidal": "TrapezoidalEmf",
+            "sinusoidal": "SinusoidalEmf",
+        },
+        "HarmonicsEmf",
+    ),
+]
+
+
 class MotorFromHarmonics(_Strict):
     """A motor described by harmonics (the JSON motor file of ``sim.spec``)."""
 
     name: str = Field("motor", min_length=1, max_length=100)
     pole_pairs: int = Field(ge=1, le=64)
     encoder_states: int = Field(4096, ge=8, le=MAX_ENCODER_STATES)
-    back_emf: HarmonicsEmf | TrapezoidalEmf | SinusoidalEmf
+    back_emf: BackEmfIn
     cogging: CoggingIn | None = None
 
 
@@ -94,7 +122,11 @@ class MotorFromPreset(_Strict):
     encoder_states: int | None = Field(None, ge=8, le=MAX_ENCODER_STATES)
 
 
-MotorCreate = MotorFromHarmonics | MotorFromPreset
+MotorCreate = Annotated[
+    Annotated[MotorFromHarmonics, Tag("MotorFromHarmonics")]
+    | Annotated[MotorFromPreset, Tag("MotorFromPreset")],
+    _shape({"preset": "MotorFromPreset"}, "MotorFromHarmonics"),
+]
 """Request body of ``POST /motors``: a preset or a harmonic description."""
 
 

@@ -15,21 +15,33 @@ A motor file (JSON) looks like::
       "cogging": {"harmonics": [{"order": 6, "amplitude": 0.4}], "orders": "electrical"}
     }
 
-``back_emf`` is one of ``{"harmonics": [...], "scale", "shift_deg"}``,
-``{"trapezoidal": {"k_peak", "rise_deg", "n_max"}, "scale", "shift_deg"}``,
-``{"sinusoidal": {"k_peak"}}`` or ``{"table": "emf.csv"}`` (CSV ``encoder,k_a,k_b,k_c``
-in V·s/rad); ``cogging`` is ``{"harmonics": [...], "orders": "electrical"|"mechanical"}``
-or ``{"table": "cog.csv"}`` (CSV ``encoder,tau_cog`` in Nm) or absent. Tables of another
-encoder resolution are resampled (band-limited) to ``encoder_states``. ``{"preset": "cdu"}``
-names a built-in motor. Relative table paths are read from the motor file's folder.
+Keys, with defaults where a key may be left out (every other key is required; an
+unknown key anywhere is an error naming it):
+
+- top level: ``name`` ("motor"), ``pole_pairs``, ``encoder_states`` (4096, divisible by
+  ``pole_pairs``), ``back_emf``, ``cogging`` (none);
+- ``back_emf``, exactly one of ``harmonics`` (a list), ``trapezoidal``
+  ``{"k_peak", "rise_deg" (30), "n_max" (17)}`` (§4.3.2), ``sinusoidal`` ``{"k_peak"}``
+  (V·s/rad) or ``table`` (CSV ``encoder,k_a,k_b,k_c`` in V·s/rad); with the first three
+  optionally ``scale`` ([1, 1, 1]) and ``shift_deg`` ([0, 0, 0], electrical degrees);
+- ``cogging``, exactly one of ``harmonics`` with ``orders`` ("electrical" or
+  "mechanical", default "electrical") or ``table`` (CSV ``encoder,tau_cog`` in Nm);
+- a harmonic: ``{"order", "amplitude", "phase_deg" (0)}`` or ``[order, amplitude,
+  phase_deg]``;
+- ``{"preset": "cdu"}`` names a built-in motor, with ``name`` and ``encoder_states``
+  optional.
+
+Tables of another encoder resolution are resampled (band-limited) to
+``encoder_states``. Relative table paths are read from the motor file's folder.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -136,25 +148,117 @@ def write_cogging_csv(tau_cog: np.ndarray) -> str:
 
 
 MAX_ENCODER_STATES = 1 << 20
+"""Largest motor table ``sim.spec`` builds (encoder states per revolution)."""
 
-TOP_KEYS = {"name", "pole_pairs", "encoder_states", "back_emf", "cogging", "preset"}
-EMF_KEYS = {"harmonics", "trapezoidal", "sinusoidal", "table", "scale", "shift_deg"}
-COG_KEYS = {"harmonics", "orders", "table"}
+PRESET_KEYS = {"preset": True, "name": False, "encoder_states": False}
+TOP_KEYS = {
+    "name": False,
+    "pole_pairs": True,
+    "encoder_states": False,
+    "back_emf": True,
+    "cogging": False,
+}
+EMF_SHAPES = ("harmonics", "trapezoidal", "sinusoidal", "table")
+EMF_KEYS = {**{k: False for k in EMF_SHAPES}, "scale": False, "shift_deg": False}
+TRAPEZOID_KEYS = {"k_peak": True, "rise_deg": False, "n_max": False}
+SINUSOID_KEYS = {"k_peak": True}
+COG_SHAPES = ("harmonics", "table")
+COG_KEYS = {"harmonics": False, "table": False, "orders": False}
+HARMONIC_KEYS = {"order": True, "amplitude": True, "phase_deg": False}
+"""Known keys of each object of a motor description; ``True`` marks the required ones."""
 
 
-def _int(spec: Mapping, key: str, default=None) -> int:
+def _int(spec: Mapping, key: str, default=None, where: str = "") -> int:
     v = spec.get(key, default)
+    name = f"{where}{key}"
     if v is None:
-        raise ValueError(f"{key}: required")
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or int(v) != v:
-        raise ValueError(f"{key}: must be an integer, got {v!r}")
+        raise ValueError(f"{name}: required")
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ValueError(f"{name}: must be an integer, got {v!r}")
+    if int(v) != v:
+        raise ValueError(f"{name}: must be an integer, got {v!r}")
     return int(v)
 
 
-def _keys(d: Mapping, allowed: set, where: str) -> None:
-    unknown = set(d) - allowed
+def _num(d: Mapping, key: str, where: str, default: float | None = None) -> float:
+    v = d.get(key, default)
+    if v is None:
+        raise ValueError(f"{where}.{key}: required, a number")
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ValueError(f"{where}.{key}: must be a number, got {v!r}")
+    try:
+        x = float(v)
+    except OverflowError:
+        raise ValueError(f"{where}.{key}: {v!r} is too large for a number") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{where}.{key}: must be finite, got {v!r}")
+    return x
+
+
+def _keys(d: Mapping, known: Mapping[str, bool], where: str) -> None:
+    """Unknown keys (named) and missing required keys of one object are errors."""
+    unknown = [k for k in d if k not in known]
     if unknown:
-        raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; known: {sorted(allowed)}")
+        raise ValueError(
+            f"{where}: unknown key(s) {', '.join(repr(k) for k in unknown)}; "
+            f"known: {', '.join(known)}"
+        )
+    missing = [k for k, required in known.items() if required and k not in d]
+    if missing:
+        raise ValueError(f"{where}: missing required key(s) {', '.join(map(repr, missing))}")
+
+
+def _one_of(d: Mapping, shapes: Sequence[str], where: str) -> str:
+    given = [k for k in shapes if k in d]
+    if len(given) != 1:
+        what = "none" if not given else " and ".join(given)
+        raise ValueError(f"{where}: give exactly one of {', '.join(shapes)} (got {what})")
+    return given[0]
+
+
+def _object(v, where: str) -> Mapping:
+    if not isinstance(v, Mapping):
+        raise ValueError(f"{where}: must be an object, got {v!r}"[:200])
+    return v
+
+
+def _check_harmonic_keys(terms, where: str) -> None:
+    if isinstance(terms, list | tuple):
+        for i, t in enumerate(terms):
+            if isinstance(t, Mapping):
+                _keys(t, HARMONIC_KEYS, f"{where}[{i}]")
+
+
+def check_keys(spec: Mapping) -> None:
+    """Check every object of a motor description for unknown and missing keys.
+
+    Walks the whole description before anything is built, so that a misspelt key
+    anywhere (``{"trapezoidal": {"kpeak": 0.2}}``) is the error, named, rather than a
+    default taking its place.
+    """
+    if not isinstance(spec, Mapping):
+        raise ValueError("motor: the description must be a JSON object")
+    if "preset" in spec:
+        _keys(spec, PRESET_KEYS, "motor (preset)")
+        return
+    _keys(spec, TOP_KEYS, "motor")
+    emf = _object(spec["back_emf"], "back_emf")
+    _keys(emf, EMF_KEYS, "back_emf")
+    _check_harmonic_keys(emf.get("harmonics"), "back_emf.harmonics")
+    for shape, known in (("trapezoidal", TRAPEZOID_KEYS), ("sinusoidal", SINUSOID_KEYS)):
+        if shape in emf:
+            _keys(_object(emf[shape], f"back_emf.{shape}"), known, f"back_emf.{shape}")
+    cog = spec.get("cogging")
+    if cog is not None:
+        _keys(_object(cog, "cogging"), COG_KEYS, "cogging")
+        _check_harmonic_keys(cog.get("harmonics"), "cogging.harmonics")
+
+
+def _name(spec: Mapping, default: str) -> str:
+    v = spec.get("name", default)
+    if not isinstance(v, str) or not v or len(v) > 100:
+        raise ValueError(f"name: a text of 1 to 100 characters, got {v!r}"[:200])
+    return v
 
 
 def _table_path(base_dir, p, where: str) -> Path:
@@ -171,31 +275,88 @@ def _path(base_dir, p) -> Path:
     return p if p.is_absolute() or base_dir is None else Path(base_dir) / p
 
 
+def _preset(spec: Mapping) -> Motor:
+    _keys(spec, PRESET_KEYS, "motor (preset)")
+    name = spec["preset"]
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ValueError(f"preset: unknown preset {name!r}; known: {sorted(PRESETS)}"[:300])
+    kw = {}
+    if "encoder_states" in spec:
+        n = _int(spec, "encoder_states")
+        if not 64 <= n <= MAX_ENCODER_STATES or n % 8:
+            raise ValueError(
+                f"encoder_states: the {name} preset (8 pole pairs) needs a multiple of 8 "
+                f"between 64 and {MAX_ENCODER_STATES}, got {n}"
+            )
+        kw["n_enc"] = n
+    m = PRESETS[name](**kw)
+    return m.replace(name=_name(spec, m.name)) if "name" in spec else m
+
+
+def _back_emf(emf: Mapping, *, P: int, n_enc: int, base_dir) -> np.ndarray:
+    _keys(emf, EMF_KEYS, "back_emf")
+    shape = _one_of(emf, EMF_SHAPES, "back_emf")
+    scale, shift = emf.get("scale"), emf.get("shift_deg")
+    if shape == "table":
+        if scale is not None or shift is not None:
+            raise ValueError("back_emf: scale and shift_deg apply to harmonics, not to a table")
+        K = read_emf_csv(_table_path(base_dir, emf["table"], "back_emf"))
+        return K if K.shape[0] == n_enc else resample_periodic(K, n_enc)
+    if shape == "harmonics":
+        h = emf["harmonics"]
+    elif shape == "trapezoidal":
+        where = "back_emf.trapezoidal"
+        t = _object(emf["trapezoidal"], where)
+        _keys(t, TRAPEZOID_KEYS, where)
+        try:
+            h = trapezoid_harmonics(
+                k_peak=_num(t, "k_peak", where),
+                rise_deg=_num(t, "rise_deg", where, 30.0),
+                n_max=_int(t, "n_max", 17, where=f"{where}."),
+            )
+        except ValueError as e:
+            raise ValueError(f"{where}: {e}") from None
+    else:
+        where = "back_emf.sinusoidal"
+        t = _object(emf["sinusoidal"], where)
+        _keys(t, SINUSOID_KEYS, where)
+        h = [(1, _num(t, "k_peak", where), 0.0)]
+    try:
+        return emf_from_harmonics(P=P, harmonics=h, n_enc=n_enc, scale=scale, shift_deg=shift)
+    except ValueError as e:
+        raise ValueError(f"back_emf.{e}") from None
+
+
+def _cogging(cog: Mapping, *, P: int, n_enc: int, base_dir) -> np.ndarray:
+    _keys(cog, COG_KEYS, "cogging")
+    shape = _one_of(cog, COG_SHAPES, "cogging")
+    if shape == "table":
+        if "orders" in cog:
+            raise ValueError("cogging: orders applies to harmonics, not to a table")
+        tau_cog = read_cogging_csv(_table_path(base_dir, cog["table"], "cogging"))
+        return tau_cog if tau_cog.shape[0] == n_enc else resample_periodic(tau_cog, n_enc)
+    try:
+        return cogging_from_harmonics(
+            P=P, harmonics=cog["harmonics"], n_enc=n_enc, orders=cog.get("orders", "electrical")
+        )
+    except ValueError as e:
+        raise ValueError(f"cogging.{e}") from None
+
+
 def motor_from_spec(spec: Mapping, base_dir: str | os.PathLike | None = None) -> Motor:
     """Build a :class:`Motor` from a JSON-like description (see the module docstring).
+
+    Every object of the description is checked for unknown keys (named in the error) and
+    for its required keys before anything is built.
 
     Raises
     ------
     ValueError
         Naming the field that is wrong.
     """
-    if not isinstance(spec, Mapping):
-        raise ValueError("motor: the description must be a JSON object")
-    _keys(spec, TOP_KEYS, "motor")
+    check_keys(spec)
     if "preset" in spec:
-        name = spec["preset"]
-        if not isinstance(name, str) or name not in PRESETS:
-            raise ValueError(f"preset: unknown preset {name!r}; known: {sorted(PRESETS)}")
-        kw = {}
-        if "encoder_states" in spec:
-            n = _int(spec, "encoder_states")
-            if not 64 <= n <= MAX_ENCODER_STATES or n % 8:
-                raise ValueError(
-                    f"encoder_states: the {name} preset (8 pole pairs) needs a multiple of 8 "
-                    f"between 64 and {MAX_ENCODER_STATES}, got {n}"
-                )
-            kw["n_enc"] = n
-        return PRESETS[name](**kw)
+        return _preset(spec)
     P = _int(spec, "pole_pairs")
     if P <= 0:
         raise ValueError(f"pole_pairs: must be positive, got {P}")
@@ -204,72 +365,12 @@ def motor_from_spec(spec: Mapping, base_dir: str | os.PathLike | None = None) ->
         raise ValueError(f"encoder_states: must be in 8..{MAX_ENCODER_STATES}, got {n_enc}")
     if n_enc % P:
         raise ValueError(f"encoder_states: {n_enc} states are not divisible by the {P} pole pairs")
-    emf = spec.get("back_emf")
-    if not isinstance(emf, Mapping):
-        raise ValueError(
-            "back_emf: required, an object with harmonics, trapezoidal, sinusoidal or table"
-        )
-    _keys(emf, EMF_KEYS, "back_emf")
-    scale, shift = emf.get("scale"), emf.get("shift_deg")
-    if "table" in emf:
-        if scale is not None or shift is not None:
-            raise ValueError("back_emf: scale and shift_deg apply to harmonics, not to a table")
-        K = read_emf_csv(_table_path(base_dir, emf["table"], "back_emf"))
-        if K.shape[0] != n_enc:
-            K = resample_periodic(K, n_enc)
-    elif "harmonics" in emf:
-        try:
-            K = emf_from_harmonics(
-                P=P, harmonics=emf["harmonics"], n_enc=n_enc, scale=scale, shift_deg=shift
-            )
-        except ValueError as e:
-            raise ValueError(f"back_emf.{e}") from None
-    elif "trapezoidal" in emf:
-        t = emf["trapezoidal"] or {}
-        if not isinstance(t, Mapping):
-            raise ValueError("back_emf.trapezoidal: must be an object")
-        try:
-            h = trapezoid_harmonics(
-                k_peak=float(t.get("k_peak", 1.0)),
-                rise_deg=float(t.get("rise_deg", 30.0)),
-                n_max=t.get("n_max", 17),
-            )
-            K = emf_from_harmonics(P=P, harmonics=h, n_enc=n_enc, scale=scale, shift_deg=shift)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"back_emf.trapezoidal: {e}") from None
-    elif "sinusoidal" in emf:
-        t = emf["sinusoidal"] or {}
-        k_peak = t.get("k_peak") if isinstance(t, Mapping) else None
-        if not isinstance(k_peak, int | float) or isinstance(k_peak, bool):
-            raise ValueError("back_emf.sinusoidal.k_peak: required number (V·s/rad)")
-        K = emf_from_harmonics(
-            P=P, harmonics=[(1, float(k_peak), 0.0)], n_enc=n_enc, scale=scale, shift_deg=shift
-        )
-    else:
-        raise ValueError("back_emf: give one of harmonics, trapezoidal, sinusoidal or table")
+    name = _name(spec, "motor")
+    emf = _object(spec["back_emf"], "back_emf")
     cog = spec.get("cogging")
-    tau_cog = None
-    if cog is not None:
-        if not isinstance(cog, Mapping):
-            raise ValueError("cogging: must be an object with harmonics or table")
-        _keys(cog, COG_KEYS, "cogging")
-        if "table" in cog:
-            tau_cog = read_cogging_csv(_table_path(base_dir, cog["table"], "cogging"))
-            if tau_cog.shape[0] != n_enc:
-                tau_cog = resample_periodic(tau_cog, n_enc)
-        elif "harmonics" in cog:
-            try:
-                tau_cog = cogging_from_harmonics(
-                    P=P,
-                    harmonics=cog["harmonics"],
-                    n_enc=n_enc,
-                    orders=cog.get("orders", "electrical"),
-                )
-            except ValueError as e:
-                raise ValueError(f"cogging.{e}") from None
-        else:
-            raise ValueError("cogging: give harmonics or table")
-    return Motor(P=P, K=K, tau_cog=tau_cog, name=str(spec.get("name", "motor")))
+    K = _back_emf(emf, P=P, n_enc=n_enc, base_dir=base_dir)
+    tau_cog = None if cog is None else _cogging(cog, P=P, n_enc=n_enc, base_dir=base_dir)
+    return Motor(P=P, K=K, tau_cog=tau_cog, name=name)
 
 
 def load_motor(path: str | os.PathLike) -> Motor:

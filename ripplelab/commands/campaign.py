@@ -15,12 +15,14 @@ from __future__ import annotations
 import json
 import sys
 
+from ripplelab.commands import plain
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "campaign",
         help="the chapter 7 campaign: PRCW methods uncalibrated and PTD-calibrated on the rig",
-        description=__doc__,
+        description=plain(__doc__),
     )
     p.add_argument("--revs", type=int, default=2, help="logged revolutions per set-point (2)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")

@@ -12,6 +12,8 @@ import argparse
 import json
 from functools import partial
 
+from ripplelab.commands import plain
+
 EXPERIMENT_HELP = {
     "back-emf": "back EMF over 0.5-1.0 Hz with the external drive (figs 7.2-7.4, 7.10, 7.11)",
     "cogging": "dynamic cogging measurement, motor unpowered (figs 7.12-7.16)",
@@ -26,7 +28,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "rig",
         help="simulated test rig: run an operating point or an experiment of chapter 7",
-        description=__doc__,
+        description=plain(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = p.add_subparsers(dest="rig_command", metavar="EXPERIMENT")

@@ -12,7 +12,7 @@ def register(sub) -> None:
         description="Compute a PRCW method's reference current for a motor described in a "
         "JSON file (see the README for the format) and print its metrics. The torque is "
         "evaluated with eq. 2.3 on the same motor, the current controller assumed exact "
-        "(§4.1); pulsating torque is in %% of the reference torque.",
+        "(§4.1); pulsating torque is in % of the reference torque or of T_max.",
     )
     p.add_argument("--motor", required=True, metavar="FILE", help="motor JSON file")
     p.add_argument("--method", required=True, metavar="NAME", help="sin, mcm, fdm, tdm or plm")

@@ -124,7 +124,9 @@ async def calibrate_upload(
         stored.append(f_log)
         path = artifacts.resolve(root, f_log.path)
         try:
-            rig_log = read_log(path, encoder_states=encoder_states)
+            rig_log = read_log(
+                path, encoder_states=encoder_states, max_states=settings.max_encoder_states
+            )
         except ValueError as e:
             raise bad_upload(str(e).replace(str(path), log.filename or "log")) from None
         if emf_bytes is not None:
@@ -132,7 +134,7 @@ async def calibrate_upload(
             stored.append(f_emf)
             path = artifacts.resolve(root, f_emf.path)
             try:
-                K = read_emf(path)
+                K = read_emf(path, max_states=settings.max_encoder_states)
             except ValueError as e:
                 raise bad_upload(str(e).replace(str(path), emf.filename or "emf")) from None
             if K.shape[0] < 8:

@@ -38,6 +38,11 @@ from .gain import SystemGain, system_gain
 
 LOG_COLUMNS = ("run", "encoder", "i_a", "i_b", "i_c", "torque")
 EMF_COLUMNS = ("encoder", "k_a", "k_b", "k_c")
+MAX_ENCODER_STATES = 1 << 20
+"""Default limit of a log's encoder resolution (states per revolution); the tables are
+sized from the log only after it is checked against the limit and the rows it holds."""
+MAX_RUNS = 1000
+"""Most runs (operating points) in one log."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -122,46 +127,75 @@ def _floats(values: list[str], name: str, where: str) -> np.ndarray:
     return out
 
 
-def _encoder(values: list[str], where: str) -> np.ndarray:
+def _encoder(values: list[str], where: str, max_states: int) -> np.ndarray:
     e = _floats(values, "encoder", where)
     if np.any(e < 0) or np.any(e != np.rint(e)):
         raise ValueError(f"{where}: encoder states must be non-negative integers")
+    top = float(e.max())
+    if top >= max_states:  # before any table is sized from it
+        raise ValueError(
+            f"{where}: encoder state {top:.0f} is beyond the largest encoder this accepts "
+            f"({max_states} states per revolution, states 0 .. {max_states - 1})"
+        )
     return e.astype(np.int64)
 
 
-def read_log(path, *, encoder_states: int | None = None) -> RigLog:
-    """Read a log CSV ``run,encoder,i_a,i_b,i_c,torque`` and average it per state."""
-    cols, _ = _read_csv(path, LOG_COLUMNS, "log")
+def read_log(
+    path, *, encoder_states: int | None = None, max_states: int = MAX_ENCODER_STATES
+) -> RigLog:
+    """Read a log CSV ``run,encoder,i_a,i_b,i_c,torque`` and average it per state.
+
+    ``max_states`` bounds the encoder resolution; every size is checked (against it and
+    against the rows the log holds: each run visits every state) before the per-state
+    tables are allocated.
+    """
+    cols, n_rows = _read_csv(path, LOG_COLUMNS, "log")
     where = f"log {path}"
-    enc = _encoder(cols["encoder"], where)
+    if encoder_states is not None and not 8 <= int(encoder_states) <= max_states:
+        raise ValueError(f"{where}: {encoder_states} encoder states: give 8 to {max_states} states")
+    enc = _encoder(cols["encoder"], where, max_states)
     I = np.column_stack([_floats(cols[c], c, where) for c in ("i_a", "i_b", "i_c")])
     tau = _floats(cols["torque"], "torque", where)
     top = int(enc.max())
     if encoder_states is None:
         n = 1 << max(3, top.bit_length())  # smallest power of two above the top state
+        if n > max_states:
+            n = max_states
     else:
         n = int(encoder_states)
-        if n < 8 or top >= n:
+        if top >= n:
             raise ValueError(f"{where}: encoder state {top} does not fit {n} encoder states")
     labels = cols["run"]
-    runs = tuple(dict.fromkeys(labels))
-    lab = np.array([runs.index(x) for x in labels]) if len(runs) < 1000 else None
-    if lab is None:
-        raise ValueError(f"{where}: more than 1000 runs")
-    I_mean = np.empty((len(runs), n, 3))
-    t_mean = np.empty((len(runs), n))
-    samples = np.empty(len(runs), dtype=int)
-    revs = []
+    index: dict[str, int] = {}
+    lab = np.empty(n_rows, dtype=np.int64)
+    for k, x in enumerate(labels):
+        lab[k] = index.setdefault(x, len(index))
+        if len(index) > MAX_RUNS:
+            raise ValueError(f"{where}: more than {MAX_RUNS} runs")
+    runs = tuple(index)
+    if n_rows < len(runs) * n:  # every run visits every state: checked before allocating
+        raise ValueError(
+            f"{where}: {n_rows} rows for {len(runs)} run(s) of {n} encoder states: a run "
+            "that covers fewer states is shorter than a revolution (each run needs every "
+            "state at least once; give --encoder-states if the encoder has fewer states)"
+        )
+    counts = []
     for r, name in enumerate(runs):
-        sel = lab == r
-        e = enc[sel]
-        count = np.bincount(e, minlength=n)
+        count = np.bincount(enc[lab == r], minlength=n)
         if np.any(count == 0):
             raise ValueError(
                 f"{where}: run {name!r} covers {int(np.count_nonzero(count))} of {n} encoder "
                 "states — shorter than a revolution (each run needs every state at least "
                 "once; give --encoder-states if the encoder has fewer states)"
             )
+        counts.append(count)
+    I_mean = np.empty((len(runs), n, 3))
+    t_mean = np.empty((len(runs), n))
+    samples = np.empty(len(runs), dtype=int)
+    revs = []
+    for r, count in enumerate(counts):
+        sel = lab == r
+        e = enc[sel]
         samples[r] = int(count.min())
         for p in range(3):
             I_mean[r, :, p] = np.bincount(e, weights=I[sel, p], minlength=n) / count
@@ -186,15 +220,20 @@ def _revolutions(e, I, tau, n):
     return np.stack(Is), np.stack(ts)
 
 
-def read_emf(path) -> np.ndarray:
+def read_emf(path, *, max_states: int = MAX_ENCODER_STATES) -> np.ndarray:
     """Read a back-EMF CSV ``encoder,k_a,k_b,k_c`` into K (n_enc, 3) V·s/rad."""
     cols, n_rows = _read_csv(path, EMF_COLUMNS, "back EMF")
     where = f"back EMF {path}"
-    enc = _encoder(cols["encoder"], where)
+    enc = _encoder(cols["encoder"], where, max_states)
     K = np.column_stack([_floats(cols[c], c, where) for c in ("k_a", "k_b", "k_c")])
     n = n_rows
     if n < 8:
         raise ValueError(f"{where}: at least 8 encoder states are needed, got {n}")
+    if int(enc.max()) >= n:  # a state beyond the rows: not one row per state
+        raise ValueError(
+            f"{where}: every encoder state 0 .. {n - 1} must appear exactly "
+            f"once (one row per state); state {int(enc.max())} is beyond them"
+        )
     count = np.bincount(enc, minlength=n)
     if count.size != n or np.any(count != 1):
         raise ValueError(
