@@ -207,7 +207,14 @@ class WaveformPublic(BaseModel):
     star: bool
     tau_ref: float
     cogging: bool
-    metrics: dict[str, float | str | bool | None]
+    metrics: dict[str, bool | int | float | str | None] = Field(
+        description="label (TDM* only with the star constraint imposed; SIN and PLM are "
+        "balanced by construction), tau_mean (Nm), pulsating_pct (% of full_scale, Nm), "
+        "pulsating_rms (Nm), rms_current (A, three-phase RMS: sqrt of the sum of the phase "
+        "RMS squared, the copper-loss measure), rms_current_a/_b/_c (A, per phase), "
+        "peak_current (A), increase_over_mcm_pct and increase_over_sin_pct (% of the "
+        "baseline's three-phase RMS current), and for the FDM the limits L, N, M used."
+    )
     I_ref: list[list[float]] | None = Field(description="Reference current (A), (n_enc, 3).")
     tau: list[float] | None = Field(description="Torque on the motor, eq. 2.3 (Nm), (n_enc,).")
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .methods import get_method, reference_current
+from .methods import describe, fdm_limits, get_method, label, reference_current
 from .motor import Motor
 
 T_MAX_RIG = 5.0
@@ -44,9 +44,37 @@ def pulsating_pct(tau: np.ndarray, full_scale: float) -> float:
 
 
 def rms_current(I: np.ndarray) -> float:
-    """Total RMS current ``sqrt(mean_theta sum_p i_p^2)`` (A); copper loss goes with its square."""
+    """Three-phase RMS current ``sqrt(mean_theta sum_p i_p^2)`` (A).
+
+    Equal to ``sqrt(sum_p RMS(i_p)^2)``, the root of the sum of the phase RMS values
+    squared: the copper loss of equal phase resistances goes with its square. For a
+    balanced sinusoid of peak ``I`` it is ``sqrt(3/2) I`` (a phase's RMS is ``I/sqrt 2``).
+    """
     I = np.asarray(I, dtype=float)
     return float(np.sqrt(np.mean(np.sum(I * I, axis=1))))
+
+
+def phase_rms_current(I: np.ndarray) -> np.ndarray:
+    """RMS current of each phase ``sqrt(mean_theta i_p^2)`` (A), shape (3,)."""
+    I = np.asarray(I, dtype=float)
+    return np.sqrt(np.mean(I * I, axis=0))
+
+
+def peak_current(I: np.ndarray) -> float:
+    """Peak phase current ``max_{theta, p} |i_p|`` (A)."""
+    return float(np.max(np.abs(np.asarray(I, dtype=float))))
+
+
+CURRENT_UNITS = {
+    "rms_current": "A, three-phase RMS sqrt(sum_p RMS(i_p)^2), the copper-loss measure",
+    "rms_current_a": "A, RMS of phase a",
+    "rms_current_b": "A, RMS of phase b",
+    "rms_current_c": "A, RMS of phase c",
+    "peak_current": "A, largest |i_p| of any phase",
+    "increase_over_mcm_pct": "% of MCM's three-phase RMS current",
+    "increase_over_sin_pct": "% of SIN's three-phase RMS current",
+}
+"""What each current figure of :meth:`Waveform.metrics` is."""
 
 
 def spectrum(
@@ -96,6 +124,7 @@ class Waveform:
     ----------
     method : str
     star : bool
+        Whether the star constraint ``sum_p i_p = 0`` (eq. 2.28) was asked for.
     tau_ref : float
         Reference torque (Nm).
     I_ref : ndarray, shape (n_enc, 3)
@@ -113,9 +142,22 @@ class Waveform:
     pulsating_rms : float
         RMS pulsating torque (Nm).
     rms_current : float
-        Total RMS current (A).
+        Three-phase RMS current ``sqrt(sum_p RMS(i_p)^2)`` (A), the copper-loss measure.
+    rms_current_phase : ndarray, shape (3,)
+        RMS current of each phase (A).
+    peak_current : float
+        Peak phase current (A).
     increase_over_mcm_pct, increase_over_sin_pct : float
-        RMS current increase over MCM and over SIN for the same reference torque (%).
+        Three-phase RMS current increase over MCM and over SIN for the same reference
+        torque (%).
+    label : str
+        ``TDM*`` when the star constraint is imposed; ``SIN``, ``PLM`` (balanced by
+        construction) never carry the ``*``.
+    balanced : bool
+        Whether the phase currents sum to zero: the star constraint imposed, or a method
+        balanced by construction.
+    options : dict
+        The method options used (FDM: ``L``, ``N`` and ``M = N + L``, defaults resolved).
     """
 
     method: str
@@ -131,12 +173,20 @@ class Waveform:
     rms_current: float
     increase_over_mcm_pct: float
     increase_over_sin_pct: float
+    rms_current_phase: np.ndarray
+    peak_current: float
+    label: str
+    balanced: bool
+    options: dict
 
     def metrics(self) -> dict:
         """The scalar metrics as a plain dict (undefined ones, NaN, as None)."""
         d = {
             "method": self.method,
+            "label": self.label,
+            "description": describe(self.method, self.star),
             "star": self.star,
+            "balanced": self.balanced,
             "tau_ref": self.tau_ref,
             "tau_mean": self.tau_mean,
             "pulsating_pct": self.pulsating_pct,
@@ -144,6 +194,11 @@ class Waveform:
             "full_scale": self.full_scale,
             "full_scale_kind": self.full_scale_kind,
             "rms_current": self.rms_current,
+            "rms_current_a": float(self.rms_current_phase[0]),
+            "rms_current_b": float(self.rms_current_phase[1]),
+            "rms_current_c": float(self.rms_current_phase[2]),
+            "peak_current": self.peak_current,
+            **{k: int(v) for k, v in self.options.items()},
             "increase_over_mcm_pct": self.increase_over_mcm_pct,
             "increase_over_sin_pct": self.increase_over_sin_pct,
         }
@@ -202,6 +257,10 @@ def waveform(
     if str(method).endswith("*"):
         star = True
     info = get_method(method)
+    used = {}
+    if info.name == "fdm":  # the limits the FDM uses, defaults resolved (§2.5.3, §7.4.2)
+        L, N, M = fdm_limits(options.get("L"), options.get("N"), est)
+        used = {"L": L, "N": N, "M": M}
     I = reference_current(est, info.name, tau_ref, star=star, cogging=cogging, **options)
     tau = torque(motor, I)
     fs = full_scale_value(full_scale, tau_ref)
@@ -210,7 +269,12 @@ def waveform(
     i_sin = rms_current(reference_current(est, "sin", tau_ref, cogging=False))
     return Waveform(
         method=info.name,
-        star=bool(star or info.always_star),
+        star=bool(star),
+        label=label(info.name, star),
+        balanced=bool(star or info.always_star),
+        options=used,
+        rms_current_phase=phase_rms_current(I),
+        peak_current=peak_current(I),
         tau_ref=float(tau_ref),
         I_ref=I,
         tau=tau,

@@ -359,6 +359,8 @@ class MethodInfo:
     zero_ripple: bool
     """Whether the method aims at zero ripple (SIN and MCM are baselines)."""
     always_star: bool = False
+    """Balanced by construction: the phase currents sum to zero without the star
+    constraint (SIN, PLM); such a method's label carries no ``*``."""
 
 
 METHODS: dict[str, MethodInfo] = {
@@ -408,6 +410,32 @@ def get_method(name: str) -> MethodInfo:
     if key not in METHODS:
         raise ValueError(f"method: unknown method {name!r}; choose one of {sorted(METHODS)}")
     return METHODS[key]
+
+
+def label(method: str, star: bool = False) -> str:
+    """A method's label: ``TDM*`` only when the star constraint (eq. 2.28) is imposed.
+
+    SIN and PLM are balanced by construction (their phase currents sum to zero without a
+    constraint), so they never carry the ``*``: ``SIN``, ``PLM`` (as in fig. 7.23).
+    """
+    info = get_method(method)
+    star = bool(star or str(method).endswith("*"))
+    return info.name.upper() + ("*" if star and not info.always_star else "")
+
+
+def describe(method: str, star: bool = False) -> str:
+    """The label with what it means for the phase currents' sum.
+
+    ``"TDM* (star constraint imposed, eq. 2.28)"``, ``"PLM (balanced by construction)"``,
+    ``"TDM"``.
+    """
+    info = get_method(method)
+    text = label(method, star)
+    if info.always_star:
+        return f"{text} (balanced by construction)"
+    if text.endswith("*"):
+        return f"{text} (star constraint imposed, eq. 2.28)"
+    return text
 
 
 def reference_current(

@@ -1,9 +1,10 @@
 """``ripplelab rig``: the simulated test rig (chapter 6) and the experiments of §7.1–7.3.
 
-``ripplelab rig run --method NAME [--star] --speed-hz F --torque NM [--revs N] [--seed S]
-[--json]`` runs one operating point on the default rig; ``ripplelab rig EXPERIMENT
-[--json]`` runs an experiment (back-emf, cogging, plant, tracking, proportionality,
-brake) and compares it with the thesis.
+``ripplelab rig run --method NAME [--star] --speed-hz F (--torque NM | --torques NM ..)
+[--motor FILE] [--log-out LOG.csv] [--revs N] [--seed S] [--json]`` runs operating points
+on the rig (and writes their log); ``ripplelab rig EXPERIMENT [--json]`` runs an
+experiment (back-emf, cogging, plant, tracking, proportionality, brake) and compares it
+with the thesis, every figure with its unit.
 """
 
 from __future__ import annotations
@@ -33,11 +34,29 @@ def register(subparsers) -> None:
     )
     sub = p.add_subparsers(dest="rig_command", metavar="EXPERIMENT")
     sub.required = True
-    r = sub.add_parser("run", help="run one operating point on the default (cdu) rig")
+    r = sub.add_parser(
+        "run",
+        help="run operating points on the rig and optionally write their log",
+        description="Run a PRCW method's table at one or more torque set-points on the "
+        "simulated rig (the cdu motor, or a motor file of the rig's 4096 encoder states) "
+        "and print what was measured. --log-out writes the position-based log in the "
+        "import format of 'ripplelab calibrate': run,encoder,i_a,i_b,i_c,torque with the "
+        "reference currents (A) and the measured torque (Nm, the sensor's datasheet "
+        "scaling), one row per encoder state and revolution, run numbered 1, 2, ... per "
+        "set-point.",
+    )
     r.add_argument("--method", required=True, help="sin, mcm, fdm, tdm or plm ('*': star)")
     r.add_argument("--star", action="store_true", help="impose the star constraint")
     r.add_argument("--speed-hz", type=float, required=True, help="set speed (Hz)")
-    r.add_argument("--torque", type=float, required=True, help="torque set-point (Nm)")
+    tq = r.add_mutually_exclusive_group(required=True)
+    tq.add_argument("--torque", type=float, help="torque set-point (Nm)")
+    tq.add_argument(
+        "--torques", type=float, nargs="+", metavar="NM", help="several set-points (Nm)"
+    )
+    r.add_argument(
+        "--motor", default=None, metavar="FILE", help="motor JSON file (default: the cdu preset)"
+    )
+    r.add_argument("--log-out", default=None, metavar="LOG.csv", help="write the rig log")
     r.add_argument("--revs", type=int, default=2, help="logged revolutions (default 2)")
     r.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     r.add_argument("--L", type=int, default=None, help="FDM back-EMF harmonic limit (9)")
@@ -60,11 +79,12 @@ def _fmt(v) -> str:
 
 
 def _run(args) -> int:
-    from sim.methods import get_method
+    from sim.methods import describe, get_method
     from sim.motor import cdu_motor
     from sim.rig import OperatingPoint, cdu_rig, run_method
 
     info = get_method(args.method)
+    star = bool(args.star or str(args.method).endswith("*"))
     options = {}
     if info.name == "fdm":
         options = {"L": 9 if args.L is None else args.L}
@@ -72,58 +92,138 @@ def _run(args) -> int:
             options["N"] = args.N
     elif args.L is not None or args.N is not None:
         raise ValueError("--L and --N are options of the FDM only")
-    op = OperatingPoint(tau_ref=args.torque, f_hz=args.speed_hz)
-    res = run_method(
-        cdu_motor(),
-        args.method,
-        op,
-        cdu_rig(),
-        star=args.star,
-        revs=args.revs,
-        seed=args.seed,
-        **options,
-    )
-    m = {
-        "method": info.name,
-        "star": bool(args.star or str(args.method).endswith("*") or info.always_star),
-    }
-    m.update(
-        {
-            k: (float(v) if hasattr(v, "__float__") and not isinstance(v, int | str | bool) else v)
-            for k, v in res.metrics().items()
-        }
-    )
+    motor = cdu_motor()
+    if args.motor is not None:
+        from sim.spec import load_motor
+
+        motor = load_motor(args.motor)
+    torques = [args.torque] if args.torques is None else list(args.torques)
+    rig = cdu_rig()
+    out, log = [], []
+    for k, t in enumerate(torques):
+        res = run_method(
+            motor,
+            args.method,
+            OperatingPoint(tau_ref=t, f_hz=args.speed_hz),
+            rig,
+            star=star,
+            revs=args.revs,
+            seed=args.seed + k,
+            **options,
+        )
+        m = {"method": info.name, "star": bool(star or info.always_star)}
+        m.update({k2: _plain(v) for k2, v in res.metrics().items()})
+        m.update(_current_figures(res.i_true))
+        m["motor"] = motor.name
+        m["run"] = k + 1
+        out.append((m, res))
+        log.append((str(k + 1), res))
+    if args.log_out:
+        _write_log(args.log_out, log)
+    label = describe(info.name, star)
     if args.json:
-        print(json.dumps(m))
+        doc = {**out[0][0], "log": args.log_out} if args.torques is None else None
+        if doc is None:
+            doc = {"method": info.name, "label": label, "log": args.log_out}
+            doc["runs"] = [m for m, _ in out]
+        else:
+            doc["label"] = label
+        doc["units"] = RUN_UNITS
+        print(json.dumps(doc))
         return 0
-    print(
-        f"rig run: {m['method']}{'*' if m['star'] else ''} at {args.torque:g} Nm, "
-        f"{args.speed_hz:g} Hz (brake strength {m['brake_strength']:.3f}), {m['revs']} rev"
-    )
-    print(f"  pulsating torque, measured   {m['pulsating_pct']:8.3f} % of T_max")
-    print(f"  pulsating torque, true       {m['pulsating_pct_true']:8.3f} % of T_max")
-    print(f"  RMS current                  {m['rms_current']:8.3f} A")
-    print(f"  mean speed                   {m['f_hz_mean']:8.4f} Hz")
-    print(f"  current tracking error       {m['tracking_error_pct']:8.3f} % of peak")
-    print(f"  duty, largest state average  {m['duty_max_state']:8.3f}")
-    print(f"  duty, largest PWM period     {m['duty_max']:8.3f}")
+    for m, _ in out:
+        print(
+            f"rig run {m['run']}: {label} on motor {m['motor']} at {m['tau_ref']:g} Nm, "
+            f"{m['f_hz_set']:g} Hz (brake strength {m['brake_strength']:.3f}), {m['revs']} rev"
+        )
+        print(f"  pulsating torque, measured      {m['pulsating_pct']:8.3f} % of T_max = 5 Nm")
+        print(f"  pulsating torque, true          {m['pulsating_pct_true']:8.3f} % of T_max = 5 Nm")
+        print(
+            f"  three-phase RMS current         {m['rms_current']:8.3f} A "
+            "(√Σ phase RMS², the copper-loss measure)"
+        )
+        print(
+            "  per-phase RMS current           "
+            + " ".join(f"{v:8.3f}" for v in m["rms_current_phase"])
+            + " A (phases a, b, c)"
+        )
+        print(f"  peak phase current              {m['peak_current']:8.3f} A")
+        print(f"  mean speed                      {m['f_hz_mean']:8.4f} Hz")
+        print(f"  current tracking error          {m['tracking_error_pct']:8.3f} % of peak")
+        print(f"  duty, largest state average     {m['duty_max_state']:8.3f} of the bus voltage")
+        print(f"  duty, largest PWM period        {m['duty_max']:8.3f} of the bus voltage")
+    if args.log_out:
+        n = sum(r.revs * r.n_enc for _, r in log)
+        print(f"log ({len(log)} run(s), {n} rows, run,encoder,i_a,i_b,i_c,torque): {args.log_out}")
     return 0
 
 
+RUN_UNITS = {
+    "pulsating_pct": "% of T_max = 5 Nm, measured torque (RMS about the mean, eq. 2.45)",
+    "pulsating_pct_true": "% of T_max = 5 Nm, true motor torque",
+    "rms_current": "A, three-phase RMS: sqrt(sum_p RMS(i_p)^2), the copper-loss measure",
+    "rms_current_phase": "A, RMS of each phase a, b, c",
+    "peak_current": "A, largest |i_p| of any phase",
+    "f_hz_mean": "Hz",
+    "f_hz_set": "Hz",
+    "omega_mean": "rad/s",
+    "tau_ref": "Nm",
+    "tracking_error_pct": "% of the reference's peak",
+    "duty_max": "fraction of the bus voltage",
+    "duty_max_state": "fraction of the bus voltage",
+    "brake_strength": "fraction of full strength",
+}
+
+
+def _plain(v):
+    return float(v) if hasattr(v, "__float__") and not isinstance(v, int | str | bool) else v
+
+
+def _current_figures(i_true) -> dict:
+    """Per-phase RMS and peak of the true phase currents (A)."""
+    import numpy as np
+
+    i = np.asarray(i_true).reshape(-1, 3)
+    return {
+        "rms_current_phase": np.sqrt(np.mean(i**2, axis=0)).tolist(),
+        "peak_current": float(np.max(np.abs(i))),
+    }
+
+
+def _write_log(path, runs) -> None:
+    """The runs' logs in the import format of ``sim.ptd.logs`` (reference currents in A,
+    measured torque in Nm with the sensor's datasheet scaling)."""
+    import numpy as np
+
+    from sim.ptd.logs import write_log
+
+    rows = []
+    for name, r in runs:
+        enc = np.tile(np.arange(r.n_enc), r.revs)
+        rows.append((name, enc, r.i_ref.reshape(-1, 3), r.tau_meas.reshape(-1)))
+    try:
+        write_log(path, rows)
+    except OSError as e:
+        raise ValueError(f"--log-out: cannot write {path}: {e.strerror or e}") from None
+
+
 def _experiment(name: str, args) -> int:
+    from ripplelab.commands.units import unit
     from sim.rig import EXPERIMENTS
 
     res = EXPERIMENTS[name](seed=args.seed)
     s = res.summary()
     if args.json:
-        print(json.dumps({"experiment": name, **s}))
+        units = {k: unit(name, k) for k in s if k != "thesis" and unit(name, k)}
+        units.update({f"thesis.{k}": unit(name, k, thesis=True) for k in s.get("thesis", {})})
+        print(json.dumps({"experiment": name, **s, "units": units}))
         return 0
     thesis = s.pop("thesis")
     print(f"rig {name}:")
     for k, v in s.items():
-        print(f"  {k:24s} {_fmt(v)}")
+        print(f"  {k:24s} {_fmt(v)} {unit(name, k)}".rstrip())
     if thesis:
         print("  thesis:")
         for k, v in thesis.items():
-            print(f"    {k:22s} {_fmt(v)}")
+            print(f"    {k:22s} {_fmt(v)} {unit(name, k, thesis=True)}".rstrip())
     return 0

@@ -54,22 +54,43 @@ def run(args) -> int:
     )
     m = w.metrics()
     if args.json:
+        from sim.evaluate import CURRENT_UNITS
+
         m["motor"] = motor.name
         m["pole_pairs"] = motor.P
         m["encoder_states"] = motor.n_enc
-        m["columns"] = ["encoder", "i_a", "i_b", "i_c"]
+        m["columns"] = ["i_a", "i_b", "i_c"]  # one row per encoder state 0 .. n-1
+        m["index"] = "encoder state"
+        m["units"] = {
+            "I_ref": "A",
+            "tau_ref": "Nm",
+            "tau_mean": "Nm",
+            "pulsating_pct": "% of full_scale",
+            "pulsating_rms": "Nm",
+            "full_scale": "Nm",
+            **CURRENT_UNITS,
+        }
         m["I_ref"] = w.I_ref.tolist()
         print(json.dumps(m))
         return 0
+    opts = ", ".join(f"{k} = {v}" for k, v in w.options.items())
     print(f"motor {motor.name}: P = {motor.P}, {motor.n_enc} encoder states")
-    print(f"method {w.method.upper()}{'*' if w.star else ''} at {w.tau_ref:g} Nm")
-    print(f"  average torque        {w.tau_mean:10.4f} Nm")
+    print(f"method {m['description']} at {w.tau_ref:g} Nm" + (f" ({opts})" if opts else ""))
+    print(f"  average torque              {w.tau_mean:10.4f} Nm")
     print(
-        f"  pulsating torque      {w.pulsating_pct:10.4f} % of {w.full_scale:g} Nm "
+        f"  pulsating torque            {w.pulsating_pct:10.4f} % of {w.full_scale:g} Nm "
         f"({w.full_scale_kind}), {w.pulsating_rms:.4g} Nm RMS"
     )
-    print(f"  RMS current           {w.rms_current:10.4f} A")
-    print(f"  increase over MCM     {w.increase_over_mcm_pct:10.4f} %")
-    print(f"  increase over SIN     {w.increase_over_sin_pct:10.4f} %")
-    print(f"  peak phase current    {abs(w.I_ref).max():10.4f} A")
+    print(
+        f"  three-phase RMS current     {w.rms_current:10.4f} A "
+        "(√Σ phase RMS², the copper-loss measure)"
+    )
+    print(
+        "  per-phase RMS current       "
+        + " ".join(f"{v:10.4f}" for v in w.rms_current_phase)
+        + " A (phases a, b, c)"
+    )
+    print(f"  peak phase current          {w.peak_current:10.4f} A")
+    print(f"  increase over MCM           {w.increase_over_mcm_pct:10.4f} % (three-phase RMS)")
+    print(f"  increase over SIN           {w.increase_over_sin_pct:10.4f} % (three-phase RMS)")
     return 0
