@@ -107,6 +107,11 @@ def _read_table(source, columns: tuple[str, ...], what: str) -> np.ndarray:
     n = enc.shape[0]
     if np.any(enc != np.round(enc)) or np.any(enc < 0):
         raise ValueError(f"{what}: the encoder column must hold non-negative integers")
+    if enc.max() >= n:  # checked before the states are used as indices
+        raise ValueError(
+            f"{what}: the encoder column must list every state 0..{n - 1} exactly once, one "
+            f"row per state (got state {enc.max():.0f})"
+        )
     enc = enc.astype(int)
     if n < 8:
         raise ValueError(f"{what}: at least 8 encoder states are needed, got {n}")

@@ -83,7 +83,13 @@ def run(args) -> int:
     import numpy as np
 
     from sim.ptd.export import save_calibration
-    from sim.ptd.logs import calibrate_log, read_emf, read_log
+    from sim.ptd.logs import (
+        SENSOR_REFERENCE,
+        TRUE_REFERENCE,
+        calibrate_log,
+        read_emf,
+        read_log,
+    )
 
     log = read_log(args.log, encoder_states=args.encoder_states)
     K = read_emf(args.emf)
@@ -114,21 +120,33 @@ def run(args) -> int:
     )
     for note in res.notes:
         print(f"  {note}")
-    print(f"sensor {d.sensor}, model {d.model}")
-    print("  alpha      " + "  ".join(f"{v:9.5f}" for v in d.alpha))
-    print("  beta (A)   " + "  ".join(f"{v:9.5f}" for v in d.beta))
-    print(f"  epsilon    {d.epsilon:9.5f} ({res.epsilon_source})")
+    print(f"sensor {d.sensor}, model {d.model}; phases a, b, c")
+    print(f"  {SENSOR_REFERENCE}:")
+    print("    alpha      " + "  ".join(f"{v:9.5f}" for v in d.alpha))
+    print("    beta (A)   " + "  ".join(f"{v:9.5f}" for v in d.beta))
+    print(f"  epsilon      {d.epsilon:9.5f} ({res.epsilon_source})")
+    cal = res.calibration
+    ref = TRUE_REFERENCE if cal.units == "true" else SENSOR_REFERENCE
+    print(f"  handed on in the calibration file, {ref}:")
+    print("    alpha      " + "  ".join(f"{v:9.5f}" for v in cal.alpha))
+    print("    beta (A)   " + "  ".join(f"{v:9.5f}" for v in cal.beta))
     cog = d.tau_cog
     spec = np.abs(np.fft.rfft(cog)) * 2 / cog.size
     top = np.argsort(-spec)[:4]
     orders = ", ".join(f"{int(m)} ({spec[m]:.3g} Nm)" for m in top if spec[m] > 0)
     print(
-        f"  cogging    {np.sqrt(np.mean(cog**2)):9.5f} Nm RMS, peak {np.max(np.abs(cog)):.4g} "
-        f"Nm; largest mechanical orders {orders}"
+        f"  cogging      {np.sqrt(np.mean(cog**2)):9.5f} Nm RMS, peak {np.max(np.abs(cog)):.4g} "
+        f"Nm (torque sensor); largest mechanical orders {orders}"
     )
+    if cal.units == "true":
+        c = cal.tau_cog
+        print(
+            f"               {np.sqrt(np.mean(c**2)):9.5f} Nm RMS, peak {np.max(np.abs(c)):.4g} "
+            "Nm in true units (the calibration file)"
+        )
     print(
-        f"  residual   {d.residual_rms:9.5f} Nm RMS after the cogging estimate "
-        f"('rest' {d.rest_rms:.4g} Nm RMS)"
+        f"  residual     {d.residual_rms:9.5f} Nm RMS after the cogging estimate "
+        f"('rest' {d.rest_rms:.4g} Nm RMS; torque sensor)"
     )
     if len(log.runs) > 1:
         print(f"  cogging spread between set-points {d.cogging_spread_pct():.2f} % (fig. 7.22)")

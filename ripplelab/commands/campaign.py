@@ -44,6 +44,13 @@ def register(subparsers) -> None:
         help="instead: N rigs with current chains drawn within the datasheet limits "
         "(reduced grid, about 0.8 s each; 200 chose the default rig)",
     )
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="CAL.json",
+        help="write the campaign's PTD calibration file (TDM tables at the set-points, "
+        "true units) for 'ripplelab export'",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
 
@@ -95,14 +102,51 @@ def run(args) -> int:
             floor = ripple_floor(settings=settings, progress=stage(k, "floor"))
     finally:
         bar.close()
+    cal = _calibration(res, settings) if args.out else None
+    if cal is not None:
+        from sim.ptd.export import save_calibration
+
+        try:
+            save_calibration(cal, args.out)
+        except OSError as e:
+            raise ValueError(f"--out: cannot write {args.out}: {e.strerror or e}") from None
     if args.json:
         out = res.to_dict()
         out["sensitivity"] = None if sens is None else sens.to_dict()
         out["floor"] = None if floor is None else floor.to_dict()
+        out["reference"] = {
+            "alpha, beta": "referred to the torque sensor's datasheet scaling (eqs 5.1-5.2)",
+            "calibration_file": "true units: divided by the system gain epsilon (eq. 5.24)",
+        }
+        out["calibration_file"] = args.out
         print(json.dumps(out))
         return 0
     _print(res, sens, floor)
+    if cal is not None:
+        print(f"calibration (TDM at {', '.join(f'{t:g}' for t in cal.tau_ref)} Nm, true units):")
+        print("  alpha      " + " ".join(f"{a:.4f}" for a in cal.alpha))
+        print("  beta (A)   " + " ".join(f"{b:+.3f}" for b in cal.beta))
+        print(f"written to {args.out}")
     return 0
+
+
+def _calibration(res, settings):
+    """The campaign's PTD calibration as a file hands it on (``sim.ptd``): TDM tables at
+    the set-points, alpha, beta and the cogging divided by epsilon (true units)."""
+    from sim.ptd import build_calibration
+
+    stage = res.calibrated  # referred to the torque sensor (eqs 5.1-5.2)
+    return build_calibration(
+        K=stage.K,
+        P=res.P,
+        alpha=stage.alpha,
+        beta=stage.beta,
+        tau_cog=stage.tau_cog,
+        method="tdm",
+        tau_ref=settings.torques,
+        sensor="dynamic",
+        epsilon=res.epsilon,
+    )
 
 
 def _grid(args) -> dict:
@@ -160,7 +204,9 @@ def _print(res, sens, floor) -> None:
         f"{res.wall_s:.1f} s"
     )
     print("pulsating torque, % RMS of T_max = 5 Nm (measured, datasheet units; true in brackets)")
-    print(f"  {'':6s} {'uncalibrated':>26s} {'calibrated':>26s}  current +% vs SIN (cal)")
+    print(
+        f"  {'':6s} {'uncalibrated':>26s} {'calibrated':>26s}  three-phase RMS current +% vs SIN (cal)"
+    )
     for row in res.table():
         print(
             f"  {row['configuration']:6s} "
@@ -180,7 +226,8 @@ def _print(res, sens, floor) -> None:
             print(f"  {k:24s} {b['value']:7.3f}  thesis {b['thesis']}")
     c = res.calibrated
     print(
-        f"PTD: epsilon {res.epsilon:.4f} (sensor gain x common current gain); alpha/eps "
+        f"PTD: epsilon {res.epsilon:.4f} (sensor gain x common current gain); in true units "
+        "(divided by epsilon): alpha/eps "
         + " ".join(f"{a / res.epsilon:.4f}" for a in c.alpha)
         + "; beta/eps "
         + " ".join(f"{b / res.epsilon:+.3f}" for b in c.beta)

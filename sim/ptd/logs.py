@@ -284,16 +284,26 @@ class LogCalibration:
             tau_ref=list(self.calibration.tau_ref),
             notes=list(self.notes),
             tau_cog=self.decoupling.tau_cog.tolist(),
+            # alpha, beta, the cogging and the residuals above: as the decoupling finds them
+            reference=SENSOR_REFERENCE,
             # what the calibration file hands on: true units for a dynamic sensor
             calibration={
                 "alpha": self.calibration.alpha.tolist(),
                 "beta": self.calibration.beta.tolist(),
-                "units": "true"
-                if self.calibration.sensor == "dynamic" and self.calibration.epsilon is not None
-                else "sensor",
+                "cogging_rms": float(np.sqrt(np.mean(self.calibration.tau_cog**2))),
+                "units": self.calibration.units,
+                "reference": TRUE_REFERENCE
+                if self.calibration.units == "true"
+                else SENSOR_REFERENCE,
             },
         )
         return d
+
+
+SENSOR_REFERENCE = "referred to the torque sensor's datasheet scaling (eqs 5.1-5.2)"
+"""What the decoupling's alpha, beta (A) and cogging (Nm) are referred to."""
+TRUE_REFERENCE = "true units: divided by the system gain epsilon (eq. 5.24)"
+"""What a dynamic sensor's calibration file hands on (the current chain's own errors)."""
 
 
 def calibrate_log(
