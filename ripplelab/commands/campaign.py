@@ -204,9 +204,8 @@ def _print(res, sens, floor) -> None:
         f"{res.wall_s:.1f} s"
     )
     print("pulsating torque, % RMS of T_max = 5 Nm (measured, datasheet units; true in brackets)")
-    print(
-        f"  {'':6s} {'uncalibrated':>26s} {'calibrated':>26s}  three-phase RMS current +% vs SIN (cal)"
-    )
+    head = f"  {'':6s} {'uncalibrated':>26s} {'calibrated':>26s}"
+    print(head + "  three-phase RMS current +% vs SIN (cal)")
     for row in res.table():
         print(
             f"  {row['configuration']:6s} "
