@@ -57,8 +57,7 @@ class Settings(BaseSettings):
         65536,
         ge=8,
         le=65536,
-        description="Largest motor table or log (encoder states per revolution, at most "
-        "65536).",
+        description="Largest motor table or log (encoder states per revolution, at most 65536).",
     )
     cors_origins: list[str] = Field(
         default_factory=list, description="Origins allowed by CORS (JSON list); closed if empty."
