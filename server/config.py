@@ -58,7 +58,10 @@ class Settings(BaseSettings):
         10_000_000, ge=1024, description="Largest request body (uploads included), bytes."
     )
     max_encoder_states: int = Field(
-        65536, ge=8, description="Largest motor table (encoder states per revolution)."
+        65536,
+        ge=8,
+        le=65536,
+        description="Largest motor table or log (encoder states per revolution, at most 65536).",
     )
     cors_origins: list[str] = Field(
         default_factory=list, description="Origins allowed by CORS (JSON list); closed if empty."

@@ -128,7 +128,12 @@ def calibrate_upload(
     emf_bytes = _read_text(emf, limit, "the back-EMF table") if emf else None
     # 1. check everything: the files, the motor, the job's parameters
     rig_log = _parse(
-        read_log, log_bytes, log.filename or "log", "log.csv", encoder_states=encoder_states
+        read_log,
+        log_bytes,
+        log.filename or "log",
+        "log.csv",
+        encoder_states=encoder_states,
+        max_states=settings.max_encoder_states,
     )
     most = min(settings.max_encoder_states, CALIBRATION_MAX_ENCODER_STATES)
     if rig_log.n_enc > most:
@@ -138,7 +143,13 @@ def calibrate_upload(
             f"takes at most {most}"
         )
     if emf_bytes is not None:
-        K = _parse(read_emf, emf_bytes, emf.filename or "emf", "emf.csv")
+        K = _parse(
+            read_emf,
+            emf_bytes,
+            emf.filename or "emf",
+            "emf.csv",
+            max_states=settings.max_encoder_states,
+        )
         if K.shape[0] < 8:
             raise bad_upload("the back-EMF table has fewer than 8 states")
     kind = KINDS["calibration"]
