@@ -36,8 +36,9 @@ def main() -> None:
     for name in ("sin", "mcm", "fdm", "tdm", "plm"):
         for star in (False, True):
             opts = {"L": 9} if name == "fdm" else {}
-            ms = median_ms(lambda n=name, s=star, o=opts: reference_current(
-                motor, n, 3.0, star=s, **o))
+            ms = median_ms(
+                lambda n=name, s=star, o=opts: reference_current(motor, n, 3.0, star=s, **o)
+            )
             worst = max(worst, ms)
             print(f"{name.upper() + ('*' if star else ''):<28}{ms:>10.3f}")
     t42 = median_ms(lambda: run_study("table-4.2"), repeat=10)
