@@ -1,0 +1,364 @@
+"""What every figure builder shares: the FigureSet container, traces with units and hover
+values, lean arrays, and the offline HTML export of the CLI.
+
+A builder is a pure function of results (the documents and arrays the API returns) and
+gives a :class:`FigureSet`: plotly Figures, each keyed and naming its thesis figure, and
+tables (thesis tables with the thesis's numbers beside). ``FigureSet.to_dict()`` is the
+JSON of ``/api/v1/figures``; :func:`write_html` writes the same figures as one
+self-contained HTML file (the plotly bundle inlined, no network).
+
+Arrays in traces are numpy arrays, so plotly encodes them as typed arrays
+(``{"dtype": "f4", "bdata": "<base64>", "shape": ...}``, decoded by plotly.js); floats are
+stored as float32 (seven significant digits), which keeps the payload lean.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import plotly.graph_objects as go
+
+PHASES = ("a", "b", "c")
+PHASE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c")
+METHOD_COLOURS = {
+    "SIN": "#7f7f7f",
+    "MCM": "#9467bd",
+    "FDM": "#1f77b4",
+    "TDM": "#d62728",
+    "PLM": "#2ca02c",
+    "FDM*": "#17becf",
+    "TDM*": "#ff7f0e",
+    "PLM*": "#8c564b",
+}
+
+
+def lean(a: Any) -> np.ndarray:
+    """A float array as float32 (integers stay integers): the payload of a trace."""
+    a = np.asarray(a)
+    if a.dtype.kind in "iub":
+        return np.ascontiguousarray(a)
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def values(v: Any) -> np.ndarray:
+    """A trace's data as a numpy array, whichever way plotly holds it (a tuple, an array,
+    or a typed-array spec ``{"dtype", "bdata", "shape"}``)."""
+    if isinstance(v, dict) and "bdata" in v:
+        a = np.frombuffer(base64.b64decode(v["bdata"]), dtype=np.dtype(v["dtype"]))
+        shape = v.get("shape")
+        if shape is not None:
+            if isinstance(shape, str):
+                shape = [int(s) for s in shape.split(",")]
+            a = a.reshape(shape)
+        return a
+    return np.asarray(v)
+
+
+def angle_deg(n: int, scale: float = 1.0) -> np.ndarray:
+    """Angles of ``n`` equally spaced states over ``scale`` x 360 degrees."""
+    return np.arange(n) * (360.0 * scale / n)
+
+
+def hover(name: str, x: str, x_unit: str, y: str, y_unit: str, fmt: str = ".4g") -> str:
+    """A hover template showing both coordinates with their units."""
+    xu = f" {x_unit}" if x_unit else ""
+    yu = f" {y_unit}" if y_unit else ""
+    return (
+        f"<b>{html.escape(name)}</b><br>{x}: %{{x:{fmt}}}{xu}<br>{y}: %{{y:{fmt}}}{yu}"
+        "<extra></extra>"
+    )
+
+
+def line(
+    x: Any,
+    y: Any,
+    name: str,
+    *,
+    x_label: str,
+    x_unit: str,
+    y_label: str,
+    y_unit: str,
+    colour: str | None = None,
+    dash: str | None = None,
+    mode: str = "lines",
+    **kw: Any,
+) -> dict[str, Any]:
+    """A named line trace (a plotly ``scatter`` dict) with its units in the hover."""
+    style: dict[str, Any] = {}
+    if colour:
+        style["color"] = colour
+    if dash:
+        style["dash"] = dash
+    tr: dict[str, Any] = {
+        "type": "scatter",
+        "x": lean(x),
+        "y": lean(y),
+        "name": name,
+        "mode": mode,
+        "hovertemplate": hover(name, x_label, x_unit, y_label, y_unit),
+        **kw,
+    }
+    if style:
+        tr["line"] = style
+    return tr
+
+
+def bars(
+    x: Any, y: Any, name: str, *, x_label: str, x_unit: str, y_label: str, y_unit: str, **kw
+) -> dict[str, Any]:
+    """A named bar trace (a plotly ``bar`` dict) with its units in the hover."""
+    return {
+        "type": "bar",
+        "x": lean(x),
+        "y": lean(y),
+        "name": name,
+        "hovertemplate": hover(name, x_label, x_unit, y_label, y_unit),
+        **kw,
+    }
+
+
+def axis_title(label: str, unit: str) -> str:
+    """``"label (unit)"``: every axis carries its unit."""
+    return f"{label} ({unit})"
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def figure(
+    traces: Iterable[Any],
+    *,
+    title: str,
+    x: str,
+    y: str,
+    height: int = 420,
+    validate: bool = True,
+    **layout: Any,
+) -> go.Figure:
+    """A figure with its title and the two axis titles (each with its unit).
+
+    ``layout`` entries are merged into the defaults (nested keys update). ``validate=False``
+    skips plotly's property validation, which costs tens of milliseconds per figure: for
+    the hot path of the explorer, whose figures the tests validate.
+    """
+    base = {
+        "title": {"text": title},
+        "xaxis": {"title": {"text": x}, "gridcolor": "#e5e5e5", "zeroline": False},
+        "yaxis": {"title": {"text": y}, "gridcolor": "#e5e5e5", "zeroline": False},
+        "height": height,
+        "margin": {"l": 70, "r": 20, "t": 60, "b": 60},
+        "legend": {"orientation": "h", "y": -0.2},
+        "hovermode": "closest",
+        "plot_bgcolor": "white",
+    }
+    return go.Figure(data=list(traces), layout=_merge(base, layout), _validate=validate)
+
+
+_TYPED = {"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.uint8}
+
+
+def typed_array(a: np.ndarray) -> dict[str, Any]:
+    """plotly's typed-array spec of an array (little-endian float32 / int32 / uint32)."""
+    a = np.ascontiguousarray(a, dtype=np.dtype(_TYPED.get(a.dtype.kind, np.float32)).newbyteorder("<"))
+    spec: dict[str, Any] = {
+        "dtype": a.dtype.str.lstrip("<|"),
+        "bdata": base64.b64encode(a.tobytes()).decode("ascii"),
+    }
+    if a.ndim > 1:
+        spec["shape"] = ",".join(str(d) for d in a.shape)
+    return spec
+
+
+def _encode(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "fiub":
+            return typed_array(obj)
+        return [_encode(v) for v in obj.tolist()]
+    if isinstance(obj, dict):
+        return {k: _encode(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_encode(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _encode(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def figure_dict(fig: go.Figure) -> dict[str, Any]:
+    """The figure as JSON (``{"data", "layout"}``), arrays as plotly typed arrays.
+
+    The same document as ``json.loads(fig.to_json())``, made without plotly's generic
+    encoder (which re-inspects every element and costs tens of milliseconds a figure).
+    """
+    data, layout = getattr(fig, "_data", None), getattr(fig, "_layout", None)
+    if data is None or layout is None:  # pragma: no cover - another plotly's internals
+        return json.loads(fig.to_json())
+    return {"data": [_encode(t) for t in data], "layout": _encode(layout)}
+
+
+def cell(v: Any) -> Any:
+    """A table cell as JSON: numpy to Python, NaN and infinities to None."""
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, list | tuple):
+        return [cell(x) for x in v]
+    return v
+
+
+@dataclass(slots=True)
+class Chart:
+    """One chart of a FigureSet."""
+
+    key: str
+    thesis: str
+    figure: go.Figure
+
+    @property
+    def title(self) -> str:
+        return self.figure.layout.title.text or self.key
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "key": self.key,
+            "title": self.title,
+            "thesis": self.thesis,
+            "figure": figure_dict(self.figure),
+        }
+
+
+@dataclass(slots=True)
+class Table:
+    """A table of a FigureSet (a thesis table, with the thesis's numbers beside)."""
+
+    key: str
+    title: str
+    thesis: str
+    columns: list[str]
+    rows: list[list[Any]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "key": self.key,
+            "title": self.title,
+            "thesis": self.thesis,
+            "columns": list(self.columns),
+            "rows": [[cell(v) for v in r] for r in self.rows],
+        }
+
+
+@dataclass(slots=True)
+class FigureSet:
+    """Figures and tables of one view (the response of every ``/figures`` endpoint)."""
+
+    figures: list[Chart] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+
+    def add(self, key: str, thesis: str, fig: go.Figure) -> None:
+        self.figures.append(Chart(key=key, thesis=thesis, figure=fig))
+
+    def table(
+        self, key: str, title: str, thesis: str, columns: Sequence[str], rows: Sequence[Any]
+    ) -> None:
+        self.tables.append(
+            Table(key=key, title=title, thesis=thesis, columns=list(columns), rows=list(rows))
+        )
+
+    def extend(self, other: FigureSet, prefix: str = "") -> FigureSet:
+        for c in other.figures:
+            self.figures.append(Chart(key=prefix + c.key, thesis=c.thesis, figure=c.figure))
+        for t in other.tables:
+            self.tables.append(
+                Table(
+                    key=prefix + t.key,
+                    title=t.title,
+                    thesis=t.thesis,
+                    columns=t.columns,
+                    rows=t.rows,
+                )
+            )
+        return self
+
+    def chart(self, key: str) -> Chart:
+        for c in self.figures:
+            if c.key == key:
+                return c
+        raise KeyError(f"no figure {key!r}; figures: {[c.key for c in self.figures]}")
+
+    def get_table(self, key: str) -> Table:
+        for t in self.tables:
+            if t.key == key:
+                return t
+        raise KeyError(f"no table {key!r}; tables: {[t.key for t in self.tables]}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "figures": [c.to_dict() for c in self.figures],
+            "tables": [t.to_dict() for t in self.tables],
+        }
+
+
+def _table_html(t: Table) -> str:
+    def fmt(v: Any) -> str:
+        v = cell(v)
+        if v is None:
+            return "–"
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return html.escape(str(v))
+
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in t.columns)
+    body = "".join("<tr>" + "".join(f"<td>{fmt(v)}</td>" for v in r) + "</tr>" for r in t.rows)
+    return (
+        f"<h2>{html.escape(t.title)}</h2><table><thead><tr>{head}</tr></thead>"
+        f"<tbody>{body}</tbody></table>"
+    )
+
+
+def to_html(fs: FigureSet, title: str) -> str:
+    """One self-contained HTML page of a FigureSet: the plotly bundle inlined once."""
+    parts = []
+    for k, c in enumerate(fs.figures):
+        parts.append(
+            c.figure.to_html(
+                full_html=False,
+                include_plotlyjs=(k == 0),
+                include_mathjax=False,
+                config={"displaylogo": False, "responsive": True},
+            )
+        )
+    if not fs.figures:  # tables only: still a plotly page, for one format
+        parts.append(go.Figure().to_html(full_html=False, include_plotlyjs=True))
+    tables = "".join(_table_html(t) for t in fs.tables)
+    style = (
+        "body{font-family:sans-serif;margin:1.5em;max-width:1200px}"
+        "table{border-collapse:collapse;margin:0 0 1.5em}"
+        "td,th{border:1px solid #ccc;padding:2px 8px;text-align:right}"
+        "th{background:#f3f3f3}"
+    )
+    return (
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>"
+        f"<title>{html.escape(title)}</title><style>{style}</style></head><body>"
+        f"<h1>{html.escape(title)}</h1>{tables}{''.join(parts)}</body></html>"
+    )
+
+
+def write_html(fs: FigureSet, path: str | Path, title: str) -> Path:
+    """Write :func:`to_html` to ``path`` (the CLI's ``--plot FILE.html``)."""
+    p = Path(path)
+    p.write_text(to_html(fs, title), encoding="utf-8")
+    return p

@@ -1,0 +1,125 @@
+"""Method explorer: a method's per-phase reference current and the torque it gives on the
+motor (figs 4.1, 4.2, 4.6), methods overlaid, and their metrics (Tables 4.1, 4.2).
+
+The input is what ``POST /waveforms`` returns: the current table ``I_ref`` (n_enc, 3) in A
+and the torque of eq. 2.3 ``tau`` (n_enc,) in Nm, indexed by mechanical encoder state, and
+the scalar metrics of :class:`sim.evaluate.Waveform`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ._common import METHOD_COLOURS, PHASES, FigureSet, angle_deg, axis_title, figure, line
+
+DASHES = ("solid", "dash", "dot")
+METRIC_COLUMNS = (
+    ("tau_mean", "mean torque (Nm)"),
+    ("pulsating_pct", "pulsating torque (% of full scale)"),
+    ("pulsating_rms", "pulsating torque (Nm RMS)"),
+    ("full_scale", "full scale (Nm)"),
+    ("rms_current", "RMS current (A)"),
+    ("increase_over_mcm_pct", "current increase over MCM (%)"),
+    ("increase_over_sin_pct", "current increase over SIN (%)"),
+)
+
+
+STARRED = ("FDM", "TDM")
+"""Methods whose star constraint is a choice (fig. 7.23's labels); SIN, MCM and PLM have
+no zero-sequence current either way."""
+
+
+def label(method: str, star: bool) -> str:
+    """The thesis's label: ``TDM``, or ``TDM*`` with the star constraint."""
+    m = method.upper().rstrip("*")
+    return m + ("*" if star and m in STARRED else "")
+
+
+def waveform_figures(
+    waveforms: Sequence[Mapping[str, Any]],
+    *,
+    pole_pairs: int,
+    motor_name: str = "motor",
+    validate: bool = True,
+) -> FigureSet:
+    """Per-phase current and torque output of one or more waveforms on the same motor.
+
+    Parameters
+    ----------
+    waveforms : sequence of mappings
+        Each with ``method``, ``star``, ``I_ref`` (n_enc, 3) A, ``tau`` (n_enc,) Nm and
+        ``metrics`` (``WaveformPublic``'s fields); the first is the selected method, the
+        rest overlays.
+    pole_pairs : int
+        Of the motor (for the electrical-angle hover).
+    motor_name : str
+    validate : bool
+        Validate the figures' properties (plotly); the API's hot path skips it.
+    """
+    if not waveforms:
+        raise ValueError("no waveform to draw")
+    fs = FigureSet()
+    cur, tor, rows = [], [], []
+    n = None
+    for w in waveforms:
+        I = np.asarray(w["I_ref"], dtype=float)
+        tau = np.asarray(w["tau"], dtype=float)
+        if I.ndim != 2 or I.shape[1] != 3 or tau.shape != (I.shape[0],):
+            raise ValueError(f"I_ref must be (n_enc, 3) and tau (n_enc,), got {I.shape}")
+        if n is None:
+            n = I.shape[0]
+            theta = angle_deg(n)
+        elif I.shape[0] != n:
+            raise ValueError("overlaid waveforms must have the same encoder states")
+        lab = label(str(w["method"]), bool(w["star"]))
+        colour = METHOD_COLOURS.get(lab, None)
+        for p, ph in enumerate(PHASES):
+            cur.append(
+                line(theta, I[:, p], f"{lab} i_{ph}", x_label="mechanical angle", x_unit="deg",
+                     y_label="current", y_unit="A", colour=colour, dash=DASHES[p],
+                     legendgroup=lab)
+            )
+        tor.append(
+            line(theta, tau, f"{lab} torque", x_label="mechanical angle", x_unit="deg",
+                 y_label="torque", y_unit="Nm", colour=colour, legendgroup=lab)
+        )
+        m = w.get("metrics") or {}
+        rows.append([lab] + [m.get(k) for k, _ in METRIC_COLUMNS])
+    labels = ", ".join(r[0] for r in rows)
+    xt = axis_title("mechanical angle", "deg")
+    electrical = {"tickmode": "linear", "tick0": 0, "dtick": 360.0 / pole_pairs}
+    fs.add(
+        "current",
+        "figs 4.1, 4.2, 4.6",
+        figure(
+            cur,
+            title=f"Phase currents, {labels} on {motor_name} (figs 4.1, 4.2, 4.6)",
+            x=xt,
+            y=axis_title("reference current", "A"),
+            xaxis=dict(title={"text": xt + ", ticks every electrical revolution"}, **electrical),
+            validate=validate,
+        ),
+    )
+    fs.add(
+        "torque",
+        "figs 4.1, 4.2",
+        figure(
+            tor,
+            title=f"Torque output (eq. 2.3), {labels} on {motor_name} (figs 4.1, 4.2)",
+            x=xt,
+            y=axis_title("torque", "Nm"),
+            xaxis=dict(title={"text": xt + ", ticks every electrical revolution"}, **electrical),
+            validate=validate,
+        ),
+    )
+    fs.table(
+        "metrics",
+        f"Metrics on {motor_name} (Tables 4.1, 4.2)",
+        "Tables 4.1, 4.2",
+        ["method", *(c for _, c in METRIC_COLUMNS)],
+        rows,
+    )
+    return fs
