@@ -171,7 +171,9 @@ _TYPED = {"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.uint8}
 
 def typed_array(a: np.ndarray) -> dict[str, Any]:
     """plotly's typed-array spec of an array (little-endian float32 / int32 / uint32)."""
-    a = np.ascontiguousarray(a, dtype=np.dtype(_TYPED.get(a.dtype.kind, np.float32)).newbyteorder("<"))
+    a = np.ascontiguousarray(
+        a, dtype=np.dtype(_TYPED.get(a.dtype.kind, np.float32)).newbyteorder("<")
+    )
     spec: dict[str, Any] = {
         "dtype": a.dtype.str.lstrip("<|"),
         "bdata": base64.b64encode(a.tobytes()).decode("ascii"),

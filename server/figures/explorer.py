@@ -78,13 +78,31 @@ def waveform_figures(
         colour = METHOD_COLOURS.get(lab, None)
         for p, ph in enumerate(PHASES):
             cur.append(
-                line(theta, I[:, p], f"{lab} i_{ph}", x_label="mechanical angle", x_unit="deg",
-                     y_label="current", y_unit="A", colour=colour, dash=DASHES[p],
-                     legendgroup=lab)
+                line(
+                    theta,
+                    I[:, p],
+                    f"{lab} i_{ph}",
+                    x_label="mechanical angle",
+                    x_unit="deg",
+                    y_label="current",
+                    y_unit="A",
+                    colour=colour,
+                    dash=DASHES[p],
+                    legendgroup=lab,
+                )
             )
         tor.append(
-            line(theta, tau, f"{lab} torque", x_label="mechanical angle", x_unit="deg",
-                 y_label="torque", y_unit="Nm", colour=colour, legendgroup=lab)
+            line(
+                theta,
+                tau,
+                f"{lab} torque",
+                x_label="mechanical angle",
+                x_unit="deg",
+                y_label="torque",
+                y_unit="Nm",
+                colour=colour,
+                legendgroup=lab,
+            )
         )
         m = w.get("metrics") or {}
         rows.append([lab] + [m.get(k) for k, _ in METRIC_COLUMNS])

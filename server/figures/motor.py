@@ -46,7 +46,9 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
     tau_cog = np.asarray(tau_cog, dtype=float)
     n = K.shape[0]
     if K.ndim != 2 or K.shape[1] != 3 or tau_cog.shape != (n,):
-        raise ValueError(f"K must be (n_enc, 3) and tau_cog (n_enc,), got {K.shape}, {tau_cog.shape}")
+        raise ValueError(
+            f"K must be (n_enc, 3) and tau_cog (n_enc,), got {K.shape}, {tau_cog.shape}"
+        )
     if P < 1 or n % P:
         raise ValueError(f"pole pairs {P} must divide the {n} encoder states")
     fs = FigureSet()
@@ -62,8 +64,16 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "fig. 7.3",
         figure(
             [
-                line(theta_e, K[:n_e, p], f"k_{ph}", x_label=xe[0], x_unit=xe[1],
-                     y_label=emf[0], y_unit=emf[1], colour=PHASE_COLOURS[p])
+                line(
+                    theta_e,
+                    K[:n_e, p],
+                    f"k_{ph}",
+                    x_label=xe[0],
+                    x_unit=xe[1],
+                    y_label=emf[0],
+                    y_unit=emf[1],
+                    colour=PHASE_COLOURS[p],
+                )
                 for p, ph in enumerate(PHASES)
             ],
             title=f"Normalised back EMF per phase, first electrical revolution, {name} "
@@ -77,8 +87,16 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "fig. 7.3",
         figure(
             [
-                line(theta, K[:, p], f"k_{ph}", x_label=xm[0], x_unit=xm[1],
-                     y_label=emf[0], y_unit=emf[1], colour=PHASE_COLOURS[p])
+                line(
+                    theta,
+                    K[:, p],
+                    f"k_{ph}",
+                    x_label=xm[0],
+                    x_unit=xm[1],
+                    y_label=emf[0],
+                    y_unit=emf[1],
+                    colour=PHASE_COLOURS[p],
+                )
                 for p, ph in enumerate(PHASES)
             ],
             title=f"Normalised back EMF per phase, one mechanical revolution, {name} "
@@ -91,8 +109,18 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "cogging_mechanical",
         "fig. 7.12",
         figure(
-            [line(theta, tau_cog, "tau_cog", x_label=xm[0], x_unit=xm[1],
-                  y_label="cogging", y_unit="Nm", colour="#444")],
+            [
+                line(
+                    theta,
+                    tau_cog,
+                    "tau_cog",
+                    x_label=xm[0],
+                    x_unit=xm[1],
+                    y_label="cogging",
+                    y_unit="Nm",
+                    colour="#444",
+                )
+            ],
             title=f"Cogging torque, one mechanical revolution, {name} (cf. fig. 7.12)",
             x=axis_title(*xm),
             y=axis_title("cogging torque", "Nm"),
@@ -103,8 +131,15 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "fig. 7.13",
         figure(
             [
-                line(theta_e, tau_cog[r * n_e : (r + 1) * n_e], f"electrical revolution {r + 1}",
-                     x_label=xe[0], x_unit=xe[1], y_label="cogging", y_unit="Nm")
+                line(
+                    theta_e,
+                    tau_cog[r * n_e : (r + 1) * n_e],
+                    f"electrical revolution {r + 1}",
+                    x_label=xe[0],
+                    x_unit=xe[1],
+                    y_label="cogging",
+                    y_unit="Nm",
+                )
                 for r in range(P)
             ],
             title=f"Cogging torque over each electrical revolution, {name} (cf. fig. 7.13)",
@@ -123,9 +158,16 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "fig. 7.10",
         figure(
             [
-                bars(order_e[ke], amp_k[ke, p], f"k_{ph}", x_label="electrical order",
-                     x_unit="", y_label="amplitude", y_unit="V·s/rad",
-                     marker_color=PHASE_COLOURS[p])
+                bars(
+                    order_e[ke],
+                    amp_k[ke, p],
+                    f"k_{ph}",
+                    x_label="electrical order",
+                    x_unit="",
+                    y_label="amplitude",
+                    y_unit="V·s/rad",
+                    marker_color=PHASE_COLOURS[p],
+                )
                 for p, ph in enumerate(PHASES)
             ],
             title=f"Back-EMF harmonics in electrical orders, {name} (cf. fig. 7.10)",
@@ -140,9 +182,16 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "fig. 7.10",
         figure(
             [
-                bars(order_m[km], amp_km[km, p], f"k_{ph}", x_label="mechanical order",
-                     x_unit="", y_label="amplitude", y_unit="V·s/rad",
-                     marker_color=PHASE_COLOURS[p])
+                bars(
+                    order_m[km],
+                    amp_km[km, p],
+                    f"k_{ph}",
+                    x_label="mechanical order",
+                    x_unit="",
+                    y_label="amplitude",
+                    y_unit="V·s/rad",
+                    marker_color=PHASE_COLOURS[p],
+                )
                 for p, ph in enumerate(PHASES)
             ],
             title=f"Back-EMF harmonics in mechanical orders, {name} (cf. fig. 7.10)",
@@ -156,8 +205,18 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "cogging_spectrum",
         "fig. 7.16",
         figure(
-            [bars(order_e[ke], amp_ce[ke], "tau_cog", x_label="electrical order", x_unit="",
-                  y_label="amplitude", y_unit="Nm", marker_color="#444")],
+            [
+                bars(
+                    order_e[ke],
+                    amp_ce[ke],
+                    "tau_cog",
+                    x_label="electrical order",
+                    x_unit="",
+                    y_label="amplitude",
+                    y_unit="Nm",
+                    marker_color="#444",
+                )
+            ],
             title=f"Cogging harmonics in electrical orders, {name} (cf. fig. 7.16)",
             x=axis_title("electrical harmonic order", "× electrical frequency"),
             y=axis_title("peak amplitude", "Nm"),
@@ -167,8 +226,18 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
         "cogging_spectrum_mechanical",
         "fig. 7.16",
         figure(
-            [bars(order_m[km], amp_cm[km], "tau_cog", x_label="mechanical order", x_unit="",
-                  y_label="amplitude", y_unit="Nm", marker_color="#444")],
+            [
+                bars(
+                    order_m[km],
+                    amp_cm[km],
+                    "tau_cog",
+                    x_label="mechanical order",
+                    x_unit="",
+                    y_label="amplitude",
+                    y_unit="Nm",
+                    marker_color="#444",
+                )
+            ],
             title=f"Cogging harmonics in mechanical orders, {name} (cf. fig. 7.16)",
             x=axis_title("mechanical harmonic order", "× mechanical frequency"),
             y=axis_title("peak amplitude", "Nm"),
@@ -183,8 +252,11 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             ["pole pairs P", int(P), ""],
             ["encoder states", int(n), ""],
             ["peak back EMF, phase a", float(np.max(np.abs(K[:, 0]))), "V·s/rad"],
-            ["back-EMF fundamental, phase a", float(amp_k[1, 0]) if amp_k.shape[0] > 1 else None,
-             "V·s/rad"],
+            [
+                "back-EMF fundamental, phase a",
+                float(amp_k[1, 0]) if amp_k.shape[0] > 1 else None,
+                "V·s/rad",
+            ],
             ["cogging RMS", float(np.sqrt(np.mean(tau_cog**2))), "Nm"],
             ["cogging peak", float(np.max(np.abs(tau_cog))), "Nm"],
         ],

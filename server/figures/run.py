@@ -34,7 +34,11 @@ def _check(arrays: Mapping[str, Any]) -> tuple[int, int]:
 
 
 def run_figures(
-    arrays: Mapping[str, Any], metrics: Mapping[str, Any], *, pole_pairs: int, title: str = "rig run"
+    arrays: Mapping[str, Any],
+    metrics: Mapping[str, Any],
+    *,
+    pole_pairs: int,
+    title: str = "rig run",
 ) -> FigureSet:
     """Measured and true torque, currents, tracking error and torque spectra of a rig run.
 
@@ -62,10 +66,26 @@ def run_figures(
         "§6.5, fig. 7.23",
         figure(
             [
-                line(pos, tau_meas.reshape(-1), "measured torque (sensor, datasheet gain)",
-                     x_label=xl, x_unit=xu, y_label="torque", y_unit="Nm", colour="#d62728"),
-                line(pos, tau_true.reshape(-1), "true motor torque", x_label=xl, x_unit=xu,
-                     y_label="torque", y_unit="Nm", colour="#1f77b4"),
+                line(
+                    pos,
+                    tau_meas.reshape(-1),
+                    "measured torque (sensor, datasheet gain)",
+                    x_label=xl,
+                    x_unit=xu,
+                    y_label="torque",
+                    y_unit="Nm",
+                    colour="#d62728",
+                ),
+                line(
+                    pos,
+                    tau_true.reshape(-1),
+                    "true motor torque",
+                    x_label=xl,
+                    x_unit=xu,
+                    y_label="torque",
+                    y_unit="Nm",
+                    colour="#1f77b4",
+                ),
             ],
             title=f"Measured and true torque against encoder position, {title} (§6.5)",
             x=xt,
@@ -74,12 +94,24 @@ def run_figures(
     )
     cur = []
     for p, ph in enumerate(PHASES):
-        for arr, what, dash in ((i_ref, "reference", "solid"), (i_fb, "feedback", "dash"),
-                                (i_true, "true", "dot")):
+        for arr, what, dash in (
+            (i_ref, "reference", "solid"),
+            (i_fb, "feedback", "dash"),
+            (i_true, "true", "dot"),
+        ):
             cur.append(
-                line(pos, arr[..., p].reshape(-1), f"i_{ph} {what}", x_label=xl, x_unit=xu,
-                     y_label="current", y_unit="A", colour=PHASE_COLOURS[p], dash=dash,
-                     legendgroup=ph)
+                line(
+                    pos,
+                    arr[..., p].reshape(-1),
+                    f"i_{ph} {what}",
+                    x_label=xl,
+                    x_unit=xu,
+                    y_label="current",
+                    y_unit="A",
+                    colour=PHASE_COLOURS[p],
+                    dash=dash,
+                    legendgroup=ph,
+                )
             )
     fs.add(
         "currents",
@@ -98,8 +130,16 @@ def run_figures(
         "fig. 7.9",
         figure(
             [
-                line(pos, err[..., p].reshape(-1), f"i_{ph} feedback − reference", x_label=xl,
-                     x_unit=xu, y_label="error", y_unit="% of peak", colour=PHASE_COLOURS[p])
+                line(
+                    pos,
+                    err[..., p].reshape(-1),
+                    f"i_{ph} feedback − reference",
+                    x_label=xl,
+                    x_unit=xu,
+                    y_label="error",
+                    y_unit="% of peak",
+                    colour=PHASE_COLOURS[p],
+                )
                 for p, ph in enumerate(PHASES)
             ],
             title=f"Current tracking error in % of the reference's peak ({peak:.3g} A), "
@@ -109,8 +149,10 @@ def run_figures(
         ),
     )
     avg_meas, avg_true = tau_meas.mean(axis=0), tau_true.mean(axis=0)
-    for orders, key, unit in (("electrical", "spectrum_electrical", "electrical order"),
-                              ("mechanical", "spectrum_mechanical", "mechanical order")):
+    for orders, key, unit in (
+        ("electrical", "spectrum_electrical", "electrical order"),
+        ("mechanical", "spectrum_mechanical", "mechanical order"),
+    ):
         o, a_m = spectrum(avg_meas, pole_pairs, orders=orders)
         _, a_t = spectrum(avg_true, pole_pairs, orders=orders)
         top = SPECTRUM_ORDERS if orders == "electrical" else SPECTRUM_ORDERS * pole_pairs
@@ -120,10 +162,26 @@ def run_figures(
             "figs C.10, C.11",
             figure(
                 [
-                    bars(o[sel], a_m[sel], "measured torque", x_label="order", x_unit=unit,
-                         y_label="amplitude", y_unit="Nm", marker_color="#d62728"),
-                    bars(o[sel], a_t[sel], "true torque", x_label="order", x_unit=unit,
-                         y_label="amplitude", y_unit="Nm", marker_color="#1f77b4"),
+                    bars(
+                        o[sel],
+                        a_m[sel],
+                        "measured torque",
+                        x_label="order",
+                        x_unit=unit,
+                        y_label="amplitude",
+                        y_unit="Nm",
+                        marker_color="#d62728",
+                    ),
+                    bars(
+                        o[sel],
+                        a_t[sel],
+                        "true torque",
+                        x_label="order",
+                        x_unit=unit,
+                        y_label="amplitude",
+                        y_unit="Nm",
+                        marker_color="#1f77b4",
+                    ),
                 ],
                 title=f"Torque harmonics in {orders} orders (revolution average), {title} "
                 "(cf. figs C.10, C.11)",
@@ -138,16 +196,34 @@ def run_figures(
             "speed",
             "§6.5",
             figure(
-                [line(pos, omega / (2 * np.pi), "true speed", x_label=xl, x_unit=xu,
-                      y_label="speed", y_unit="Hz", colour="#444")],
+                [
+                    line(
+                        pos,
+                        omega / (2 * np.pi),
+                        "true speed",
+                        x_label=xl,
+                        x_unit=xu,
+                        y_label="speed",
+                        y_unit="Hz",
+                        colour="#444",
+                    )
+                ],
                 title=f"Shaft speed against encoder position, {title} (§6.5)",
                 x=xt,
                 y=axis_title("speed", "Hz"),
             ),
         )
     rows = [
-        ["pulsating torque, measured", metrics.get("pulsating_pct"), f"% of T_max = {T_MAX_RIG:g} Nm"],
-        ["pulsating torque, true", metrics.get("pulsating_pct_true"), f"% of T_max = {T_MAX_RIG:g} Nm"],
+        [
+            "pulsating torque, measured",
+            metrics.get("pulsating_pct"),
+            f"% of T_max = {T_MAX_RIG:g} Nm",
+        ],
+        [
+            "pulsating torque, true",
+            metrics.get("pulsating_pct_true"),
+            f"% of T_max = {T_MAX_RIG:g} Nm",
+        ],
         ["RMS current", metrics.get("rms_current"), "A"],
         ["tracking error", metrics.get("tracking_error_pct"), "% of peak"],
         ["mean speed", metrics.get("f_hz_mean"), "Hz"],
@@ -158,8 +234,13 @@ def run_figures(
         ["brake strength", metrics.get("brake_strength"), ""],
         ["revolutions", revs, "rev"],
     ]
-    fs.table("metrics", f"Rig run metrics, {title}", "§6.5, figs 7.8, 7.9, 7.23",
-             ["quantity", "value", "unit"], rows)
+    fs.table(
+        "metrics",
+        f"Rig run metrics, {title}",
+        "§6.5, figs 7.8, 7.9, 7.23",
+        ["quantity", "value", "unit"],
+        rows,
+    )
     return fs
 
 

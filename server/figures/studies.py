@@ -72,8 +72,19 @@ def _performance(fs: FigureSet, d: Mapping[str, Any], ref: str, fig_ref: str) ->
         f"{d['name']}-current",
         fig_ref,
         figure(
-            [line(x, s[f"i_a_{m}"], m.upper(), x_label=xe[0], x_unit=xe[1], y_label="i_a",
-                  y_unit="A", colour=_colour(m)) for m in present],
+            [
+                line(
+                    x,
+                    s[f"i_a_{m}"],
+                    m.upper(),
+                    x_label=xe[0],
+                    x_unit=xe[1],
+                    y_label="i_a",
+                    y_unit="A",
+                    colour=_colour(m),
+                )
+                for m in present
+            ],
             title=f"Phase a current, one electrical revolution ({fig_ref})",
             x=axis_title(*xe),
             y=axis_title("phase a current", "A"),
@@ -83,8 +94,20 @@ def _performance(fs: FigureSet, d: Mapping[str, Any], ref: str, fig_ref: str) ->
         f"{d['name']}-torque",
         fig_ref,
         figure(
-            [line(x, s[f"tau_{m}"], m.upper(), x_label=xe[0], x_unit=xe[1], y_label="torque",
-                  y_unit="Nm", colour=_colour(m)) for m in present if f"tau_{m}" in s],
+            [
+                line(
+                    x,
+                    s[f"tau_{m}"],
+                    m.upper(),
+                    x_label=xe[0],
+                    x_unit=xe[1],
+                    y_label="torque",
+                    y_unit="Nm",
+                    colour=_colour(m),
+                )
+                for m in present
+                if f"tau_{m}" in s
+            ],
             title=f"Torque output, one electrical revolution ({fig_ref})",
             x=axis_title(*xe),
             y=axis_title("torque", "Nm"),
@@ -105,9 +128,17 @@ def _star(fs: FigureSet, d: Mapping[str, Any]) -> None:
             n = y.size
             x = np.arange(n) * (360.0 / n)
             traces.append(
-                line(x, y, f"{m.upper()}{'*' if free == 'star' else ''} i_a",
-                     x_label="electrical angle", x_unit="deg", y_label="i_a", y_unit="A",
-                     colour=_colour(m), dash="solid" if free == "star" else "dash")
+                line(
+                    x,
+                    y,
+                    f"{m.upper()}{'*' if free == 'star' else ''} i_a",
+                    x_label="electrical angle",
+                    x_unit="deg",
+                    y_label="i_a",
+                    y_unit="A",
+                    colour=_colour(m),
+                    dash="solid" if free == "star" else "dash",
+                )
             )
     if traces:
         fs.add(
@@ -127,8 +158,19 @@ def _star(fs: FigureSet, d: Mapping[str, Any]) -> None:
             "table-4.3-sum",
             "fig. 4.6",
             figure(
-                [line(x, s[f"sum_{m}"], f"{m.upper()}* i_a + i_b + i_c", x_label="electrical angle",
-                      x_unit="deg", y_label="sum", y_unit="A", colour=_colour(m)) for m in sums],
+                [
+                    line(
+                        x,
+                        s[f"sum_{m}"],
+                        f"{m.upper()}* i_a + i_b + i_c",
+                        x_label="electrical angle",
+                        x_unit="deg",
+                        y_label="sum",
+                        y_unit="A",
+                        colour=_colour(m),
+                    )
+                    for m in sums
+                ],
                 title="Sum of the phase currents with the star constraint (eq. 2.28, fig. 4.6)",
                 x=axis_title("electrical angle", "deg"),
                 y=axis_title("i_a + i_b + i_c", "A"),
@@ -150,8 +192,17 @@ def _sweep(fs: FigureSet, d: Mapping[str, Any], ref: str) -> None:
             if c in cols:
                 i = cols.index(c)
                 traces.append(
-                    line(x, [r[i] for r in rows], m.upper(), x_label=x_name, x_unit=unit,
-                         y_label=what, y_unit=y_unit, colour=_colour(m), mode="lines+markers")
+                    line(
+                        x,
+                        [r[i] for r in rows],
+                        m.upper(),
+                        x_label=x_name,
+                        x_unit=unit,
+                        y_label=what,
+                        y_unit=y_unit,
+                        colour=_colour(m),
+                        mode="lines+markers",
+                    )
                 )
         fs.add(
             f"{d['name']}-{key.split()[0]}",
@@ -183,8 +234,17 @@ def _cogging(fs: FigureSet, d: Mapping[str, Any]) -> None:
                 if key.startswith("current"):  # log axis: the FDM's current reaches ~1e5 %
                     y = np.where(y > 0, y, np.nan)
                 traces.append(
-                    line(h, y, m.upper(), x_label="cogging harmonic", x_unit="electrical order",
-                         y_label=what, y_unit=y_unit, colour=_colour(m), mode="lines+markers")
+                    line(
+                        h,
+                        y,
+                        m.upper(),
+                        x_label="cogging harmonic",
+                        x_unit="electrical order",
+                        y_label=what,
+                        y_unit=y_unit,
+                        colour=_colour(m),
+                        mode="lines+markers",
+                    )
                 )
         fs.add(
             f"fig-4.5-{key.split()[0]}",
@@ -206,9 +266,16 @@ def _harmonics(fs: FigureSet, d: Mapping[str, Any]) -> None:
     rows = [list(r) for r in d["rows"]]
     h = [int(r[0]) for r in rows]
     traces = [
-        bars(h, [r[cols.index(m.upper())] for r in rows], m.upper(), x_label="harmonic",
-             x_unit="electrical order", y_label="amplitude", y_unit="% of fundamental",
-             marker_color=_colour(m))
+        bars(
+            h,
+            [r[cols.index(m.upper())] for r in rows],
+            m.upper(),
+            x_label="harmonic",
+            x_unit="electrical order",
+            y_label="amplitude",
+            y_unit="% of fundamental",
+            marker_color=_colour(m),
+        )
         for m in PRCW
         if m.upper() in cols
     ]
@@ -253,5 +320,3 @@ def studies_figures(docs: Mapping[str, Mapping[str, Any]]) -> FigureSet:
         if name in docs:
             fs.extend(study_figures(docs[name]))
     return fs
-
-
