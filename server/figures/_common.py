@@ -154,6 +154,9 @@ def figure(
     the hot path of the explorer, whose figures the tests validate.
     """
     base = {
+        # no plotly.py template: applying the default one costs ~60 ms a figure and adds
+        # 7 kB of JSON; plotly.js's own defaults and the styles below are used instead
+        "template": {},
         "title": {"text": title},
         "xaxis": {"title": {"text": x}, "gridcolor": "#e5e5e5", "zeroline": False},
         "yaxis": {"title": {"text": y}, "gridcolor": "#e5e5e5", "zeroline": False},
