@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from ._plot import add_plot_argument, check_plot_path, write_plot
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -76,6 +78,7 @@ def register(sub) -> None:
         help="write the calibration file (JSON) for `ripplelab export`",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_plot_argument(p)
     p.set_defaults(handler=run)
 
 
@@ -85,6 +88,7 @@ def run(args) -> int:
     from sim.ptd.export import save_calibration
     from sim.ptd.logs import calibrate_log, read_emf, read_log
 
+    plot = check_plot_path(args.plot)
     log = read_log(args.log, encoder_states=args.encoder_states)
     K = read_emf(args.emf)
     method = args.method
@@ -102,6 +106,8 @@ def run(args) -> int:
     if args.out:
         save_calibration(res.calibration, args.out)
     d = res.decoupling
+    if plot is not None:
+        write_plot(_figures(res, log), plot, f"ripplelab calibrate: {args.log}")
     if args.json:
         out = res.summary()
         out["runs"] = list(log.runs)
@@ -135,3 +141,36 @@ def run(args) -> int:
     if args.out:
         print(f"calibration written to {args.out}")
     return 0
+
+
+def _figures(res, log):
+    """The calibration page's figures, with what only a local run has: H1 at every order
+    (figs 7.17, 7.18), the cogging per set-point (7.21, 7.22), the decoupled torque (7.19,
+    7.20)."""
+    import numpy as np
+
+    from server.figures.calibration import calibration_figures
+
+    d, cal = res.decoupling, res.calibration
+    arrays = {"tau_cog": cal.tau_cog}
+    if d.tau_cog_runs.shape[0] > 1:
+        arrays["cogging_runs"] = d.tau_cog_runs
+    arrays.update(tau_meas=log.tau_meas, z=d.z, rest=d.rest, offset=d.offset)
+    g = res.gain
+    if g is not None:
+        arrays.update(
+            gain_order=g.order_all,
+            gain_H_real=g.H_all.real,
+            gain_H_imag=g.H_all.imag,
+            gain_coherence=g.coherence_all,
+            gain_kept=np.isin(g.order_all, g.order),
+            gain_powered=np.isin(g.order_all, np.concatenate([g.order, g.excluded])),
+        )
+    summary = res.summary()
+    summary.pop("tau_cog", None)
+    return calibration_figures(
+        {"alpha": list(d.alpha), "beta": list(d.beta), "epsilon": d.epsilon, "metrics": summary},
+        arrays,
+        pole_pairs=cal.P,
+        run_labels=list(log.runs),
+    )

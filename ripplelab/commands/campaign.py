@@ -15,6 +15,8 @@ from __future__ import annotations
 import json
 import sys
 
+from ._plot import add_plot_argument, check_plot_path, write_plot
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -43,6 +45,7 @@ def register(subparsers) -> None:
         "(reduced grid, about 0.8 s each; 200 chose the default rig)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_plot_argument(p)
     p.set_defaults(handler=run)
 
 
@@ -67,8 +70,9 @@ class _Bar:
 def run(args) -> int:
     from sim.campaign import CampaignSettings, rig_sensitivity, ripple_floor, run_campaign
 
+    plot = check_plot_path(args.plot)
     if args.tolerance is not None:
-        return _tolerance(args)
+        return _tolerance(args, plot)
 
     settings = CampaignSettings(revs=args.revs, seed=args.seed, **_grid(args))
     bar = _Bar(sys.stderr)
@@ -93,6 +97,12 @@ def run(args) -> int:
             floor = ripple_floor(settings=settings, progress=stage(k, "floor"))
     finally:
         bar.close()
+    if plot is not None:
+        from server.figures.campaign import campaign_figures
+
+        arrays = {**res.arrays(), "tau_cog": res.calibrated.tau_cog}
+        fs = campaign_figures(_plain_json(res.to_dict()), arrays)
+        write_plot(fs, plot, "ripplelab campaign (chapter 7)")
     if args.json:
         out = res.to_dict()
         out["sensitivity"] = None if sens is None else sens.to_dict()
@@ -113,7 +123,14 @@ def _grid(args) -> dict:
     return grid
 
 
-def _tolerance(args) -> int:
+def _plain_json(d: dict) -> dict:
+    """The document as the server stores it (numpy to Python, NaN to null)."""
+    from server.artifacts import jsonable
+
+    return json.loads(json.dumps(jsonable(d)))
+
+
+def _tolerance(args, plot=None) -> int:
     from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
 
     if args.tolerance < 1:
@@ -125,6 +142,21 @@ def _tolerance(args) -> int:
         st = tolerance_study(args.tolerance, seed=seed, settings=settings, progress=bar)
     finally:
         bar.close()
+    if plot is not None:
+        from server.figures.campaign import tolerance_figures
+
+        arrays = {
+            k: getattr(st, k)
+            for k in (
+                "uncalibrated_pct",
+                "calibrated_pct",
+                "epsilon",
+                "beta_common_A",
+                "beta_differential_A",
+            )
+        }
+        fs = tolerance_figures(_plain_json(st.to_dict()), arrays)
+        write_plot(fs, plot, f"ripplelab campaign --tolerance {args.tolerance}")
     if args.json:
         print(json.dumps(st.to_dict()))
         return 0

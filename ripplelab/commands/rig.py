@@ -12,6 +12,8 @@ import argparse
 import json
 from functools import partial
 
+from ._plot import add_plot_argument, check_plot_path, write_plot
+
 EXPERIMENT_HELP = {
     "back-emf": "back EMF over 0.5-1.0 Hz with the external drive (figs 7.2-7.4, 7.10, 7.11)",
     "cogging": "dynamic cogging measurement, motor unpowered (figs 7.12-7.16)",
@@ -41,6 +43,7 @@ def register(subparsers) -> None:
     r.add_argument("--L", type=int, default=None, help="FDM back-EMF harmonic limit (9)")
     r.add_argument("--N", type=int, default=None, help="FDM current harmonic limit")
     r.add_argument("--json", action="store_true", help="print one JSON object")
+    add_plot_argument(r)
     r.set_defaults(handler=_run)
     for name, text in EXPERIMENT_HELP.items():
         e = sub.add_parser(name, help=text)
@@ -62,6 +65,7 @@ def _run(args) -> int:
     from sim.motor import cdu_motor
     from sim.rig import OperatingPoint, cdu_rig, run_method
 
+    plot = check_plot_path(args.plot)
     info = get_method(args.method)
     options = {}
     if info.name == "fdm":
@@ -71,8 +75,9 @@ def _run(args) -> int:
     elif args.L is not None or args.N is not None:
         raise ValueError("--L and --N are options of the FDM only")
     op = OperatingPoint(tau_ref=args.torque, f_hz=args.speed_hz)
+    motor = cdu_motor()
     res = run_method(
-        cdu_motor(),
+        motor,
         args.method,
         op,
         cdu_rig(),
@@ -91,6 +96,15 @@ def _run(args) -> int:
             for k, v in res.metrics().items()
         }
     )
+    if plot is not None:
+        from server.figures.run import run_figures, run_label
+
+        names = ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "omega")
+        label = run_label(
+            {"method": info.name, "star": m["star"], "tau_ref": args.torque, "f_hz": args.speed_hz}
+        )
+        fs = run_figures({n: getattr(res, n) for n in names}, m, pole_pairs=motor.P, title=label)
+        write_plot(fs, plot, f"ripplelab rig run: {label}")
     if args.json:
         print(json.dumps(m))
         return 0

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from ._plot import add_plot_argument, check_plot_path, write_plot
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -34,6 +36,7 @@ def register(sub) -> None:
     p.add_argument(
         "--json", action="store_true", help="print one JSON object with metrics and the table"
     )
+    add_plot_argument(p)
     p.set_defaults(handler=run)
 
 
@@ -41,6 +44,7 @@ def run(args) -> int:
     from sim.evaluate import waveform
     from sim.spec import load_motor
 
+    plot = check_plot_path(args.plot)
     motor = load_motor(args.motor)
     opts = {k: v for k, v in (("L", args.L), ("N", args.N)) if v is not None}
     w = waveform(
@@ -53,6 +57,18 @@ def run(args) -> int:
         **opts,
     )
     m = w.metrics()
+    if plot is not None:
+        from server.figures.explorer import label, waveform_figures
+        from server.figures.motor import motor_figures
+
+        wd = {"method": w.method, "star": w.star, "I_ref": w.I_ref, "tau": w.tau, "metrics": m}
+        fs = waveform_figures([wd], pole_pairs=motor.P, motor_name=motor.name)
+        fs.extend(motor_figures(motor.P, motor.K, motor.tau_cog, name=motor.name), "motor_")
+        write_plot(
+            fs,
+            plot,
+            f"ripplelab waveform: {label(w.method, w.star)} at {w.tau_ref:g} Nm on {motor.name}",
+        )
     if args.json:
         m["motor"] = motor.name
         m["pole_pairs"] = motor.P

@@ -8,8 +8,9 @@ Inputs: the calibration (``GET /calibrations/{id}``: ``alpha``, ``beta`` (A), ``
 - ``tau_cog`` (n_enc,) Nm: the cogging estimate (eq. 5.3).
 - ``cogging_runs`` (n_runs, n_enc) Nm: one cogging estimate per set-point (§5.2.2).
 - ``gain_order``, ``gain_H_real``, ``gain_H_imag``, ``gain_coherence`` (n_orders,) and
-  ``gain_kept`` (bool): the H1 estimate of eq. 5.29 and the coherence of eq. 5.30 at every
-  mechanical order, and which orders gave epsilon (§5.4, §7.5.1).
+  ``gain_kept``, ``gain_powered`` (bool): the H1 estimate of eq. 5.29 and the coherence of
+  eq. 5.30 at every mechanical order, which orders gave epsilon and which carried injected
+  torque (§5.4, §7.5.1).
 - ``tau_meas``, ``z``, ``rest`` (n_runs, n_enc) Nm and ``offset`` (n_runs,) Nm: the
   decoupled series (eq. 5.11: ``z = tau_meas - X y - offset``).
 """
@@ -135,8 +136,9 @@ def calibration_figures(
         )
         coh = np.asarray(arrays["gain_coherence"], dtype=float)
         kept = np.asarray(arrays.get("gain_kept", np.ones(order.size, bool)), dtype=bool)
+        powered = np.asarray(arrays.get("gain_powered", np.isfinite(H)), dtype=bool)
         for key, sel, ref, what in (
-            ("h1_all", np.isfinite(H), "fig. 7.17", "every injected order"),
+            ("h1_all", powered & np.isfinite(H), "fig. 7.17", "every injected order"),
             ("h1_kept", kept, "fig. 7.18", "orders kept (no multiple of the pole pairs)"),
         ):
             fs.add(
