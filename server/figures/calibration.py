@@ -38,6 +38,11 @@ SUMMARY_ROWS = (
     ("cogging_spread_pct", "cogging spread between set-points", "% of peak"),
     ("rank", "rank of the design matrix", ""),
     ("condition", "condition number", ""),
+    # the system-gain estimate's summary (§5.4, figs 7.17, 7.18), where stored
+    ("gain_orders_kept", "H1: mechanical orders that gave epsilon", ""),
+    ("gain_magnitude_spread", "H1: spread (std) of |H1| over those orders", "Nm/Nm"),
+    ("gain_max_abs_phase_deg", "H1: largest |phase| over those orders", "deg"),
+    ("gain_min_coherence", "H1: smallest coherence over those orders (eq. 5.30)", ""),
 )
 
 

@@ -65,7 +65,7 @@ from ._responses import IdPath, errors
 
 log = logging.getLogger("ripplelab.figures")
 
-router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(404, 409, 413))
+router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 404, 409, 413))
 
 MAX_OVERLAY = 8
 MAX_COMPARE = 12

@@ -341,6 +341,8 @@ def test_calibration_figures(client):
         values(trace(d, "cogging_runs", "5 Nm, 1 Hz")["y"]), arrays["cogging_runs"][-1], **F32
     )
     assert figure_of(d, "cogging_error")["thesis"] == "fig. 7.22"
+    rows = {r[0]: r[1] for r in table_of(d, "summary")["rows"]}
+    assert rows["H1: smallest coherence over those orders (eq. 5.30)"] == 0.97
     assert client.get(f"{FIG}/calibrations/999").status_code == 404
 
 
