@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: run test install dev bench lint clean
+.PHONY: run test install dev bench lint clean chromium screenshots
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -25,13 +25,25 @@ dev: $(VENV)/.dev-installed
 run: install
 	$(VENV)/bin/ripplelab serve
 
-test: dev
+test: dev chromium
 	$(PY) -m pytest -q
 
-bench: install
+# The browser tests drive Debian's chromium (never a browser download): apt installs it
+# when it is missing (CI runs as root on Debian).
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  echo "installing chromium with apt"; \
+	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends chromium fonts-liberation; }
+
+# A screenshot of every dashboard page on a temporary server with real results.
+screenshots: dev chromium
+	$(PY) -m tests.web.screenshots docs/screenshots
+
+bench: dev chromium
 	$(PY) benchmarks/methods.py
 	$(PY) benchmarks/rig.py
 	$(PY) benchmarks/server.py
+	$(PY) benchmarks/dashboard.py
 
 lint: dev
 	$(VENV)/bin/ruff check sim server ripplelab tests benchmarks

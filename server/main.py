@@ -2,6 +2,8 @@
 
 The lifespan opens the SQLite database (WAL, busy timeout), creates the tables, starts the
 job manager (which requeues jobs a killed server left behind) and stops it at shutdown.
+The API lives under ``/api/v1``; the browser dashboard (``web/``) is served at ``/`` and the
+API docs at ``/docs`` and ``/redoc``, all from local files (:mod:`server.webapp`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from .limits import BodyLimitMiddleware
 from .motors import MotorStore
 from .pagecache import PageCache
 from .routes import api_router
+from .webapp import mount_web
 
 
 def create_app(
@@ -56,7 +59,8 @@ def create_app(
         version=__version__,
         summary="Experiment server for smooth-torque control of PMAC motors (Heins 2008).",
         lifespan=lifespan,
-        docs_url="/docs",
+        docs_url=None,  # Swagger UI and ReDoc from local assets: server.webapp
+        redoc_url=None,
         openapi_url="/openapi.json",
     )
     app.state.settings = settings
@@ -69,6 +73,7 @@ def create_app(
             allow_headers=["Authorization", "Content-Type", "Idempotency-Key"],
         )
     app.include_router(api_router)
+    mount_web(app)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     return app
 

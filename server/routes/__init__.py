@@ -2,10 +2,10 @@
 
 from fastapi import APIRouter
 
-from . import artifacts, calibrations, health, jobs, motors, results, waveforms
+from . import artifacts, calibrations, figures, health, jobs, motors, results, waveforms
 
 api_router = APIRouter(prefix="/api/v1")
-for _module in (health, motors, waveforms, jobs, results, calibrations, artifacts):
+for _module in (health, motors, waveforms, jobs, results, calibrations, artifacts, figures):
     api_router.include_router(_module.router)
 
 __all__ = ["api_router"]

@@ -1,0 +1,147 @@
+// Calibration: a stored calibration's alpha, beta, epsilon and figures (figs 7.17-7.22 as far
+// as stored), its exports, and the upload of rig logs that runs a calibration job.
+
+import {
+  $, Board, api, busy, csvList, fillSelect, fmt, follow, frame, h, list, params,
+  progressBar, ready, say, setParams, simpleTable, updateBar,
+} from "../common.js";
+
+frame("calibration");
+
+const board = new Board($("#board"));
+const select = $("#calibration");
+const msg = $("#msg");
+let cals = [];
+let formats = ["calibration"];
+
+async function exportFormats() {
+  try {
+    const doc = await fetch("/openapi.json").then((r) => r.json());
+    const op = doc.paths["/api/v1/calibrations/{calibration_id}/export/{fmt}"].get;
+    let schema = op.parameters.find((p) => p.name === "fmt").schema;
+    if (schema.$ref) schema = doc.components.schemas[schema.$ref.split("/").pop()];
+    if (Array.isArray(schema.enum)) return schema.enum;
+  } catch {
+    /* the file format alone */
+  }
+  return ["calibration"];
+}
+
+function info(c) {
+  const rows = ["a", "b", "c"].map((p, k) => [`phase ${p}`, c.alpha[k], c.beta[k]]);
+  const parts = [
+    h("p", { class: "small" }, `#${c.id} ${c.name}, from ${c.source}`,
+      c.job_id ? [" (", h("a", { href: `/jobs?kind=${c.source === "campaign" ? "campaign" : "calibration"}` }, `job #${c.job_id}`), ")"] : null),
+    simpleTable(["", "α (eq. 5.1)", "β (A, eq. 5.2)"], rows),
+    h("p", { class: "small", style: "margin-top:.4rem" }, `ε (eq. 5.24): ${fmt(c.epsilon)}`),
+  ];
+  $("#cal-info").replaceChildren(...parts);
+  $("#exports").replaceChildren(...formats.map((f) => h("a", {
+    class: "button secondary small", href: `/api/v1/calibrations/${c.id}/export/${f}`, download: "",
+    "data-format": f,
+  }, f)));
+}
+
+async function show(id) {
+  if (!id) {
+    $("#cal-info").replaceChildren(h("p", { class: "muted" }, "No calibration yet: run a campaign or calibrate uploaded logs."));
+    $("#exports").replaceChildren();
+    board.clear("No calibration to draw.");
+    return;
+  }
+  setParams({ calibration: id });
+  const c = cals.find((x) => String(x.id) === String(id));
+  if (c) info(c);
+  try {
+    const set = await busy(api(`/figures/calibrations/${id}`));
+    say(msg, "");
+    await board.render(set);
+  } catch (e) {
+    say(msg, e.message, "error");
+    board.clear();
+  }
+}
+
+async function loadList(selected) {
+  cals = (await list("/calibrations")).sort((a, b) => b.id - a.id);
+  fillSelect(select, cals.map((c) => [String(c.id), `#${c.id} ${c.name} (${c.source})`]), selected);
+  select.disabled = !cals.length;
+}
+
+select.addEventListener("change", () => show(select.value));
+
+// ---------------------------------------------------------------- upload
+
+$("#upload").addEventListener("submit", async (ev) => {
+  ev.preventDefault();
+  const out = $("#upload-msg");
+  const log = $("#u-log").files[0];
+  if (!log) {
+    say(out, "Choose the rig log CSV.", "error");
+    return;
+  }
+  const data = new FormData();
+  data.append("log", log);
+  if ($("#u-emf").files[0]) data.append("emf", $("#u-emf").files[0]);
+  if ($("#u-motor").value) data.append("motor_id", $("#u-motor").value);
+  data.append("name", $("#u-name").value || "calibration");
+  for (const [id, key] of [["#u-pp", "pole_pairs"], ["#u-states", "encoder_states"], ["#u-eps", "epsilon"]]) {
+    if ($(id).value) data.append(key, $(id).value);
+  }
+  data.append("sensor", $("#u-sensor").value);
+  data.append("model", $("#u-model").value);
+  data.append("method", $("#u-method").value);
+  data.append("star", $("#u-star").checked ? "true" : "false");
+  for (const t of csvList($("#u-tau").value)) data.append("tau_ref", t);
+  $("#u-submit").disabled = true;
+  say(out, "Uploading…", "info");
+  try {
+    const job = await api("/calibrations", { method: "POST", form: data });
+    say(out, `Calibration job #${job.id} queued.`, "info");
+    const bar = progressBar(job);
+    $("#upload-progress").hidden = false;
+    $("#upload-progress").replaceChildren(bar);
+    const done = await follow(job.id, (j) => {
+      updateBar(bar, j);
+      if (j.state === "running") say(out, `Job #${j.id}: ${j.message || "running"}`, "info");
+    });
+    if (done && done.state === "succeeded") {
+      await loadList();
+      const c = cals.find((x) => x.job_id === job.id);
+      say(out, c ? `Calibration #${c.id} created by job #${job.id}.` : `Job #${job.id} succeeded.`, "ok");
+      if (c) {
+        select.value = String(c.id);
+        show(c.id);
+      }
+    } else {
+      say(out, `Job #${job.id} ${done ? done.state : "ended"}: ${(done && done.error) || ""}`, "error");
+    }
+  } catch (e) {
+    say(out, e.message, "error");
+  } finally {
+    $("#u-submit").disabled = false;
+  }
+});
+
+// ---------------------------------------------------------------- start
+
+(async () => {
+  const q = params();
+  try {
+    const [fmts, motors] = await Promise.all([exportFormats(), list("/motors")]);
+    formats = fmts;
+    fillSelect($("#u-motor"), [["", "(none: the uploaded back EMF)"],
+      ...motors.map((m) => [String(m.id), `#${m.id} ${m.name} · ${m.encoder_states} states`])]);
+    await loadList(q.calibration);
+  } catch (e) {
+    say(msg, e.message, "error");
+    ready();
+    return;
+  }
+  if (q.job && !q.calibration) {
+    const c = cals.find((x) => String(x.job_id) === q.job);
+    if (c) select.value = String(c.id);
+  }
+  await show(select.value);
+  ready();
+})();

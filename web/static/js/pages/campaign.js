@@ -1,0 +1,5 @@
+// Campaign: the figures of a succeeded campaign or tolerance job (GET /figures/jobs/{id}).
+
+import { jobPage } from "../jobview.js";
+
+jobPage({ page: "campaign", kinds: ["campaign", "tolerance"], newKind: "campaign" });

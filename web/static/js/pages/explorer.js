@@ -1,0 +1,146 @@
+// Method explorer: POST /figures/waveform on every input change (debounced while typing),
+// the per-phase current and torque output (figs 4.1, 4.2, 4.6) and the metrics table.
+
+import {
+  $, Board, api, busy, csvList, debounce, fillSelect, frame, h, list, motorBody, params,
+  ready, say, setParams,
+} from "../common.js";
+
+frame("explorer");
+
+const OVERLAYS = ["SIN", "MCM", "FDM", "TDM", "PLM", "FDM*", "TDM*"];
+const board = new Board($("#board"));
+const q = params();
+const el = {
+  motor: $("#motor"), method: $("#method"), tau: $("#tau"), tauRange: $("#tau-range"),
+  star: $("#star"), cogging: $("#cogging"), fullScale: $("#full-scale"), L: $("#L"), N: $("#N"),
+  estimate: $("#estimate"), msg: $("#msg"),
+};
+
+for (const name of OVERLAYS) {
+  const id = `ov-${name.replace("*", "star").toLowerCase()}`;
+  const cb = h("input", { type: "checkbox", id, value: name });
+  $("#overlay").append(h("label", { class: "check", for: id }, cb, name));
+}
+const overlayBoxes = () => Array.from(document.querySelectorAll("#overlay input"));
+
+function state() {
+  const fdm = el.method.value === "fdm";
+  return {
+    motor: el.motor.value,
+    method: el.method.value,
+    tau: el.tau.value,
+    star: el.star.checked ? "1" : "",
+    cog: el.cogging.checked ? "" : "0",
+    fs: el.fullScale.value === "reference" ? "" : el.fullScale.value,
+    L: fdm ? el.L.value : "",
+    N: fdm ? el.N.value : "",
+    estimate: el.estimate.value,
+    overlay: overlayBoxes().filter((b) => b.checked).map((b) => b.value),
+  };
+}
+
+function body(s) {
+  const b = {
+    ...motorBody(s.motor),
+    method: s.method,
+    tau_ref: Number(s.tau),
+    star: s.star === "1",
+    cogging: s.cog !== "0",
+    full_scale: s.fs || "reference",
+  };
+  if (s.L) b.L = Number(s.L);
+  if (s.N) b.N = Number(s.N);
+  if (s.estimate) b.estimate_id = Number(s.estimate);
+  if (s.overlay.length) b.overlay = s.overlay;
+  return b;
+}
+
+function syncControls() {
+  const fdm = el.method.value === "fdm";
+  el.L.disabled = !fdm;
+  el.N.disabled = !fdm;
+  $("#fdm-options").classList.toggle("muted", !fdm);
+}
+
+// one request at a time; changes made meanwhile are sent together when it returns
+let inflight = false;
+let pending = false;
+
+async function draw() {
+  if (inflight) {
+    pending = true;
+    return;
+  }
+  const s = state();
+  if (s.tau === "" || !Number.isFinite(Number(s.tau))) {
+    say(el.msg, "Enter a torque set-point in Nm.", "error");
+    return;
+  }
+  setParams(s);
+  inflight = true;
+  try {
+    const set = await busy(api("/figures/waveform", { method: "POST", body: body(s) }));
+    say(el.msg, "");
+    await board.render(set, { tablesFirst: false, tag: JSON.stringify(s) });
+  } catch (e) {
+    say(el.msg, e.message, "error");
+  } finally {
+    inflight = false;
+    if (pending) {
+      pending = false;
+      draw();
+    }
+  }
+}
+
+const typed = debounce(draw, 250);
+
+function changed(ev) {
+  if (ev.target === el.method) syncControls();
+  if (ev.target === el.tauRange) el.tau.value = el.tauRange.value;
+  if (ev.target === el.tau && el.tau.value !== "") el.tauRange.value = el.tau.value;
+  // discrete controls redraw at once; typing waits for a pause
+  if (ev.type === "input" && ev.target.matches("input[type=number], input[type=range]")) typed();
+  else if (ev.type === "change") typed.flush();
+}
+
+async function start() {
+  try {
+    const [presets, stored] = await Promise.all([api("/motors/presets"), list("/motors")]);
+    fillSelect(el.motor, [
+      ...presets.data.map((p) => [p, `${p} (preset)`]),
+      ...stored.map((m) => [String(m.id), `#${m.id} ${m.name}`]),
+    ], q.motor || presets.data[0]);
+    fillSelect(el.estimate, [
+      ["", "the motor itself (no mismatch)"],
+      ...stored.map((m) => [String(m.id), `#${m.id} ${m.name} · ${m.pole_pairs} pp · ${m.encoder_states} states`]),
+    ], q.estimate || "");
+  } catch (e) {
+    say(el.msg, e.message, "error");
+    ready();
+    return;
+  }
+  if (q.method) el.method.value = q.method;
+  if (q.tau) el.tau.value = q.tau;
+  el.tauRange.value = el.tau.value;
+  el.star.checked = q.star === "1";
+  el.cogging.checked = q.cog !== "0";
+  if (q.fs) el.fullScale.value = q.fs;
+  if (q.L) el.L.value = q.L;
+  if (q.N) el.N.value = q.N;
+  const ov = new Set(csvList(q.overlay));
+  overlayBoxes().forEach((b) => { b.checked = ov.has(b.value); });
+  syncControls();
+  const form = $("#controls");
+  form.addEventListener("input", changed);
+  form.addEventListener("change", changed);
+  form.addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    typed.flush();
+  });
+  await draw();
+  ready();
+}
+
+start();

@@ -1,0 +1,229 @@
+// Jobs: the list (state, kind, progress, duration, cancel) with filters, and a form per job
+// kind generated from GET /jobs/kinds. Active jobs follow their server-sent events.
+
+import {
+  $, FINAL, RESULT_PAGE, api, csvList, duration, fillSelect, follow, frame, h, params,
+  progressBar, ready, say, setParams, updateBar, when,
+} from "../common.js";
+import { buildForm } from "../schemaform.js";
+
+frame("jobs");
+
+const STATES = ["queued", "running", "succeeded", "failed", "cancelled"];
+const MAX_STREAMS = 3; // server-sent event streams at once (the browser has 6 connections a host)
+const rows = new Map(); // job id -> {tr, job}
+const streams = new Set();
+let kinds = [];
+let form = null;
+
+const q = params();
+const filter = { state: new Set(csvList(q.state)), kind: q.kind || "" };
+
+// ---------------------------------------------------------------- filters
+
+const stateBox = $("#state-filter");
+for (const s of STATES) {
+  const cb = h("input", { type: "checkbox", id: `st-${s}`, value: s });
+  cb.checked = filter.state.has(s);
+  cb.addEventListener("change", () => {
+    if (cb.checked) filter.state.add(s);
+    else filter.state.delete(s);
+    syncUrl();
+    refresh(true);
+  });
+  stateBox.append(h("label", { class: "check", for: cb.id }, cb, s));
+}
+$("#kind-filter").addEventListener("change", (ev) => {
+  filter.kind = ev.target.value;
+  syncUrl();
+  refresh(true);
+});
+
+function syncUrl() {
+  setParams({ state: [...filter.state], kind: filter.kind, new: $("#kind").value });
+}
+
+// ---------------------------------------------------------------- the list
+
+function actions(job) {
+  const out = [];
+  if (!FINAL.includes(job.state)) {
+    out.push(h("button", {
+      type: "button", class: "danger small", "aria-label": `Cancel job ${job.id}`,
+      onclick: (ev) => cancel(job.id, ev.currentTarget),
+    }, "Cancel"));
+  }
+  const page = RESULT_PAGE[job.kind];
+  if (job.state === "succeeded" && page) {
+    out.push(h("a", { class: "button secondary small", href: `/${page}?job=${job.id}` }, "View"));
+  }
+  return out;
+}
+
+function cells(job) {
+  const msg = job.state === "failed" && job.error ? job.error : job.message;
+  return [
+    h("th", { scope: "row" }, `#${job.id}`),
+    h("td", { class: "text" }, job.kind),
+    h("td", { class: "text" }, h("span", { class: `state ${job.state}` }, job.state)),
+    h("td", { class: "text" }, progressBar(job), h("span", { class: "small muted pct" }, `${Math.round(job.progress)} %`)),
+    h("td", { class: "text small", title: msg || "" }, (msg || "").slice(0, 90)),
+    h("td", { class: "small" }, when(job.created_at)),
+    h("td", { class: "small dur" }, duration(job)),
+    h("td", { class: "text" }, h("div", { class: "actions" }, actions(job))),
+  ];
+}
+
+function update(job) {
+  const r = rows.get(job.id);
+  if (!r) return;
+  const before = r.job;
+  r.job = job;
+  const tr = r.tr;
+  tr.dataset.state = job.state;
+  if (before.state !== job.state || before.message !== job.message || before.error !== job.error) {
+    tr.replaceChildren(...cells(job));
+    return;
+  }
+  updateBar(tr.querySelector(".bar"), job);
+  tr.querySelector(".pct").textContent = `${Math.round(job.progress)} %`;
+  tr.querySelector(".dur").textContent = duration(job);
+}
+
+function stream(job) {
+  if (FINAL.includes(job.state) || streams.has(job.id) || streams.size >= MAX_STREAMS) return;
+  streams.add(job.id);
+  follow(job.id, update).then(() => {
+    streams.delete(job.id);
+    refresh();
+  });
+}
+
+let listing = null;
+async function refresh(reset = false) {
+  if (listing) return listing;
+  listing = (async () => {
+    const qs = new URLSearchParams({ limit: "100" });
+    for (const s of filter.state) qs.append("state", s);
+    if (filter.kind) qs.set("kind", filter.kind);
+    try {
+      const page = await api(`/jobs?${qs}`, { cache: "no-cache" });
+      render(page, reset);
+      say($("#list-msg"), "");
+    } catch (e) {
+      say($("#list-msg"), e.message, "error");
+    }
+  })();
+  try {
+    await listing;
+  } finally {
+    listing = null;
+  }
+}
+
+function render(page, reset) {
+  const body = $("#jobs tbody");
+  if (reset) {
+    body.replaceChildren();
+    rows.clear();
+  }
+  $("#count").textContent = `(${page.count})`;
+  const seen = new Set();
+  page.data.forEach((job, k) => {
+    seen.add(job.id);
+    let r = rows.get(job.id);
+    if (!r) {
+      const tr = h("tr", { dataset: { jobId: job.id, state: job.state } }, cells(job));
+      r = { tr, job };
+      rows.set(job.id, r);
+    } else if (!streams.has(job.id)) {
+      update(job);
+    }
+    if (body.children[k] !== r.tr) body.insertBefore(r.tr, body.children[k] || null);
+  });
+  for (const [id, r] of rows) {
+    if (!seen.has(id)) {
+      r.tr.remove();
+      rows.delete(id);
+    }
+  }
+  if (!page.data.length) {
+    say($("#list-msg"), "No job matches these filters.", "info");
+  }
+  page.data.filter((j) => !FINAL.includes(j.state)).slice(0, MAX_STREAMS).forEach(stream);
+}
+
+async function cancel(id, button) {
+  button.disabled = true;
+  try {
+    update(await api(`/jobs/${id}/cancel`, { method: "POST" }));
+  } catch (e) {
+    say($("#list-msg"), e.message, "error");
+  } finally {
+    button.disabled = false;
+  }
+}
+
+// ---------------------------------------------------------------- the forms
+
+function showKind(name) {
+  const kind = kinds.find((k) => k.name === name) || kinds[0];
+  if (!kind) return;
+  $("#kind").value = kind.name;
+  $("#kind-help").textContent = kind.description;
+  form = buildForm($("#kind-fields"), kind);
+  say($("#submit-msg"), "");
+}
+
+$("#kind").addEventListener("change", (ev) => {
+  showKind(ev.target.value);
+  syncUrl();
+});
+
+$("#new-job").addEventListener("submit", async (ev) => {
+  ev.preventDefault();
+  const msg = $("#submit-msg");
+  let body;
+  try {
+    body = { kind: $("#kind").value, params: form.read() };
+  } catch (e) {
+    say(msg, e.message, "error");
+    return;
+  }
+  const seed = $("#seed").value.trim();
+  if (seed) body.seed = Number(seed);
+  $("#submit").disabled = true;
+  try {
+    const job = await api("/jobs", { method: "POST", body });
+    say(msg, `Job #${job.id} queued.`, "ok");
+    await refresh();
+    stream(job);
+  } catch (e) {
+    say(msg, e.message, "error");
+  } finally {
+    $("#submit").disabled = false;
+  }
+});
+
+async function start() {
+  try {
+    kinds = (await api("/jobs/kinds")).data;
+  } catch (e) {
+    say($("#submit-msg"), e.message, "error");
+    ready();
+    return;
+  }
+  fillSelect($("#kind"), kinds.map((k) => [k.name, `${k.title} (${k.name})`]));
+  fillSelect($("#kind-filter"), [["", "all kinds"], ...kinds.map((k) => [k.name, k.name])], filter.kind);
+  showKind(q.new || (kinds.find((k) => k.name === "rig") || kinds[0]).name);
+  await refresh(true);
+  ready();
+  setInterval(() => refresh(), 2000);
+  setInterval(() => {
+    for (const r of rows.values()) {
+      if (r.job.state === "running") r.tr.querySelector(".dur").textContent = duration(r.job);
+    }
+  }, 1000);
+}
+
+start();
