@@ -60,7 +60,13 @@ from ..figures.sensitivity import sensitivity_figures
 from ..figures.studies import THESIS_REF, study_figures
 from ..models import Calibration, JobState
 from ..models import Motor as MotorRow
-from ..schemas import MotorCreate, MotorFromPreset, WaveformRequest, spec_dict
+from ..schemas import (
+    MotorCreate,
+    MotorFromHarmonics,
+    MotorFromPreset,
+    WaveformRequest,
+    spec_dict,
+)
 from ._responses import IdPath, errors
 
 log = logging.getLogger("ripplelab.figures")
@@ -332,15 +338,19 @@ def _all_arrays(settings, files, job_id) -> dict[str, Any]:
 
 
 def _pole_pairs(session, motors, params: dict[str, Any]) -> int:
-    """The pole pairs of a job's motor (a stored one or its inline description)."""
+    """The pole pairs of a job's motor: a stored one (``motor_id``) or its inline
+    description (``motor``, default the cdu preset, as the rig kind takes it)."""
     if params.get("motor_id") is not None:
         row = session.get(MotorRow, params["motor_id"])
         if row is not None:
             return int(row.pole_pairs)
-    from ..jobs.builtin import _motor_spec
-
     d = params.get("motor") or {"preset": "cdu"}
-    m = motors.build_cached(_motor_spec(d), json.dumps(d, sort_keys=True))
+    try:
+        model = MotorFromPreset if "preset" in d else MotorFromHarmonics
+        spec = model.model_validate(d)
+        m = motors.build_cached(spec_dict(spec), spec.model_dump_json())
+    except (ValueError, TypeError) as e:
+        raise _conflict(f"the job's motor cannot be rebuilt: {e}") from None
     return int(m.P)
 
 

@@ -213,6 +213,8 @@ def test_rig_job_figures_are_its_logs(client):
         values(trace(d, "currents", "i_a feedback")["y"]), i_fb[..., 0].reshape(-1), **F32
     )
     assert "TDM at 2 Nm, 1 Hz" in figure_of(d, "currents")["title"]
+    # the cdu motor's P = 8: 40 electrical orders are 320 mechanical ones
+    assert values(trace(d, "spectrum_mechanical", "true torque")["x"])[-1] == 320
     rows = {r[0]: r[1] for r in table_of(d, "metrics")["rows"]}
     metrics = client.get(f"{API}/results/{job['id']}").json()["metrics"]
     assert rows["pulsating torque, measured"] == pytest.approx(metrics["pulsating_pct"])
