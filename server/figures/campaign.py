@@ -202,8 +202,12 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                 title=f"RMS pulsating torque over the operating range: {c}, {stage} ({ref})",
                 x=axis_title("torque set-point", "Nm"),
                 y=axis_title("speed", "Hz"),
-                height=480,
+                height=520,
+                margin={"l": 10, "r": 10, "t": 60, "b": 10},
                 scene={
+                    # zoomed out from plotly's default eye so no axis title is clipped
+                    "camera": {"eye": {"x": 1.75, "y": -1.75, "z": 1.05}},
+                    "aspectmode": "cube",
                     "xaxis": {"title": {"text": axis_title("torque set-point", "Nm")}},
                     "yaxis": {"title": {"text": axis_title("speed", "Hz")}},
                     "zaxis": {"title": {"text": axis_title("RMS pulsating torque", "% of T_max")}},
