@@ -190,7 +190,8 @@ def waveform_figure_set(
     req: WaveformFigureRequest, session: SessionDep, motors: MotorStoreDep, settings: SettingsDep
 ) -> Response:
     """Per-phase current (figs 4.1, 4.2, 4.6), torque output (eq. 2.3) and metrics of a
-    method, with other methods overlaid; the same computation as ``POST /waveforms``."""
+    method, with other methods overlaid; the same computation as ``POST /waveforms``
+    (whose ``tables`` flag has no effect here: the figures carry the tables)."""
     if req.motor_id is not None:
         found = motors.load(session=session, motor_id=req.motor_id)
         if found is None:

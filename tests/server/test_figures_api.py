@@ -348,6 +348,29 @@ def test_calibration_figures(client):
     assert client.get(f"{FIG}/calibrations/999").status_code == 404
 
 
+def test_calibration_job_figures(client):
+    """A calibration job's figures: its alpha, beta, epsilon and cogging estimate."""
+    tau = np.cos(np.arange(64) * 2 * np.pi * 6 / 64)
+    summary = {
+        "alpha": [0.8, 1.1, 1.1],
+        "beta": [1.0, -0.5, -0.5],
+        "epsilon": None,
+        "P": 1,
+        "sensor": "full",
+        "model": "shared",
+        "residual_rms": 1e-4,
+    }
+    jid = stored_job(
+        client, "calibration", summary=summary, arrays={"tau_cog": tau}, params={"name": "bench"}
+    )
+    d = checked(client.get(f"{FIG}/jobs/{jid}"))
+    assert table_of(d, "alpha_beta")["rows"][1] == ["b", 1.1, -0.5]
+    rows = {r[0]: r[1] for r in table_of(d, "summary")["rows"]}
+    assert rows["torque sensor"] == "full" and "system gain epsilon" not in rows
+    assert_allclose(values(trace(d, "cogging", "cogging estimate tau_cog*")["y"]), tau, **F32)
+    assert "bench" in figure_of(d, "cogging")["title"]
+
+
 def test_compare_jobs_and_calibrations(client):
     n = 32
     a = {"tau_meas": np.ones((1, n)), "tau_true": np.ones((1, n)), "i_ref": np.ones((1, n, 3))}
