@@ -540,17 +540,20 @@ export function follow(jobId, onUpdate) {
       }
     };
     const es = new EventSource(`${API}/jobs/${jobId}/events`);
+    let ended = false;
     es.addEventListener("progress", (ev) => {
       last = JSON.parse(ev.data);
       onUpdate(last);
     });
     es.addEventListener("end", () => {
-      es.close();
+      // the server closes the stream after `end`: let it, then stop the reconnection
+      ended = true;
       finish();
+      setTimeout(() => es.close(), 2000);
     });
     es.onerror = () => {
       es.close();
-      if (!done) poll();
+      if (!ended && !done) poll();
     };
   });
 }
@@ -573,7 +576,7 @@ export function when(iso) {
 }
 
 /** One line naming a job for a picker. */
-export function jobLabel(j) {
+export function jobLabel(j, withState = true) {
   const p = j.params || {};
   const bits = [];
   if (p.method) bits.push(String(p.method).toUpperCase());
@@ -581,7 +584,7 @@ export function jobLabel(j) {
   if (p.f_hz !== undefined) bits.push(`${p.f_hz} Hz`);
   if (p.name && p.name !== j.kind) bits.push(p.name);
   if (p.draws !== undefined) bits.push(`${p.draws} rigs`);
-  return `#${j.id} ${j.kind}${bits.length ? ` · ${bits.join(" · ")}` : ""} (${j.state})`;
+  return `#${j.id} ${j.kind}${bits.length ? ` · ${bits.join(" · ")}` : ""}${withState ? ` (${j.state})` : ""}`;
 }
 
 /** Fill a select with options [value, label]; keeps `value` selected when present. */

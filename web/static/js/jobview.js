@@ -20,7 +20,11 @@ export function jobPage({ page, kinds, newKind }) {
       .map(([k, v]) => [k.replace(/_/g, " "), fmt(v)]);
     for (const [k, v] of Object.entries(p)) {
       if (Array.isArray(v)) rows.push([k.replace(/_/g, " "), v.map((x) => fmt(x)).join(", ")]);
-      else if (v && typeof v === "object" && k !== "files") rows.push([k.replace(/_/g, " "), JSON.stringify(v)]);
+      else if (v && typeof v === "object" && k !== "files") {
+        const clean = Object.fromEntries(Object.entries(v).filter(([, x]) => x !== null));
+        const text = clean.preset && Object.keys(clean).length === 1 ? `preset ${clean.preset}` : JSON.stringify(clean);
+        rows.push([k.replace(/_/g, " "), text]);
+      }
     }
     rows.push(["seed", fmt(job.seed)]);
     $("#job-info").replaceChildren(h("dl", { class: "kv" }, rows.flatMap(([k, v]) => [h("dt", {}, k), h("dd", {}, v)])));
@@ -57,7 +61,7 @@ export function jobPage({ page, kinds, newKind }) {
       ready();
       return;
     }
-    const options = jobs.map((j) => [String(j.id), jobLabel(j)]);
+    const options = jobs.map((j) => [String(j.id), jobLabel(j, false)]);
     if (want && !options.some(([v]) => v === want)) options.unshift([want, `#${want}`]);
     fillSelect(select, options, want);
     select.disabled = !options.length;

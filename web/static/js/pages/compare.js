@@ -48,7 +48,7 @@ async function draw() {
       list("/calibrations"),
     ]);
     const jobs = byKind.flat().sort((a, b) => b.id - a.id);
-    boxes($("#jobs-list"), jobs.map((j) => [j.id, jobLabel(j)]), new Set(csvList(q.jobs)), "jobs");
+    boxes($("#jobs-list"), jobs.map((j) => [j.id, jobLabel(j, false)]), new Set(csvList(q.jobs)), "jobs");
     boxes($("#cals-list"), cals.sort((a, b) => b.id - a.id).map((c) => [c.id, `#${c.id} ${c.name} (${c.source})`]),
       new Set(csvList(q.calibrations)), "calibrations");
   } catch (e) {

@@ -83,6 +83,7 @@ async function draw() {
     const set = await busy(api("/figures/waveform", { method: "POST", body: body(s) }));
     say(el.msg, "");
     await board.render(set, { tablesFirst: false, tag: JSON.stringify(s) });
+    document.body.dataset.view = JSON.stringify(s); // the inputs the charts show
   } catch (e) {
     say(el.msg, e.message, "error");
   } finally {

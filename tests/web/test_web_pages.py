@@ -1,0 +1,137 @@
+"""Every dashboard page in chromium: it draws its view with no console error, no failed or
+refused request and nothing fetched from outside the server, also when every request outside
+127.0.0.1 is blocked; its controls are labelled; it fits 1280 and 420 px wide."""
+
+from __future__ import annotations
+
+import pytest
+from webkit import CHART_PAGES, PAGES, Watch, is_local, wait_ready
+
+
+def _url(base: str, name: str, seeded: dict[str, int]) -> str:
+    query = {
+        "compare": f"?jobs={seeded['rig_tdm']},{seeded['rig_sin']}",
+        "campaign": f"?job={seeded['campaign']}",
+        "calibration": f"?calibration={seeded['calibration']}",
+    }.get(name, "")
+    return f"{base}/{name}{query}"
+
+
+UNLABELLED = """() => Array.from(document.querySelectorAll('input, select, textarea, button'))
+  .filter(e => e.type !== 'hidden' && e.offsetParent !== null)
+  .filter(e => !(e.labels && e.labels.length) && !e.getAttribute('aria-label')
+               && !e.getAttribute('aria-labelledby') && !(e.tagName === 'BUTTON' && e.textContent.trim()))
+  .map(e => e.outerHTML.slice(0, 120))"""
+
+OVERFLOW = "() => document.documentElement.scrollWidth - document.documentElement.clientWidth"
+
+CHART_WIDTHS = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
+  .map(e => e.getBoundingClientRect().width)"""
+
+
+def _check_page(page, url: str, name: str) -> None:
+    page.goto(url, wait_until="domcontentloaded")
+    wait_ready(page)
+    page.wait_for_timeout(300)  # late console errors
+    if name in CHART_PAGES or name == "compare":
+        n = page.locator(".js-plotly-plot").count()
+        assert n > 0, f"/{name} drew no chart"
+        # every chart has real data: a trace with points
+        empty = page.evaluate(
+            """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
+              .filter(gd => !(gd._fullData || []).some(t =>
+                 (t.x && t.x.length) || (t.y && t.y.length) || (t.z && t.z.length)))
+              .map(gd => gd.getAttribute('aria-label'))"""
+        )
+        assert not empty, f"/{name}: charts without data: {empty}"
+        assert page.locator(".card .csv").count() >= n  # a CSV download beside each chart
+    assert page.locator(".msg.error:not(:empty)").count() == 0, page.locator(".msg.error").all_inner_texts()
+    assert page.evaluate(UNLABELLED) == []
+    assert page.evaluate(OVERFLOW) <= 1, "the page scrolls sideways at 1280 px"
+    page.set_viewport_size({"width": 420, "height": 800})
+    page.wait_for_timeout(600)  # plotly's responsive redraw
+    assert page.evaluate(OVERFLOW) <= 1, "the page scrolls sideways at 420 px"
+    widths = page.evaluate(CHART_WIDTHS)
+    assert all(0 < w <= 420 for w in widths), widths
+    page.set_viewport_size({"width": 1280, "height": 800})
+
+
+@pytest.mark.parametrize("name", PAGES, ids=[p or "home" for p in PAGES])
+def test_every_page_draws_without_errors(page, web_server, seeded, name):
+    _check_page(page, _url(web_server.url, name, seeded), name)
+    assert page.watch.problems() == []
+
+
+@pytest.mark.parametrize("name", PAGES, ids=[p or "home" for p in PAGES])
+def test_every_page_works_offline(browser, web_server, seeded, name):
+    """Every request outside 127.0.0.1 is aborted: the page still draws, and tried none."""
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    ctx.set_default_timeout(180_000)
+    blocked: list[str] = []
+
+    def gate(route):
+        if is_local(route.request.url):
+            route.continue_()
+        else:
+            blocked.append(route.request.url)
+            route.abort("internetdisconnected")
+
+    ctx.route("**/*", gate)
+    try:
+        pg = ctx.new_page()
+        watch = Watch(origin=web_server.url).attach(pg)
+        _check_page(pg, _url(web_server.url, name, seeded), name)
+        assert blocked == []
+        assert watch.problems() == []
+    finally:
+        ctx.close()
+
+
+@pytest.mark.parametrize("path", ["/docs", "/redoc"])
+def test_api_docs_render_from_local_assets(browser, web_server, path):
+    """Swagger UI and ReDoc draw the API's operations with every outside request blocked."""
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    blocked: list[str] = []
+
+    def gate(route):
+        if is_local(route.request.url):
+            route.continue_()
+        else:
+            blocked.append(route.request.url)
+            route.abort()
+
+    ctx.route("**/*", gate)
+    try:
+        pg = ctx.new_page()
+        watch = Watch(origin=web_server.url).attach(pg)
+        pg.goto(web_server.url + path, wait_until="load", timeout=180_000)
+        pg.get_by_text("/api/v1/jobs/kinds").first.wait_for(state="attached", timeout=180_000)
+        pg.wait_for_timeout(500)
+        assert blocked == []
+        assert watch.problems() == []
+    finally:
+        ctx.close()
+
+
+def test_the_url_reproduces_the_view(page, web_server, seeded):
+    """A run page opened from its link shows that job; the explorer restores its inputs."""
+    jid = seeded["rig_sin"]
+    page.goto(f"{web_server.url}/run?job={jid}", wait_until="domcontentloaded")
+    wait_ready(page)
+    assert page.locator("#job").input_value() == str(jid)
+    title = page.locator(".card h3").all_inner_texts()
+    assert any(f"job {jid}" in t for t in title), title
+    page.goto(
+        f"{web_server.url}/explorer?motor=cdu&method=fdm&tau=3&L=9&N=9&overlay=SIN,TDM*",
+        wait_until="domcontentloaded",
+    )
+    wait_ready(page)
+    assert page.locator("#method").input_value() == "fdm"
+    assert page.locator("#tau").input_value() == "3"
+    assert page.locator("#L").input_value() == "9"
+    assert page.locator("#ov-sin").is_checked() and page.locator("#ov-tdmstar").is_checked()
+    names = page.evaluate(
+        "() => document.querySelector('#fig-current-chart')._fullData.map(t => t.name)"
+    )
+    assert any(n.startswith("FDM") for n in names) and any(n.startswith("TDM*") for n in names)
+    assert page.watch.problems() == []
