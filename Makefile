@@ -37,7 +37,7 @@ chromium:
 
 # A screenshot of every dashboard page on a temporary server with real results.
 screenshots: dev chromium
-	$(PY) -m tests.web.screenshots docs/screenshots
+	$(PY) tests/web/screenshots.py docs/screenshots
 
 bench: dev chromium
 	$(PY) benchmarks/methods.py

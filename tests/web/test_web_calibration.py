@@ -17,7 +17,7 @@ def logs(tmp_path_factory):
 
 def _counts(base: str) -> dict[str, int]:
     with httpx.Client(base_url=base + API) as c:
-        return {what: c.get(f"/{what}").json()["count"] for what in ("jobs", "artifacts", "calibrations")}
+        return {w: c.get(f"/{w}").json()["count"] for w in ("jobs", "artifacts", "calibrations")}
 
 
 def _open(page, base: str, query: str = "") -> None:

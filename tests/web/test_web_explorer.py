@@ -20,7 +20,8 @@ def _redraw(page, action) -> None:
     """Run ``action`` (an input change) and wait for the charts it causes to be drawn."""
     page.evaluate(
         """() => { window.__drawn = false;
-          document.addEventListener('rl:rendered', () => { window.__drawn = true; }, {once: true}); }"""
+          document.addEventListener('rl:rendered',
+            () => { window.__drawn = true; }, {once: true}); }"""
     )
     action()
     page.wait_for_function("() => window.__drawn === true", timeout=120_000)

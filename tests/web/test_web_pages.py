@@ -20,7 +20,8 @@ def _url(base: str, name: str, seeded: dict[str, int]) -> str:
 UNLABELLED = """() => Array.from(document.querySelectorAll('input, select, textarea, button'))
   .filter(e => e.type !== 'hidden' && e.offsetParent !== null)
   .filter(e => !(e.labels && e.labels.length) && !e.getAttribute('aria-label')
-               && !e.getAttribute('aria-labelledby') && !(e.tagName === 'BUTTON' && e.textContent.trim()))
+               && !e.getAttribute('aria-labelledby')
+               && !(e.tagName === 'BUTTON' && e.textContent.trim()))
   .map(e => e.outerHTML.slice(0, 120))"""
 
 OVERFLOW = "() => document.documentElement.scrollWidth - document.documentElement.clientWidth"
@@ -45,7 +46,8 @@ def _check_page(page, url: str, name: str) -> None:
         )
         assert not empty, f"/{name}: charts without data: {empty}"
         assert page.locator(".card .csv").count() >= n  # a CSV download beside each chart
-    assert page.locator(".msg.error:not(:empty)").count() == 0, page.locator(".msg.error").all_inner_texts()
+    shown = page.locator(".msg.error:not(:empty)")
+    assert shown.count() == 0, shown.all_inner_texts()
     assert page.evaluate(UNLABELLED) == []
     assert page.evaluate(OVERFLOW) <= 1, "the page scrolls sideways at 1280 px"
     page.set_viewport_size({"width": 420, "height": 800})

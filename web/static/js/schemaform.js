@@ -43,6 +43,9 @@ export function buildForm(container, kind) {
   const readers = [];
   const idp = `f-${kind.name}`;
   container.replaceChildren();
+  // parameters that may stay unset (a stored motor, an estimate, FDM limits) fold away
+  const more = h("div", {});
+  const moreBox = h("details", { class: "more" }, h("summary", {}, "More parameters"), more);
 
   for (const [name, raw] of Object.entries(props)) {
     const { s, nullable } = nonNull(raw, schema);
@@ -110,7 +113,7 @@ export function buildForm(container, kind) {
       if (def !== undefined && def !== null) input.value = String(def);
       const range = [
         s.minimum !== undefined ? `≥ ${s.minimum}` : s.exclusiveMinimum !== undefined ? `> ${s.exclusiveMinimum}` : null,
-        s.maximum !== undefined ? `≤ ${s.maximum}` : s.exclusiveMaximum !== undefined ? `< ${s.exclusiveMaximum}` : null,
+        s.maximum !== undefined && s.maximum < 1e12 ? `≤ ${s.maximum}` : s.exclusiveMaximum !== undefined ? `< ${s.exclusiveMaximum}` : null,
       ].filter(Boolean).join(", ");
       const text = [help, range && `(${range})`, nullable ? "Empty: not set." : null].filter(Boolean).join(" ");
       field = h("div", { class: "field" }, h("label", { for: id }, label), input,
@@ -147,9 +150,11 @@ export function buildForm(container, kind) {
         }
       };
     }
-    container.append(field);
+    const optional = !required.has(name) && (nullable || (def === undefined && !["boolean"].includes(type)));
+    (optional ? more : container).append(field);
     readers.push([name, read]);
   }
+  if (more.children.length) container.append(moreBox);
 
   return {
     read() {
