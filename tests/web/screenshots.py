@@ -58,7 +58,8 @@ def main(out: Path) -> None:
                     page = contexts[width].new_page()
                     page.goto(server.url + path, wait_until="domcontentloaded", timeout=180_000)
                     wait_ready(page)
-                    page.wait_for_timeout(1500)  # WebGL surfaces and responsive redraws
+                    # WebGL surfaces (SwiftShader) and responsive redraws
+                    page.wait_for_timeout(10_000 if name == "campaign" else 1500)
                     target = out / f"{name}.png"
                     page.screenshot(path=str(target), full_page=True)
                     print(f"{target.relative_to(ROOT) if target.is_relative_to(ROOT) else target}")

@@ -24,10 +24,19 @@ UNLABELLED = """() => Array.from(document.querySelectorAll('input, select, texta
                && !(e.tagName === 'BUTTON' && e.textContent.trim()))
   .map(e => e.outerHTML.slice(0, 120))"""
 
-OVERFLOW = "() => document.documentElement.scrollWidth - document.documentElement.clientWidth"
+OVERFLOW = "(() => document.documentElement.scrollWidth - document.documentElement.clientWidth)()"
 
 CHART_WIDTHS = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
   .map(e => e.getBoundingClientRect().width)"""
+
+
+def _no_sideways_scroll(page, width: int) -> None:
+    try:
+        page.wait_for_function(f"{OVERFLOW} <= 1", timeout=60_000)
+    except Exception:
+        raise AssertionError(
+            f"the page scrolls sideways at {width} px by {page.evaluate(OVERFLOW)} px"
+        ) from None
 
 
 def _check_page(page, url: str, name: str) -> None:
@@ -49,10 +58,9 @@ def _check_page(page, url: str, name: str) -> None:
     shown = page.locator(".msg.error:not(:empty)")
     assert shown.count() == 0, shown.all_inner_texts()
     assert page.evaluate(UNLABELLED) == []
-    assert page.evaluate(OVERFLOW) <= 1, "the page scrolls sideways at 1280 px"
+    _no_sideways_scroll(page, 1280)
     page.set_viewport_size({"width": 420, "height": 800})
-    page.wait_for_timeout(600)  # plotly's responsive redraw
-    assert page.evaluate(OVERFLOW) <= 1, "the page scrolls sideways at 420 px"
+    _no_sideways_scroll(page, 420)  # once plotly's responsive redraw has run
     widths = page.evaluate(CHART_WIDTHS)
     assert all(0 < w <= 420 for w in widths), widths
     page.set_viewport_size({"width": 1280, "height": 800})

@@ -359,9 +359,11 @@ const PLOT_CONFIG = {
 /** Figures and tables of a FigureSet in cards; charts keep their element between renders
  * so that Plotly.react only updates them. */
 export class Board {
-  constructor(root, { prefix = "" } = {}) {
+  constructor(root, { prefix = "", groups = {} } = {}) {
     this.root = root;
     this.prefix = prefix;
+    this.groups = groups; // key prefix -> label of the chooser (one chart, one WebGL context)
+    this.choice = new Map();
     this.cards = new Map();
     this.data = new Map();
     this.seq = 0;
@@ -400,6 +402,27 @@ export class Board {
     return card;
   }
 
+  _chooser(card, id, item, chart) {
+    let sel = card.querySelector("select.chooser");
+    if (!sel) {
+      sel = h("select", { class: "chooser", id: `${id}-choose`, "aria-label": this.groups[item.group] });
+      sel.style.width = "auto";
+      card.querySelector(".card-head").insertBefore(sel, card.querySelector(".badge"));
+      sel.addEventListener("change", () => {
+        const f = sel._members.find((m) => m.key === sel.value);
+        this.choice.set(id, f.key);
+        this.data.set(id, f);
+        card.querySelector("h3").textContent = f.title;
+        chart.setAttribute("aria-label", f.title);
+        Plotly.react(chart, f.figure.data || [], chartLayout(f), PLOT_CONFIG);
+      });
+    }
+    sel._members = item.members;
+    sel.replaceChildren(...item.members.map((m) =>
+      h("option", { value: m.key }, m.key.slice(item.group.length).replace(/_/g, " "))));
+    sel.value = this.choice.get(id);
+  }
+
   /** Draw a FigureSet; resolves when every chart is drawn (then fires `rl:rendered`). */
   async render(set, { tablesFirst = true, tag = "" } = {}) {
     const seq = ++this.seq;
@@ -418,8 +441,30 @@ export class Board {
       return card;
     });
     const draws = [];
-    const figs = (set.figures || []).map((f) => {
-      const id = `${this.prefix}fig-${slug(f.key)}`;
+    // figures whose key starts with a group's prefix share one card and a chooser
+    const items = [];
+    const groupOf = new Map();
+    for (const f of set.figures || []) {
+      const p = Object.keys(this.groups).find((g) => f.key.startsWith(g));
+      if (!p) {
+        items.push(f);
+        continue;
+      }
+      if (!groupOf.has(p)) {
+        const g = { key: p.replace(/[_-]+$/, ""), group: p, members: [] };
+        groupOf.set(p, g);
+        items.push(g);
+      }
+      groupOf.get(p).members.push(f);
+    }
+    const figs = items.map((item) => {
+      const id = `${this.prefix}fig-${slug(item.key)}`;
+      let f = item;
+      if (item.group) {
+        const want = this.choice.get(id);
+        f = item.members.find((m) => m.key === want) || item.members[0];
+        this.choice.set(id, f.key);
+      }
       this.data.set(id, f);
       const card = this._card(id, f.title, f.thesis, Boolean(f.wide), (ff) =>
         download(`${slug(ff.key)}.csv`, figureCsv(ff.figure)), f.title);
@@ -428,15 +473,9 @@ export class Board {
         chart = h("div", { class: "chart", role: "img", id: `${id}-chart` });
         card.append(chart);
       }
+      if (item.group) this._chooser(card, id, item, chart);
       chart.setAttribute("aria-label", f.title);
-      // the card's heading carries the title: the chart keeps its plotting area
-      const layout = { ...(f.figure.layout || {}), title: undefined, autosize: true };
-      delete layout.width;
-      if (!layout.height) layout.height = 380;
-      const margin = { ...(layout.margin || {}) };
-      margin.t = Math.min(margin.t === undefined ? 40 : margin.t, 36);
-      if (window.innerWidth < 560) Object.assign(margin, { l: Math.min(margin.l ?? 60, 56), r: 12 });
-      layout.margin = margin;
+      const layout = chartLayout(f);
       chart.style.height = `${layout.height}px`;
       draws.push([chart, f.figure.data || [], layout]);
       return card;
@@ -465,6 +504,19 @@ export class Board {
       document.dispatchEvent(new CustomEvent("rl:rendered", { detail: { figures: figs.length, tag } }));
     }
   }
+}
+
+/** A figure's layout for its card: the card's heading carries the title, the width follows
+ * the card. */
+function chartLayout(f) {
+  const layout = { ...(f.figure.layout || {}), title: undefined, autosize: true };
+  delete layout.width;
+  if (!layout.height) layout.height = 380;
+  const margin = { ...(layout.margin || {}) };
+  margin.t = Math.min(margin.t === undefined ? 40 : margin.t, 36);
+  if (window.innerWidth < 560) Object.assign(margin, { l: Math.min(margin.l ?? 60, 56), r: 12 });
+  layout.margin = margin;
+  return layout;
 }
 
 /** A FigureSet table as an HTML table. */

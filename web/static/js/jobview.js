@@ -6,9 +6,9 @@ import {
 } from "./common.js";
 
 /** Wire a job page: `kinds` it shows, `page` its nav name, `newKind` the form to link. */
-export function jobPage({ page, kinds, newKind }) {
+export function jobPage({ page, kinds, newKind, groups = {} }) {
   frame(page);
-  const board = new Board($("#board"));
+  const board = new Board($("#board"), { groups });
   const select = $("#job");
   const msg = $("#msg");
   $("#new-link").href = `/jobs?new=${newKind}`;

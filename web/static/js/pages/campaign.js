@@ -2,4 +2,10 @@
 
 import { jobPage } from "../jobview.js";
 
-jobPage({ page: "campaign", kinds: ["campaign", "tolerance"], newKind: "campaign" });
+// the speed x torque surfaces (one WebGL chart) and the harmonic comparisons each share a card
+jobPage({
+  page: "campaign",
+  kinds: ["campaign", "tolerance"],
+  newKind: "campaign",
+  groups: { surface_: "Surface: stage and configuration", harmonics_: "Configuration" },
+});
