@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "web"))
+sys.path[:0] = [str(ROOT / "tests" / "web"), str(ROOT)]  # the server package, not server.py here
 from webkit import launch, seed, start_server, wait_ready  # noqa: E402
 
 CHANGES = [
