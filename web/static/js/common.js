@@ -632,7 +632,7 @@ export function jobLabel(j, withState = true) {
   const p = j.params || {};
   const bits = [];
   if (p.method) bits.push(String(p.method).toUpperCase());
-  if (p.tau_ref !== undefined && !Array.isArray(p.tau_ref)) bits.push(`${p.tau_ref} Nm`);
+  if (typeof p.tau_ref === "number") bits.push(`${p.tau_ref} Nm`);
   if (p.f_hz !== undefined) bits.push(`${p.f_hz} Hz`);
   if (p.name && p.name !== j.kind) bits.push(p.name);
   if (p.draws !== undefined) bits.push(`${p.draws} rigs`);
