@@ -132,7 +132,7 @@ def test_the_url_reproduces_the_view(page, web_server, seeded):
     title = page.locator(".card h3").all_inner_texts()
     assert any(f"job {jid}" in t for t in title), title
     page.goto(
-        f"{web_server.url}/explorer?motor=cdu&method=fdm&tau=3&L=9&N=9&overlay=SIN,TDM*",
+        f"{web_server.url}/explorer?motor=cdu&method=fdm&tau=3&L=9&N=20&overlay=SIN,TDM*",
         wait_until="domcontentloaded",
     )
     wait_ready(page)
