@@ -14,6 +14,7 @@ import json
 from functools import partial
 
 from ripplelab.commands import plain
+from ._plot import add_plot_argument, check_plot_path, write_plot
 
 EXPERIMENT_HELP = {
     "back-emf": "back EMF over 0.5-1.0 Hz with the external drive (figs 7.2-7.4, 7.10, 7.11)",
@@ -62,6 +63,7 @@ def register(subparsers) -> None:
     r.add_argument("--L", type=int, default=None, help="FDM back-EMF harmonic limit (9)")
     r.add_argument("--N", type=int, default=None, help="FDM current harmonic limit")
     r.add_argument("--json", action="store_true", help="print one JSON object")
+    add_plot_argument(r)
     r.set_defaults(handler=_run)
     for name, text in EXPERIMENT_HELP.items():
         e = sub.add_parser(name, help=text)
@@ -83,6 +85,7 @@ def _run(args) -> int:
     from sim.motor import cdu_motor
     from sim.rig import OperatingPoint, cdu_rig, run_method
 
+    plot = check_plot_path(args.plot)
     info = get_method(args.method)
     star = bool(args.star or str(args.method).endswith("*"))
     options = {}
@@ -121,6 +124,16 @@ def _run(args) -> int:
     if args.log_out:
         _write_log(args.log_out, log)
     label = describe(info.name, star)
+    if plot is not None:  # the first set-point's run
+        from server.figures.run import run_figures, run_label
+
+        m0, res0 = out[0]
+        names = ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "omega")
+        title = run_label(
+            {"method": info.name, "star": m0["star"], "tau_ref": torques[0], "f_hz": args.speed_hz}
+        )
+        fs = run_figures({n: getattr(res0, n) for n in names}, m0, pole_pairs=motor.P, title=title)
+        write_plot(fs, plot, f"ripplelab rig run: {title}")
     if args.json:
         doc = {**out[0][0], "log": args.log_out} if args.torques is None else None
         if doc is None:
