@@ -16,6 +16,7 @@ import json
 import sys
 
 from ripplelab.commands import plain
+
 from ._plot import add_plot_argument, check_plot_path, write_plot
 
 

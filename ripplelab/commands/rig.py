@@ -14,6 +14,7 @@ import json
 from functools import partial
 
 from ripplelab.commands import plain
+
 from ._plot import add_plot_argument, check_plot_path, write_plot
 
 EXPERIMENT_HELP = {
