@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))  # test_rig3d, srvkit
 from test_rig3d import Catalog, free_port, synthetic_run  # noqa: E402
 
 from server.rig3d.viewer import RigViewer  # noqa: E402
@@ -102,3 +102,51 @@ def test_canvas_renders_plays_and_tabs_are_independent(browser, viewer):
     assert not [e for e in errors if "WebGL" not in e], errors
     page.close()
     other.close()
+
+
+def test_run_and_compare_pages_embed_the_view_on_their_runs(browser, tmp_path):
+    """The Run page's iframe opens the viewer on the run the page shows, and follows the
+    page's choice; the Compare page puts its first two rig runs side by side."""
+    from urllib.parse import parse_qs, unquote, urlsplit
+
+    import httpx
+    from srvkit import API, LiveServer
+
+    vport = free_port()
+    srv = LiveServer(
+        tmp_path / "data", env={"RIPPLELAB_VISER": "true", "RIPPLELAB_VISER_PORT": str(vport)}
+    ).start(timeout=240)
+    try:
+        ids = []
+        with httpx.Client(base_url=srv.url + API, timeout=60) as c:
+            for method in ("sin", "tdm"):
+                params = {"method": method, "tau_ref": 2.0, "f_hz": 1.0, "revs": 1}
+                r = c.post("/jobs", json={"kind": "rig", "params": params, "seed": 5})
+                ids.append(r.json()["id"])
+            for jid in ids:
+                wait_for(
+                    lambda jid=jid: c.get(f"/jobs/{jid}").json()["state"] == "succeeded",
+                    what=f"rig job {jid}",
+                )
+            viewer = c.get("/health").json()["viewer"]
+        assert viewer["running"], viewer
+
+        def selection(page) -> dict:
+            src = page.locator("#rig3d iframe").get_attribute("src")
+            assert urlsplit(src).port == viewer["port"]
+            ws = parse_qs(urlsplit(src).query)["websocket"][0]
+            return parse_qs(urlsplit(unquote(ws)).query)
+
+        page = browser.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(f"{srv.url}/run?job={ids[0]}")
+        page.locator("#rig3d iframe").wait_for(state="attached", timeout=120_000)
+        assert selection(page) == {"run": [str(ids[0])]}
+        page.select_option("#job", str(ids[1]))
+        wait_for(lambda: selection(page) == {"run": [str(ids[1])]}, what="the iframe to follow")
+        page.goto(f"{srv.url}/compare?jobs={ids[1]},{ids[0]}")
+        page.locator("#rig3d iframe").wait_for(state="attached", timeout=120_000)
+        sel = selection(page)
+        assert {sel["run"][0], sel["compare"][0]} == {str(i) for i in ids}
+        page.close()
+    finally:
+        srv.stop()

@@ -5,8 +5,9 @@ import {
   $, Board, api, busy, fillSelect, fmt, frame, h, jobLabel, list, params, ready, say, setParams,
 } from "./common.js";
 
-/** Wire a job page: `kinds` it shows, `page` its nav name, `newKind` the form to link. */
-export function jobPage({ page, kinds, newKind, groups = {} }) {
+/** Wire a job page: `kinds` it shows, `page` its nav name, `newKind` the form to link;
+ * `onShow(id)` is called with the job shown (the Run page replays it in the 3D view). */
+export function jobPage({ page, kinds, newKind, groups = {}, onShow = null }) {
   frame(page);
   const board = new Board($("#board"), { groups });
   const select = $("#job");
@@ -37,6 +38,7 @@ export function jobPage({ page, kinds, newKind, groups = {} }) {
     }
     setParams({ job: id });
     $("#compare-link").href = `/compare?jobs=${id}`;
+    if (onShow) onShow(id);
     try {
       const [job, set] = await busy(Promise.all([api(`/jobs/${id}`), api(`/figures/jobs/${id}`)]));
       describe(job);

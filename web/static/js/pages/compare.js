@@ -1,8 +1,11 @@
 // Compare: GET /figures/compare?jobs=..&calibrations=.. for the results ticked (in the URL).
 
 import { $, $$, Board, api, busy, csvList, frame, h, jobLabel, list, params, ready, say, setParams } from "../common.js";
+import { rig3dPanel } from "../rig3d.js";
 
 frame("compare");
+const rig3d = rig3dPanel($("#rig3d"));
+let rigJobs = new Set();
 
 const board = new Board($("#board"));
 const msg = $("#msg");
@@ -23,6 +26,9 @@ async function draw() {
   const jobs = ticked("jobs");
   const cals = ticked("calibrations");
   setParams({ jobs, calibrations: cals });
+  // The first two rig runs ticked replay side by side in the 3D view.
+  const runs = jobs.filter((id) => rigJobs.has(id));
+  rig3d.show(runs[0], runs[1]);
   if (jobs.length + cals.length < 2) {
     say(msg, "Tick two or more results to compare.", "info");
     board.clear("Tick two or more results to compare them.");
@@ -48,6 +54,7 @@ async function draw() {
       list("/calibrations"),
     ]);
     const jobs = byKind.flat().sort((a, b) => b.id - a.id);
+    rigJobs = new Set(jobs.filter((j) => j.kind === "rig").map((j) => String(j.id)));
     boxes($("#jobs-list"), jobs.map((j) => [j.id, jobLabel(j, false)]), new Set(csvList(q.jobs)), "jobs");
     boxes($("#cals-list"), cals.sort((a, b) => b.id - a.id).map((c) => [c.id, `#${c.id} ${c.name} (${c.source})`]),
       new Set(csvList(q.calibrations)), "calibrations");
