@@ -38,6 +38,7 @@ chromium:
 # A screenshot of every dashboard page on a temporary server with real results.
 screenshots: dev chromium
 	$(PY) tests/web/screenshots.py docs/screenshots
+	RIPPLELAB_SCREENSHOTS=1 $(PY) -m pytest -q tests/web/test_rig3d_view.py -k canvas
 
 bench: dev chromium
 	$(PY) benchmarks/methods.py

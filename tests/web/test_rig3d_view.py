@@ -97,8 +97,9 @@ def test_canvas_renders_plays_and_tabs_are_independent(browser, viewer):
     assert abs(2 * np.arctan2(q[1], q[0])) > 0.0, "the rotor has turned"
     assert not session_2.playing and session_2.t == 0.0, "tab 2 did not move with tab 1"
     wait_for(lambda: canvas_spread(page) > 5.0, timeout=60, what="a canvas that is not blank")
-    SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SCREENSHOT), timeout=90_000)
+    if os.environ.get("RIPPLELAB_SCREENSHOTS"):  # make screenshots
+        SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(SCREENSHOT), timeout=90_000)
     assert not [e for e in errors if "WebGL" not in e], errors
     page.close()
     other.close()
