@@ -307,6 +307,12 @@ class JobManager:
                 act.generation = self._generation
             act.future = fut
             self._active[act.task.job_id] = act
+            # Every worker the pool has started, by pid, kept as they appear: when the pool
+            # breaks its own table may already be emptied, and how each worker ended tells
+            # the job whose worker died from those the pool terminated.
+            self._pool_processes.setdefault(act.generation, {}).update(
+                getattr(self._executor, "_processes", None) or {}
+            )
         job_id = act.task.job_id
         fut.add_done_callback(lambda f: self._done.put((job_id, f)))
 
@@ -316,7 +322,9 @@ class JobManager:
         log.warning("job pool broken: building a new one")
         old = self._executor
         # the broken pool's processes by pid, to tell afterwards how each one ended
-        self._pool_processes[generation] = dict(getattr(old, "_processes", None) or {})
+        self._pool_processes.setdefault(generation, {}).update(
+            getattr(old, "_processes", None) or {}
+        )
         self._executor = self._factory()
         self._generation += 1
         threading.Thread(target=_shutdown, args=(old,), daemon=True).start()
@@ -440,7 +448,11 @@ class JobManager:
             job_id = act.task.job_id
             p = read_progress(act.task.progress_path)
             pid = p.get("pid") if p and p.get("attempt") == act.task.attempt else None
-            died = pid is not None and (pid not in codes or codes[pid] != -signal.SIGTERM)
+            # A worker that died on its own has exited with its own code; one the pool
+            # terminated ends with SIGTERM, or has not ended yet when the pool is slow to
+            # stop it (no code): that job is innocent and reruns (MAX_RESTARTS bounds it).
+            code = codes.get(pid)
+            died = pid is not None and code is not None and code != -signal.SIGTERM
             if died:
                 self._final(
                     job_id,

@@ -168,7 +168,8 @@ def test_a_log_with_more_encoder_states_than_a_calibration_takes_is_refused_whol
     assert len(log) < settings.max_upload_bytes
     r = _post(client, log, emf)
     assert 400 <= r.status_code < 500, r.text
-    assert "131072 encoder states" in r.text and "65536" in r.text
+    # refused while reading the log, before any table is sized: its top state and the limit
+    assert "131071" in r.text and "65536" in r.text
     _nothing_written(client, settings)
     # the server stays healthy and takes the next (valid) upload
     assert _post(client, log_files[0], emf).status_code == 202

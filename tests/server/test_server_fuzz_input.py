@@ -103,6 +103,25 @@ VALID_BODIES = {
         {"kind": "sensitivity", "params": {"threshold_pct": 1.0}},
         {"kind": "campaign", "params": {"speeds_hz": [0.5, 1.0], "torques": [1, 3]}},
     ],
+    "/figures/motor": [
+        {"motor": {"preset": "cdu", "encoder_states": 512}},
+        {
+            "motor": {
+                "pole_pairs": 2,
+                "encoder_states": 256,
+                "back_emf": {"trapezoidal": {"k_peak": 0.1, "rise_deg": 30, "n_max": 7}},
+                "cogging": {"harmonics": [{"order": 6, "amplitude": 0.1}]},
+            }
+        },
+    ],
+    "/figures/waveform": [
+        {
+            "motor": {"preset": "cdu", "encoder_states": 512},
+            "method": "tdm",
+            "tau_ref": 2.0,
+            "overlay": ["SIN", "TDM*"],
+        },
+    ],
 }
 """Valid bodies of the JSON endpoints, into which poison is injected (paths under API)."""
 
