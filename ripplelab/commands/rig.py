@@ -91,7 +91,9 @@ def _run(args) -> int:
     star = bool(args.star or str(args.method).endswith("*"))
     options = {}
     if info.name == "fdm":
-        options = {"L": 9 if args.L is None else args.L}
+        from sim.thesis import FDM_L
+
+        options = {"L": FDM_L if args.L is None else args.L}
         if args.N is not None:
             options["N"] = args.N
     elif args.L is not None or args.N is not None:

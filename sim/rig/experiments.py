@@ -23,31 +23,10 @@ import numpy as np
 from ..methods import electrical_coefficients, reference_current, truncation_error
 from ..motor import Motor, cdu_motor
 from ..plain import plain as _plain
+from ..thesis import RIG as THESIS  # the numbers the experiments are compared with
+from ..thesis import SPEEDS_HZ  # the back-EMF and cogging test speeds (§7.1.1, §7.4.3)
 from .params import CurrentController, Rig, cdu_rig
 from .run import OperatingPoint, run_locked, run_many, run_open_circuit
-
-SPEEDS_HZ = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-"""The back-EMF and cogging test speeds (§7.1.1, §7.4.3), Hz."""
-
-THESIS = {
-    "back_emf_max_error_pct": 0.2,  # fig. 7.4, §7.1.1
-    "back_emf_truncation_at_9_pct": 0.2,  # fig. 7.11, §7.4.2
-    "cogging_max_error_pct": 2.5,  # figs 7.14, 7.15, §7.4.3
-    "cogging_dominant_order": 6,  # fig. 7.16
-    "plant_gain_A": 46.3,  # eq. 7.1
-    "plant_delay_samples": 3,  # §7.2.1, eq. 7.2
-    "plant_rise_time_s": 1.1e-3,  # eq. 7.3
-    "Kp": 0.72,  # eq. 7.5
-    "Ti_s": 9e-5,  # eq. 7.7
-    "Kp_dsp": 23,  # eq. 7.9
-    "Ki_dsp": 327,  # eq. 7.11
-    "tracking_error_pct": 4.0,  # fig. 7.9, §7.2.3
-    "duty_max": 0.5,  # §7.1.3
-    "proportionality_slope": 0.82,  # fig. 7.5
-    "proportionality_intercept": -0.00047,  # fig. 7.5
-    "brake_max_torque_05hz": 5.0,  # §7.3
-}
-"""The thesis's numbers the experiments are compared with."""
 
 
 class _Result:

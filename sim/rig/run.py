@@ -16,6 +16,7 @@ import numpy as np
 
 from ..methods import reference_current
 from ..motor import Motor
+from ..thesis import FDM_L
 from .params import Rig, cdu_rig, check_loop_stable
 from .results import OperatingPoint, RigRun, Trace, run_from_records, trace_from_records
 from .startup import (
@@ -34,7 +35,7 @@ from .startup import (
     tables,
 )
 
-RIG_FDM_OPTIONS = {"L": 9}
+RIG_FDM_OPTIONS = {"L": FDM_L}  # §7.4.2
 """FDM options on the rig: back EMF cut after the 9th electrical harmonic (§7.4.2)."""
 
 
