@@ -45,6 +45,7 @@ bench: dev chromium
 	$(PY) benchmarks/rig.py
 	$(PY) benchmarks/server.py
 	$(PY) benchmarks/dashboard.py
+	$(PY) benchmarks/viser_playback.py
 
 lint: dev
 	$(VENV)/bin/ruff check sim server ripplelab tests benchmarks
