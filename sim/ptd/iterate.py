@@ -4,8 +4,8 @@ Each round commands the tables compensated with the current estimates (eq. 5.15)
 measures them, decouples the measured torque (§5.2–5.3) and takes the new alpha, beta and
 cogging as the next estimates; it stops when the pulsating torque stops falling.
 
-From the second round on the tables compensate cogging, so the commanded torque is no
-longer constant and eq. 5.24 no longer holds (see :mod:`sim.ptd.decouple`): with the
+From the second round on the tables compensate cogging, so the commanded torque is not
+constant and eq. 5.24 does not hold (see :mod:`sim.ptd.decouple`): with the
 default shared-cogging model the compensation drops out, with the residual model the
 cogging part of each table is passed as ``I_cog`` so the residual is the cogging left
 after compensation and the estimate is updated incrementally. Each round estimates the
