@@ -42,7 +42,7 @@ from ..methods import reference_current
 from ..motor import Motor, cdu_motor
 from ..plain import plain as _plain
 from ..ptd import compensate, decouple, injection_tables, system_gain
-from ..rig import OperatingPoint, Rig, cdu_rig, open_circuit_tests, run_many
+from ..rig import OperatingPoint, Rig, open_circuit_tests, rig_for, run_many
 from .setup import (
     CONFIGURATIONS,
     FDM_L,
@@ -577,7 +577,8 @@ def run_campaign(
     motor : Motor, optional
         The true motor (default :func:`sim.motor.cdu_motor`).
     rig : Rig, optional
-        The rig (default :func:`sim.rig.cdu_rig`).
+        The rig (default :func:`sim.rig.cdu_rig` with an encoder of the motor's states,
+        :func:`sim.rig.rig_for`).
     settings : CampaignSettings, optional
         Operating range, configurations, revolutions, seeds.
     progress : callable, optional
@@ -589,7 +590,7 @@ def run_campaign(
     """
     t_start = time.perf_counter()
     motor = cdu_motor() if motor is None else motor
-    rig = cdu_rig() if rig is None else rig
+    rig = rig_for(motor) if rig is None else rig
     s = CampaignSettings() if settings is None else settings
     P, n = motor.P, motor.n_enc
     cfgs = [Configuration.parse(c) for c in s.configurations]

@@ -24,7 +24,7 @@ import numpy as np
 from ..motor import Motor, cdu_motor
 from ..ptd import decouple
 from ..ptd.sensitivity import RANGES, ripple_with_errors, tolerance_band
-from ..rig import OperatingPoint, Rig, cdu_rig, run_many
+from ..rig import OperatingPoint, Rig, rig_for, run_many
 from .campaign import CampaignResult, CampaignSettings, Progress, run_campaign, stage_tables
 from .setup import THESIS, TORQUES_NM, Configuration
 
@@ -166,7 +166,7 @@ def rig_sensitivity(
         Ripple bound of the bands (1 %).
     """
     motor = cdu_motor() if motor is None else motor
-    rig = cdu_rig() if rig is None else rig
+    rig = rig_for(motor) if rig is None else rig
     cfg = Configuration.parse(method)
     vals = {k: np.asarray(v, dtype=float) for k, v in (values or DEFAULT_VALUES).items()}
     for k in vals:
@@ -355,7 +355,7 @@ def ripple_floor(
     """Calibrated ripple as the current path improves (§9.1.1), the full PTD calibration
     (open-circuit test, injection, decoupling) repeated on each rig."""
     motor = cdu_motor() if motor is None else motor
-    rig = cdu_rig() if rig is None else rig
+    rig = rig_for(motor) if rig is None else rig
     name = Configuration.parse(method).name
     base = CampaignSettings() if settings is None else settings
     s = dataclasses.replace(base, configurations=(name,), decouple_with=name, induced=False)

@@ -1,6 +1,7 @@
 """The simulated test rig of chapter 6 (and appendices A, B) and the experiments of §7.1–7.3.
 
-Wiring: build a :class:`Rig` (or take :func:`cdu_rig`), compute a reference table with a
+Wiring: build a :class:`Rig` (or take :func:`cdu_rig`, or :func:`rig_for` a motor: the
+cdu rig with an encoder of the motor's table length), compute a reference table with a
 method, pick an :class:`OperatingPoint`, :func:`run` (or :func:`run_many`), analyse the
 position-based logs of the returned :class:`RigRun`.
 """
@@ -42,6 +43,7 @@ from .params import (
     check_loop_stable,
     dsp_gains,
     loop_poles,
+    rig_for,
 )
 from .results import OperatingPoint, RigRun, Trace
 from .run import RIG_FDM_OPTIONS, run, run_locked, run_many, run_method, run_open_circuit
@@ -89,6 +91,7 @@ __all__ = [
     "open_circuit_tests",
     "plant_identification",
     "reference_counts",
+    "rig_for",
     "run",
     "run_locked",
     "run_many",

@@ -25,7 +25,7 @@ from ..motor import Motor, cdu_motor
 from ..plain import plain as _plain
 from ..thesis import RIG as THESIS  # the numbers the experiments are compared with
 from ..thesis import SPEEDS_HZ  # the back-EMF and cogging test speeds (§7.1.1, §7.4.3)
-from .params import CurrentController, Rig, cdu_rig
+from .params import CurrentController, Rig, cdu_rig, rig_for
 from .run import OperatingPoint, run_locked, run_many, run_open_circuit
 
 
@@ -46,7 +46,8 @@ class _Result:
 
 
 def _defaults(motor: Motor | None, rig: Rig | None) -> tuple[Motor, Rig]:
-    return (cdu_motor() if motor is None else motor), (cdu_rig() if rig is None else rig)
+    motor = cdu_motor() if motor is None else motor
+    return motor, (rig_for(motor) if rig is None else rig)
 
 
 # ----------------------------------------------------------------------------------------

@@ -17,10 +17,14 @@ Per control sample, for each of the three independent phase loops (§6.4.1):
 Then the shaft (:func:`_shaft`): motor, cogging, brake (eq. B.1) and friction torques
 (or the external drive's belt), semi-implicit Euler; the housing on its piezos
 (:func:`_housing`): an exactly discretised resonator and high-pass (appendix B.2,
-§6.5.2). When the encoder state changes, the state goes to Gray code and back (§6.5.2),
-the controller's reference moves on, and one row of each position-based log is written
-(:func:`_close_state`, :func:`_open_row`, §6.5.1). No Python runs per sample and no memory
-is allocated in the loop.
+§6.5.2). When the encoder state changes, a Gray-code encoder's state goes to Gray code
+and back (§6.5.2; an encoder of another resolution passes its state on,
+:func:`_decode`), the controller's reference moves on, and one row of each
+position-based log is written (:func:`_close_state`, :func:`_open_row`, §6.5.1). No
+Python runs per sample and no memory is allocated in the loop. The kernel releases the
+GIL and writes its sample and log counters every
+:data:`~sim.rig.records.PROGRESS_STRIDE` samples, so another thread can report a long
+run's progress.
 
 Inputs and outputs are the structured records of :mod:`sim.rig.records`, one per
 operating point; :mod:`sim.rig.startup` builds them from the dataclasses.
@@ -38,9 +42,11 @@ from .records import (
     LOOP_OFF,
     MECH_DRIVE,
     MECH_FREE,
+    PROGRESS_STRIDE,
 )
 
 _RING_MASK = DELAY_RING - 1  # k & _RING_MASK is k modulo DELAY_RING
+_PROGRESS_MASK = PROGRESS_STRIDE - 1
 _IH_SCALE = 1.0 / 37837.22824601  # 1 / std of the sum of four 16-bit uniforms
 
 
@@ -227,6 +233,16 @@ def _housing(th, y, y_dot, hp, res, a_hp, gain_V):
 
 
 @njit(inline="always")
+def _decode(s, gray):
+    """The state the controller and the logs see: an encoder of 2^n states outputs its
+    Gray code and the interface PCB's XOR chain turns it back to binary (§6.5.2); any
+    other encoder outputs its state (:class:`~sim.rig.Encoder`)."""
+    if gray:
+        return from_gray(to_gray(s))
+    return s
+
+
+@njit(inline="always")
 def _close_state(log, j, n_log, tsum, nsum, dsum, vsum, powered):
     """Averages over the encoder state just left go to its log row ``j - 1`` (§6.5.1);
     the per-phase sums restart."""
@@ -268,7 +284,7 @@ def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, powered):
 # ---- one operating point ----------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
     """Run one operating point; see the module docstring. Writes log, trace and stats.
 
@@ -317,6 +333,7 @@ def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
     drive = (prm["J_d_inv"], prm["B_d"], prm["K_belt"], prm["C_belt"], prm["omega_set"])
     a_hp, gain_V, u_star = prm["a_hp"], prm["gain_V"], prm["u_star"]
     n_per_rad = prm["n_per_rad"]
+    gray = prm["gray"]
     loop = prm["loop"]
     mech = prm["mech"]
     powered = loop != LOOP_OFF
@@ -353,8 +370,8 @@ def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
     phi = init["phi"]
     wd = init["omega_d"]
     s_abs = np.int64(np.floor(x))
-    s = s_abs % n
-    enc = from_gray(to_gray(s))
+    s = s_abs % n  # floor(theta N / 2 pi) mod N
+    enc = _decode(s, gray)
     for p in range(3):
         r[p] = ref_c[enc, p]
     seed = init["seed"]
@@ -369,8 +386,12 @@ def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
     e_mech = 0.0
     nlogged = 0
     done = False
+    st = stats[0]
     k = np.int64(0)
     while k < n_steps:
+        if (k & _PROGRESS_MASK) == 0:  # for a thread that follows the run
+            st["n_samples"] = k
+            st["n_logged"] = nlogged
         fr = x - np.floor(x)
         for p in range(3):
             kv[p] = K[s, p] + fr * dK[s, p]
@@ -431,7 +452,7 @@ def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
             frac = (edge - x_old) / (x - x_old)
             s_abs = s_new
             s = s_abs % n
-            enc = from_gray(to_gray(s))  # encoder output -> interface PCB XOR chain
+            enc = _decode(s, gray)
             for p in range(3):
                 r[p] = ref_c[enc, p]
             j = s_abs - s_log0
@@ -460,7 +481,6 @@ def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
                     powered,
                 )
                 nlogged += 1
-    st = stats[0]
     st["n_samples"] = k
     st["n_logged"] = nlogged
     st["duty_max"] = duty_seen
@@ -470,7 +490,7 @@ def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
     st["done"] = done or n_log == 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def simulate_batch(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats):
     """Run every operating point (rows of ``prm``, ``init``, ``refs``, ``logs``) on one
     core."""
@@ -480,7 +500,7 @@ def simulate_batch(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats):
         )
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def simulate_batch_parallel(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats):
     """As :func:`simulate_batch`, the operating points spread over the cores."""
     for o in prange(prm.shape[0]):

@@ -395,26 +395,74 @@ class CurrentSensor(_Replace):
         ) + np.asarray(self.n_os)
 
 
+ENCODER_STATES_MAX = 1 << 20
+"""Most encoder states per revolution the rig takes (the motor files' own limit)."""
+
+
 @dataclass(frozen=True, kw_only=True, slots=True)
 class Encoder(_Replace):
-    """Absolute Gray-code encoder PCA ANHM-30RR-MAA1/4096 (§6.4.2, §6.5.2).
+    """Absolute encoder of ``n_states`` states per mechanical revolution (§6.4.2, §6.5.2).
+
+    Its state at the mechanical angle ``theta`` is ``floor(theta n_states / 2 pi) mod
+    n_states`` (:meth:`state`): the same quantisation whatever the resolution, and the
+    motor's tables are indexed by it. With ``n_states = 2**n`` it is a Gray-code encoder
+    like the rig's PCA ANHM-30RR-MAA1/4096 (4096 states): it outputs the reflected binary
+    code of its state, one bit changing per state, and the interface PCB's XOR chain
+    converts the code back to binary before logging (§6.5.2, :mod:`sim.rig.gray`). A
+    reflected binary code is cyclic only over a power of two (from ``N - 1`` back to
+    ``0`` more than one bit changes otherwise), so an encoder of any other ``N`` is a
+    general absolute (or index-referenced incremental) encoder whose output is the state
+    itself.
 
     Parameters
     ----------
-    bits : int
-        Resolution: ``2**bits`` states per mechanical revolution (12 → 4096).
+    n_states : int
+        States per mechanical revolution, 8 .. 2**20 (4096: the thesis's encoder).
     """
 
-    bits: int = 12
+    n_states: int = 4096  # PCA ANHM-30RR-MAA1/4096, §6.4.2
 
     def __post_init__(self) -> None:
-        if isinstance(self.bits, bool) or int(self.bits) != self.bits or not 3 <= self.bits <= 20:
-            raise ValueError(f"Encoder.bits must be an integer in 3..20, got {self.bits!r}")
+        n = self.n_states
+        if (
+            isinstance(n, bool)
+            or not isinstance(n, int | np.integer)
+            or not 8 <= n <= ENCODER_STATES_MAX
+        ):
+            raise ValueError(
+                f"Encoder.n_states must be an integer in 8..{ENCODER_STATES_MAX}, got {n!r}"
+            )
+        object.__setattr__(self, "n_states", int(n))
 
     @property
     def n_enc(self) -> int:
         """States per mechanical revolution."""
-        return 2**self.bits
+        return self.n_states
+
+    @property
+    def gray(self) -> bool:
+        """Whether the encoder outputs Gray code (``n_states`` a power of two, §6.5.2)."""
+        return self.n_states & (self.n_states - 1) == 0
+
+    @property
+    def bits(self) -> int | None:
+        """Bits of the Gray code (``log2 n_states``), ``None`` for a binary encoder."""
+        return self.n_states.bit_length() - 1 if self.gray else None
+
+    @property
+    def kind(self) -> str:
+        """What the encoder is, for reports."""
+        if self.gray:
+            return f"{self.bits}-bit Gray-code absolute encoder ({self.n_states} states)"
+        return f"absolute encoder of {self.n_states} states (binary output)"
+
+    def state(self, theta) -> np.ndarray:
+        """Encoder state of the mechanical angle ``theta`` (rad):
+        ``floor(theta n_states / 2 pi) mod n_states``."""
+        th = np.asarray(theta, dtype=float)
+        return np.mod(np.floor(th * (self.n_states / (2.0 * math.pi))), self.n_states).astype(
+            np.int64
+        )
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -817,6 +865,22 @@ def cdu_rig() -> Rig:
     """
     cs, est = CurrentSensor(), Estimates()
     return Rig(plant=Plant(Ko=winding_gain(cs, est)), current_sensor=cs, estimates=est, name="cdu")
+
+
+def rig_for(motor, rig: Rig | None = None) -> Rig:
+    """``rig`` (default :func:`cdu_rig`) with an encoder of the motor's table length.
+
+    The motor's tables are indexed by encoder state, so the encoder has ``motor.n_enc``
+    states: Gray-coded when that is a power of two, binary otherwise (:class:`Encoder`).
+    Every other part of the rig is kept.
+    """
+    rig = cdu_rig() if rig is None else rig
+    if not isinstance(rig, Rig):
+        raise ValueError("rig must be a sim.rig.Rig")
+    n = int(motor.n_enc)
+    if rig.encoder.n_states == n:
+        return rig
+    return rig.replace(encoder=rig.encoder.replace(n_states=n))
 
 
 PRESETS = {"cdu": cdu_rig}

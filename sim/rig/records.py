@@ -86,6 +86,7 @@ PARAMS = np.dtype(
         ("v_lsb", "f8"),  # phase voltage resolution (V)
         # encoder, load-dependent cogging, modes
         ("n_per_rad", "f8"),  # encoder states per rad
+        ("gray", "?"),  # the encoder outputs Gray code (2^n states), decoded by the PCB
         ("kappa_cog", "f8"),  # relative change of the cogging per Nm of tau_em (§3.2.5)
         ("loop", "i8"),  # LOOP_CLOSED, LOOP_OPEN, LOOP_OFF
         ("mech", "i8"),  # MECH_FREE, MECH_DRIVE, MECH_LOCKED
@@ -110,6 +111,7 @@ INIT = np.dtype(
         ("s_log0", "i8"),  # absolute encoder state of the first log row
         ("n_log", "i8"),  # log rows
         ("n_steps", "i8"),  # sample limit
+        ("n_expect", "i8"),  # samples the run is expected to take (progress reports only)
     ]
 )
 """Start-up state, noise seed and logging window of one run."""
@@ -153,4 +155,9 @@ STATS = np.dtype(
         ("done", "?"),  # every log row was written
     ]
 )
-"""Counters of one run."""
+"""Counters of one run. While a run is under way the kernel writes ``n_samples`` and
+``n_logged`` every :data:`PROGRESS_STRIDE` samples, so that another thread can follow it."""
+
+PROGRESS_STRIDE = 1 << 16
+"""Control samples between the kernel's progress writes (a power of two)."""
+assert PROGRESS_STRIDE & (PROGRESS_STRIDE - 1) == 0

@@ -17,9 +17,10 @@ import numpy as np
 from ..methods import reference_current
 from ..motor import Motor
 from ..thesis import FDM_L
-from .params import Rig, cdu_rig, check_loop_stable
+from .params import Rig, cdu_rig, check_loop_stable, rig_for
 from .results import OperatingPoint, RigRun, Trace, run_from_records, trace_from_records
 from .startup import (
+    Progress,
     check_revs,
     check_rig_motor,
     check_seed,
@@ -49,9 +50,10 @@ def _run_powered(
     seeds,
     parallel: bool,
     trace: bool,
+    progress: Progress | None = None,
 ) -> list[RigRun]:
     """The powered batch path of :func:`run_many` and :func:`run`."""
-    rig = cdu_rig() if rig is None else rig
+    rig = rig_for(motor) if rig is None else rig
     check_rig_motor(motor, rig)
     revs = check_revs(revs)
     ops = list(ops)
@@ -78,7 +80,7 @@ def _run_powered(
         for ref_c, op, seed in zip(refs, ops, seed_list, strict=True)
     ]
     batch = make_batch([s[0] for s in starts], [s[1] for s in starts], refs, tabs, trace=trace)
-    logs, traces, stats = simulate(batch, parallel)
+    logs, traces, stats = simulate(batch, parallel, progress)
     ts = rig.controller.ts
     return [
         run_from_records(
@@ -105,6 +107,7 @@ def run_many(
     revs: int = 2,
     seeds: int | Sequence[int] = 0,
     parallel: bool = False,
+    progress: Progress | None = None,
 ) -> list[RigRun]:
     """Run many operating points in one compiled call.
 
@@ -116,20 +119,32 @@ def run_many(
         Reference current tables (A), as the methods produce them.
     ops : sequence of OperatingPoint
     rig : Rig, optional
-        Default :func:`cdu_rig`.
+        Default :func:`~sim.rig.rig_for` the motor: :func:`cdu_rig` with an encoder of
+        ``motor.n_enc`` states.
     revs : int
         Revolutions logged per operating point.
     seeds : int or sequence of int
         One seed per point, or a base seed (point k gets ``seeds + k``).
     parallel : bool
         Spread the points over the cores.
+    progress : callable, optional
+        ``progress(fraction, message)``, called about twice a second while the compiled
+        call runs (:func:`~sim.rig.startup.simulate`).
 
     Returns
     -------
     list of RigRun
     """
     return _run_powered(
-        motor, I_refs, ops, rig, revs=revs, seeds=seeds, parallel=parallel, trace=False
+        motor,
+        I_refs,
+        ops,
+        rig,
+        revs=revs,
+        seeds=seeds,
+        parallel=parallel,
+        trace=False,
+        progress=progress,
     )
 
 
@@ -142,6 +157,7 @@ def run(
     revs: int = 2,
     seed: int = 0,
     trace: bool = False,
+    progress: Progress | None = None,
 ) -> RigRun:
     """Run one operating point on the rig and return its position-based logs.
 
@@ -154,16 +170,26 @@ def run(
     op : OperatingPoint
         Torque set-point and speed; the brake strength is derived (eq. B.1).
     rig : Rig, optional
-        Default :func:`cdu_rig`.
+        Default :func:`~sim.rig.rig_for` the motor.
     revs : int
         Logged revolutions.
     seed : int
         Seed of the noise sources.
     trace : bool
         Also return the 100 kHz trace of the whole run (memory grows with the run).
+    progress : callable, optional
+        ``progress(fraction, message)`` while the run is simulated.
     """
     return _run_powered(
-        motor, [I_ref], [op], rig, revs=revs, seeds=[seed], parallel=False, trace=trace
+        motor,
+        [I_ref],
+        [op],
+        rig,
+        revs=revs,
+        seeds=[seed],
+        parallel=False,
+        trace=trace,
+        progress=progress,
     )[0]
 
 
@@ -177,6 +203,7 @@ def run_method(
     estimate: Motor | None = None,
     revs: int = 2,
     seed: int = 0,
+    progress: Progress | None = None,
     **options,
 ) -> RigRun:
     """Compute a method's reference on the estimate (default: the motor) and run it.
@@ -187,7 +214,7 @@ def run_method(
     if str(method).lower().rstrip("*") == "fdm":
         options = {**RIG_FDM_OPTIONS, **options}
     I_ref = reference_current(est, method, op.tau_ref, star=star, **options)
-    return run(motor, I_ref, op, rig, revs=revs, seed=seed)
+    return run(motor, I_ref, op, rig, revs=revs, seed=seed, progress=progress)
 
 
 def run_open_circuit(
@@ -206,7 +233,7 @@ def run_open_circuit(
     back EMF, ``v``) and the measured reaction torque (the cogging, ``tau_meas``).
     One run per speed, all in one compiled call.
     """
-    rig = cdu_rig() if rig is None else rig
+    rig = rig_for(motor) if rig is None else rig
     check_rig_motor(motor, rig)
     revs = check_revs(revs)
     seed = check_seed(seed)

@@ -13,6 +13,8 @@ here before anything is simulated.
 from __future__ import annotations
 
 import math
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,7 +54,8 @@ def check_rig_motor(motor: Motor, rig: Rig) -> None:
     if motor.n_enc != rig.encoder.n_enc:
         raise ValueError(
             f"motor tables have {motor.n_enc} encoder states but the rig's encoder has "
-            f"{rig.encoder.n_enc}"
+            f"{rig.encoder.n_enc}: give the rig an encoder of the motor's states "
+            "(sim.rig.rig_for(motor, rig))"
         )
     check_loop_stable(rig)
 
@@ -186,6 +189,7 @@ def rig_params(rig: Rig) -> np.ndarray:
     p["v_noise"] = daq.v_noise
     p["v_lsb"] = daq.v_lsb
     p["n_per_rad"] = rig.encoder.n_enc / (2.0 * math.pi)
+    p["gray"] = rig.encoder.gray  # §6.5.2
     p["kappa_cog"] = rig.load_cogging.kappa / rig.load_cogging.T_ref
     p["loop"] = LOOP_CLOSED
     p["mech"] = MECH_FREE
@@ -203,6 +207,7 @@ def _window(init: np.ndarray, n: int, n_settle: int, revs: int, t_total: float, 
     init["x"] = s_log0 - n_settle + 0.5
     init["n_log"] = revs * n
     init["n_steps"] = int(1.5 * t_total / ts) + 20000
+    init["n_expect"] = max(1, int(t_total / ts))
 
 
 def powered_start(
@@ -343,6 +348,7 @@ def locked_start(
     init["x"] = enc + 0.5
     init["n_log"] = 0
     init["n_steps"] = n_samples
+    init["n_expect"] = n_samples
     init["seed"] = seed
     return prm, init
 
@@ -390,14 +396,60 @@ def make_batch(prm, init, refs, tabs, inj=None, *, trace: bool = False) -> Batch
     return Batch(prm, init, np.ascontiguousarray(refs), tabs, inj, n_trace)
 
 
-def simulate(batch: Batch, parallel: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+Progress = Callable[[float, str], None]
+"""``progress(fraction, message)``: how far a run has got (0..1) and what it is doing."""
+
+PROGRESS_POLL_S = 0.5
+"""Seconds between two progress reports of a running batch."""
+
+
+def batch_fraction(init: np.ndarray, stats: np.ndarray) -> float:
+    """How far a running batch has got (0..1), from the counters the kernel writes: each
+    finished point counts whole, a running one by its samples against those expected."""
+    expect = np.maximum(init["n_expect"], 1).astype(float)
+    part = np.minimum(stats["n_samples"] / expect, 0.99)
+    part = np.where(stats["done"], 1.0, part)
+    return float(np.mean(part))
+
+
+def simulate(
+    batch: Batch, parallel: bool = False, progress: Progress | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Run a batch in one compiled call; returns the ``(logs, traces, stats)`` records,
-    shaped ``(n_ops, n_log)``, ``(n_ops, n_trace)`` and ``(n_ops,)``."""
+    shaped ``(n_ops, n_log)``, ``(n_ops, n_trace)`` and ``(n_ops,)``.
+
+    With ``progress``, the compiled call (which releases the GIL) runs in a thread and
+    this one reports :func:`batch_fraction` of its counters every
+    :data:`PROGRESS_POLL_S` s; the numbers simulated are the same either way.
+    """
     n_ops = batch.prm.shape[0]
     logs = np.zeros((n_ops, int(batch.init["n_log"].max())), LOG)
     traces = np.zeros((n_ops, batch.n_trace), TRACE)
     stats = np.zeros(n_ops, STATS)
     K, dK, cog, dcog = batch.tables
     fn = kn.simulate_batch_parallel if parallel else kn.simulate_batch
-    fn(batch.prm, batch.init, batch.refs, K, dK, cog, dcog, batch.inj, logs, traces, stats)
+    args = (batch.prm, batch.init, batch.refs, K, dK, cog, dcog, batch.inj, logs, traces, stats)
+    if progress is None:
+        fn(*args)
+        return logs, traces, stats
+    failed: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            fn(*args)
+        except BaseException as e:  # handed to the caller's thread
+            failed.append(e)
+
+    worker = threading.Thread(target=work, name="rig-kernel", daemon=True)
+    worker.start()
+    while True:
+        worker.join(PROGRESS_POLL_S)
+        if not worker.is_alive():
+            break
+        f = batch_fraction(batch.init, stats)
+        n_done = int(np.count_nonzero(stats["done"]))
+        progress(f, f"rig: {n_done} of {n_ops} point(s) done, {100 * f:.0f} % simulated")
+    if failed:
+        raise failed[0]
+    progress(1.0, f"rig: {n_ops} point(s) done")
     return logs, traces, stats

@@ -94,7 +94,7 @@ def test_a_speed_past_one_encoder_state_per_sample_is_refused(no_kernel):
     16384-state encoder, 10 Hz would be 1.6 states per sample and is refused before
     anything runs, though it is under F_HZ_MAX."""
     m = sinusoidal(P=8, k_peak=0.13, n_enc=16384)
-    fine = Rig(encoder=Encoder(bits=14))
+    fine = Rig(encoder=Encoder(n_states=16384))
     f = 10.0
     assert f * 16384 * fine.controller.ts > 1.0
     assert f <= startup.F_HZ_MAX

@@ -141,7 +141,7 @@ def test_rig_with_another_encoder_resolution_runs(rig):
         m,
         reference_current(m, "sin", 2.0),
         OperatingPoint(tau_ref=2.0, f_hz=1.0),
-        Rig(encoder=Encoder(bits=10)),
+        Rig(encoder=Encoder(n_states=1024)),
         revs=1,
     )
     assert r.t.shape == (1, 1024)
