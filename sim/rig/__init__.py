@@ -25,6 +25,13 @@ from .experiments import (
     torque_proportionality,
 )
 from .gray import from_gray, gray_decode, gray_table, to_gray
+from .limits import (
+    Refusal,
+    check_rig_request,
+    harmonic_limit_hz,
+    resonance_speed_hz,
+    rig_refusals,
+)
 from .params import (
     DAQ,
     PRESETS,
@@ -71,6 +78,7 @@ __all__ = [
     "OperatingPoint",
     "Plant",
     "PlantIdResult",
+    "Refusal",
     "ProportionalityResult",
     "Rig",
     "RigRun",
@@ -81,17 +89,21 @@ __all__ = [
     "brake_capability",
     "cdu_rig",
     "check_loop_stable",
+    "check_rig_request",
     "cogging_test",
     "current_tracking",
     "dsp_gains",
     "from_gray",
     "gray_decode",
     "gray_table",
+    "harmonic_limit_hz",
     "loop_poles",
     "open_circuit_tests",
     "plant_identification",
     "reference_counts",
+    "resonance_speed_hz",
     "rig_for",
+    "rig_refusals",
     "run",
     "run_locked",
     "run_many",
