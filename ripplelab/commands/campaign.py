@@ -1,10 +1,14 @@
 """``ripplelab campaign``: the comparison of PRCW methods of chapter 7 on the simulated rig.
 
-``ripplelab campaign [--json] [--revs N] [--seed S] [--speeds HZ ..] [--torques NM ..]
-[--sensitivity] [--floor]`` runs the
+``ripplelab campaign [--motor FILE] [--json] [--revs N] [--seed S] [--speeds HZ ..]
+[--torques NM ..] [--sensitivity] [--floor]`` runs the
 uncalibrated and PTD-calibrated series of SIN, FDM, TDM, PLM, FDM*, TDM* over 0.5–1.0 Hz
-× 1–5 Nm (fig. 7.23), with Table 7.1's induced-error check; ``--sensitivity`` adds the rig
-sensitivity of figs 7.28–7.31 and ``--floor`` the ripple floor of §9.1.1.
+× 1–5 Nm (fig. 7.23), with Table 7.1's induced-error check, on the cdu motor or a motor
+file of any pole count and encoder states (the rig's encoder follows its tables);
+``--sensitivity`` adds the rig sensitivity of figs 7.28–7.31 and ``--floor`` the ripple
+floor of §9.1.1. What the rig cannot measure (a speed at the torque sensor's resonance,
+§6.3.2; a torque beyond the brake, §7.3; a back EMF whose phases sum to nothing, which
+hides a common current offset from the PTD) is refused before anything runs.
 ``--tolerance N`` instead runs a reduced campaign on N rigs whose current chains are drawn
 within their parts' datasheet limits and prints the distribution (where the thesis's
 bands sit in it). A progress bar is drawn on stderr when it is a terminal.
@@ -25,6 +29,12 @@ def register(subparsers) -> None:
         "campaign",
         help="the chapter 7 campaign: PRCW methods uncalibrated and PTD-calibrated on the rig",
         description=plain(__doc__),
+    )
+    p.add_argument(
+        "--motor",
+        default=None,
+        metavar="FILE",
+        help="motor JSON file, any pole count and encoder states (default: the cdu preset)",
     )
     p.add_argument("--revs", type=int, default=2, help="logged revolutions per set-point (2)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
@@ -80,10 +90,12 @@ def run(args) -> int:
     from sim.campaign import CampaignSettings, rig_sensitivity, ripple_floor, run_campaign
 
     plot = check_plot_path(args.plot)
+    motor, rig = _motor_rig(args)
     if args.tolerance is not None:
-        return _tolerance(args, plot)
+        return _tolerance(args, plot, motor, rig)
 
     settings = CampaignSettings(revs=args.revs, seed=args.seed, **_grid(args))
+    _check(motor, rig, settings)
     bar = _Bar(sys.stderr)
     parts = 1 + int(args.sensitivity) + int(args.floor)
 
@@ -91,19 +103,21 @@ def run(args) -> int:
         return lambda f, m: bar((k + f) / parts, f"{label}: {m}")
 
     try:
-        res = run_campaign(settings=settings, progress=stage(0, "campaign"))
+        res = run_campaign(motor, rig, settings=settings, progress=stage(0, "campaign"))
         k = 1
         sens = floor = None
         if args.sensitivity:
             sens = rig_sensitivity(
                 res,
+                motor,
+                rig,
                 speeds_hz=settings.speeds_hz[:: max(1, len(settings.speeds_hz) - 1)],
                 torques=settings.torques,
                 progress=stage(k, "sensitivity"),
             )
             k += 1
         if args.floor:
-            floor = ripple_floor(settings=settings, progress=stage(k, "floor"))
+            floor = ripple_floor(motor, rig, settings=settings, progress=stage(k, "floor"))
     finally:
         bar.close()
     cal = _calibration(res, settings) if args.out else None
@@ -138,6 +152,36 @@ def run(args) -> int:
         print("  beta (A)   " + " ".join(f"{b:+.3f}" for b in cal.beta))
         print(f"written to {args.out}")
     return 0
+
+
+def _motor_rig(args):
+    """The motor (``--motor`` or the cdu preset) and the rig with an encoder of its
+    states."""
+    from sim.motor import cdu_motor
+    from sim.rig import rig_for
+
+    if args.motor is None:
+        motor = cdu_motor()
+    else:
+        from sim.spec import load_motor
+
+        motor = load_motor(args.motor)
+    return motor, rig_for(motor)
+
+
+def _check(motor, rig, settings) -> None:
+    """Refuse what the rig cannot measure before anything runs (``sim.rig.limits``)."""
+    from sim.rig import check_rig_request
+
+    check_rig_request(
+        pole_pairs=motor.P,
+        n_enc=motor.n_enc,
+        speeds_hz=settings.speeds_hz,
+        torques=settings.torques,
+        rig=rig,
+        K=motor.K,
+        names={"speed": "--speeds", "torque": "--torques", "motor": "--motor"},
+    )
 
 
 def _calibration(res, settings):
@@ -176,16 +220,20 @@ def _plain_json(d: dict) -> dict:
     return json.loads(json.dumps(jsonable(d)))
 
 
-def _tolerance(args, plot=None) -> int:
+def _tolerance(args, plot=None, motor=None, rig=None) -> int:
     from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
 
     if args.tolerance < 1:
         raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
     settings = study_settings(revs=args.revs, seed=args.seed, **_grid(args))
+    if motor is not None:
+        _check(motor, rig, settings)
     seed = STUDY_SEED if args.seed == 0 else args.seed
     bar = _Bar(sys.stderr)
     try:
-        st = tolerance_study(args.tolerance, seed=seed, settings=settings, progress=bar)
+        st = tolerance_study(
+            args.tolerance, seed=seed, settings=settings, motor=motor, rig=rig, progress=bar
+        )
     finally:
         bar.close()
     if plot is not None:

@@ -40,9 +40,15 @@ def register(subparsers) -> None:
         "run",
         help="run operating points on the rig and optionally write their log",
         description="Run a PRCW method's table at one or more torque set-points on the "
-        "simulated rig (the cdu motor, or a motor file of the rig's 4096 encoder states) "
-        "and print what was measured. --log-out writes the position-based log in the "
-        "import format of 'ripplelab calibrate': run,encoder,i_a,i_b,i_c,torque with the "
+        "simulated rig and print what was measured. The motor is the cdu preset or a "
+        "motor file of any pole count and encoder resolution: the rig's encoder has the "
+        "motor's table length (Gray code for 2^n states, binary otherwise), its other "
+        "parts are the cdu rig's. Refused before anything runs, with what to change: a "
+        "speed whose 6th electrical torque order (6 P f) reaches a fifth of the torque "
+        "sensor's 756 Hz resonance (§6.3.2), a set-point the brake cannot hold (§7.3), an "
+        "encoder too coarse for the 18th electrical order. --log-out writes the "
+        "position-based log in the import format of 'ripplelab calibrate': "
+        "run,encoder,i_a,i_b,i_c,torque with the "
         "reference currents (A) and the measured torque (Nm, the sensor's datasheet "
         "scaling), one row per encoder state and revolution, run numbered 1, 2, ... per "
         "set-point.",
@@ -56,7 +62,10 @@ def register(subparsers) -> None:
         "--torques", type=float, nargs="+", metavar="NM", help="several set-points (Nm)"
     )
     r.add_argument(
-        "--motor", default=None, metavar="FILE", help="motor JSON file (default: the cdu preset)"
+        "--motor",
+        default=None,
+        metavar="FILE",
+        help="motor JSON file, any pole count and encoder states (default: the cdu preset)",
     )
     r.add_argument("--log-out", default=None, metavar="LOG.csv", help="write the rig log")
     r.add_argument("--revs", type=int, default=2, help="logged revolutions (default 2)")
@@ -84,7 +93,7 @@ def _fmt(v) -> str:
 def _run(args) -> int:
     from sim.methods import describe, get_method
     from sim.motor import cdu_motor
-    from sim.rig import OperatingPoint, cdu_rig, run_method
+    from sim.rig import OperatingPoint, check_rig_request, rig_for, run_method
 
     plot = check_plot_path(args.plot)
     info = get_method(args.method)
@@ -104,7 +113,19 @@ def _run(args) -> int:
 
         motor = load_motor(args.motor)
     torques = [args.torque] if args.torques is None else list(args.torques)
-    rig = cdu_rig()
+    rig = rig_for(motor)
+    check_rig_request(
+        pole_pairs=motor.P,
+        n_enc=motor.n_enc,
+        speeds_hz=[args.speed_hz],
+        torques=torques,
+        rig=rig,
+        names={
+            "speed": "--speed-hz",
+            "torque": "--torque" if args.torques is None else "--torques",
+            "motor": "--motor",
+        },
+    )
     out, log = [], []
     for k, t in enumerate(torques):
         res = run_method(
@@ -121,6 +142,9 @@ def _run(args) -> int:
         m.update({k2: _plain(v) for k2, v in res.metrics().items()})
         m.update(_current_figures(res.i_true))
         m["motor"] = motor.name
+        m["pole_pairs"] = motor.P
+        m["encoder_states"] = motor.n_enc
+        m["encoder"] = rig.encoder.kind
         m["run"] = k + 1
         out.append((m, res))
         log.append((str(k + 1), res))
@@ -152,6 +176,7 @@ def _run(args) -> int:
             f"rig run {m['run']}: {label} on motor {m['motor']} at {m['tau_ref']:g} Nm, "
             f"{m['f_hz_set']:g} Hz (brake strength {m['brake_strength']:.3f}), {m['revs']} rev"
         )
+        print(f"  encoder                         {m['encoder']}")
         print(f"  pulsating torque, measured      {m['pulsating_pct']:8.3f} % of T_max = 5 Nm")
         print(f"  pulsating torque, true          {m['pulsating_pct_true']:8.3f} % of T_max = 5 Nm")
         print(

@@ -10,8 +10,9 @@ def register(sub) -> None:
         "sensitivity",
         help="theoretical sensitivity of the ripple to alpha, beta, cogging and epsilon",
         description="RMS pulsating torque (% of T_max = 5 Nm, mean over 1–5 Nm) of the "
-        "thesis-like motor when the table is compensated with mismatched alpha_a, beta_a, "
-        "cogging scale or epsilon (eq. 5.5 with eq. 5.15; figs 5.4, C.1), and the band of "
+        "motor (the cdu preset, or --motor FILE) when the table is compensated with "
+        "mismatched alpha_a, beta_a, cogging scale or epsilon (eq. 5.5 with eq. 5.15; "
+        "figs 5.4, C.1), and the band of "
         "each that keeps the ripple below the threshold.",
     )
     p.add_argument(
@@ -28,6 +29,12 @@ def register(sub) -> None:
         help="ripple bound of the bands (%%, default 1)",
     )
     p.add_argument(
+        "--motor",
+        default=None,
+        metavar="FILE",
+        help="motor JSON file, any pole count and encoder states (default: the cdu preset)",
+    )
+    p.add_argument(
         "--json",
         action="store_true",
         help="print one JSON object with bands, curves and the C.1 grids",
@@ -40,7 +47,13 @@ def run(args) -> int:
 
     if not args.threshold > 0:
         raise ValueError(f"--threshold must be positive, got {args.threshold}")
+    motor = None
+    if args.motor is not None:
+        from sim.spec import load_motor
+
+        motor = load_motor(args.motor)
     s = sensitivity(
+        motor,
         method=args.method.rstrip("*"),
         star=args.method.endswith("*"),
         threshold_pct=args.threshold,
@@ -49,6 +62,8 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(s.summary()))
         return 0
+    if motor is not None:
+        print(f"motor {motor.name}: {2 * motor.P} poles, {motor.n_enc} encoder states")
     print(
         f"{s.method.upper()}{'*' if s.star else ''}: ripple in % of {s.full_scale:g} Nm, "
         f"mean over {', '.join(f'{t:g}' for t in s.tau_ref)} Nm; "

@@ -43,6 +43,7 @@ from ..motor import Motor, cdu_motor
 from ..plain import plain as _plain
 from ..ptd import compensate, decouple, injection_tables, system_gain
 from ..rig import OperatingPoint, Rig, open_circuit_tests, rig_for, run_many
+from ..rig.limits import ptd_refusals
 from .setup import (
     CONFIGURATIONS,
     FDM_L,
@@ -593,6 +594,8 @@ def run_campaign(
     rig = rig_for(motor) if rig is None else rig
     s = CampaignSettings() if settings is None else settings
     P, n = motor.P, motor.n_enc
+    for r in ptd_refusals(motor.K):  # a common current offset the PTD cannot see
+        raise ValueError(r.message())
     cfgs = [Configuration.parse(c) for c in s.configurations]
     ops = _ops(s)
     nf, nt, nc = len(s.speeds_hz), len(s.torques), len(cfgs)

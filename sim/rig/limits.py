@@ -28,6 +28,13 @@ what to change:
   revolution must hold more than ``4 L`` states (``L = 9``, §7.4.2): the torque's
   harmonic limit ``2 L`` (§6.3.2) must lie below the table's Nyquist order, or the
   methods' tables and the PTD's decoupling cannot represent the orders they work on.
+- **Back EMF against the PTD** (a campaign, §5.2): a current offset common to the three
+  phases makes the torque ``beta sum_p k_p`` (eq. 2.3), so the decoupling (eqs 5.7–5.10)
+  sees it only through the back EMF's triplen content. When ``sum_p k_p`` is below
+  :data:`TRIPLEN_MIN` of a phase's back EMF (RMS over the revolution) the campaign is
+  refused. Measured on the 10-pole example's campaign (2 speeds × 2 torques, 1 rev): the
+  common offset came out within 0.03 A of the truth at 1 % triplen content, 1.2 A off
+  at 0.15 %, and 60 A off (the calibrated series then stalls) with none.
 """
 
 from __future__ import annotations
@@ -206,6 +213,36 @@ def torque_refusals(tau_ref: float, f_hz: float, rig: Rig | None = None) -> list
     return []
 
 
+TRIPLEN_MIN = 0.01
+"""Least RMS of ``sum_p k_p`` relative to a phase's RMS back EMF for a PTD campaign."""
+
+
+def triplen_content(K) -> float:
+    """RMS of ``sum_p k_p`` over the RMS of one phase's back EMF (0 for a balanced back
+    EMF without triplen harmonics)."""
+    import numpy as np
+
+    K = np.asarray(K, dtype=float)
+    return float(np.sqrt(np.mean(K.sum(axis=1) ** 2) / max(np.mean(K**2), 1e-300)))
+
+
+def ptd_refusals(K) -> list[Refusal]:
+    """Refusals of a motor's back EMF for the PTD calibration of a campaign."""
+    c = triplen_content(K)
+    if c >= TRIPLEN_MIN:
+        return []
+    return [
+        Refusal(
+            "motor",
+            f"the back EMF's phases sum to {100 * c:.3f} % of a phase (RMS): with no "
+            "triplen harmonics the PTD cannot see a current offset common to the phases "
+            "(its torque is beta times sum_p k_p, eqs 2.3, 5.7–5.10)",
+            f"give a back EMF whose three phases sum to at least {100 * TRIPLEN_MIN:g} % "
+            "of a phase, e.g. a 3rd harmonic of 1 % of the fundamental or more",
+        )
+    ]
+
+
 def rig_refusals(
     *,
     pole_pairs: int,
@@ -213,10 +250,14 @@ def rig_refusals(
     speeds_hz: Iterable[float] = (),
     torques: Iterable[float] = (),
     rig: Rig | None = None,
+    K=None,
 ) -> list[Refusal]:
-    """Every refusal of a request: the motor, each speed, each torque at each speed."""
+    """Every refusal of a request: the motor, each speed, each torque at each speed; with
+    the back EMF table ``K`` (a campaign), also :func:`ptd_refusals`."""
     rig = cdu_rig() if rig is None else rig
     out = motor_refusals(pole_pairs, n_enc)
+    if K is not None:
+        out += ptd_refusals(K)
     speeds, torques = list(speeds_hz), list(torques)
     for f in speeds:
         out += speed_refusals(pole_pairs, n_enc, f, rig)
@@ -234,12 +275,13 @@ def check_rig_request(
     speeds_hz: Iterable[float] = (),
     torques: Iterable[float] = (),
     rig: Rig | None = None,
+    K=None,
     names: Mapping[str, str] | None = None,
 ) -> None:
     """Raise ValueError with the first refusal's :meth:`Refusal.message` (the field named
-    by ``names``, e.g. ``{"speed": "--speed-hz"}``), if any."""
+    by ``names``, e.g. ``{"speed": "--speed-hz"}``), if any (see :func:`rig_refusals`)."""
     out = rig_refusals(
-        pole_pairs=pole_pairs, n_enc=n_enc, speeds_hz=speeds_hz, torques=torques, rig=rig
+        pole_pairs=pole_pairs, n_enc=n_enc, speeds_hz=speeds_hz, torques=torques, rig=rig, K=K
     )
     if out:
         raise ValueError(out[0].message(names))
