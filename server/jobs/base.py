@@ -90,8 +90,10 @@ class JobKind:
     """Parameters that may hold the id of a stored motor; the API process resolves it to
     ``params["files"]["<name>.K"]``, ``["<name>.tau_cog"]`` (``.npy`` paths) and
     ``["<name>.P"]`` (the pole pairs)."""
-    motor_encoder_states: int | None = None
-    """Encoder states a stored motor must have (the rig's encoder), checked at submission."""
+    motor_check: Callable[[Mapping[str, Any], str, Any], None] | None = None
+    """``motor_check(params, name, motor)``: raises ValueError when the stored motor
+    ``motor`` (a ``sim.motor.Motor``) named by parameter ``name`` cannot run with
+    ``params``; checked at submission (422 naming the parameter)."""
     record: Callable[[RecordContext], None] | None = None
     """Creates domain rows from a succeeded job's output (API process)."""
 

@@ -13,10 +13,17 @@ from pydantic import ValidationError
 
 from .. import crud
 from ..db import read_session
-from ..deps import EngineDep, ManagerDep, Mutating, SessionDep, WriteSessionDep
+from ..deps import (
+    EngineDep,
+    ManagerDep,
+    MotorStoreDep,
+    Mutating,
+    SessionDep,
+    WriteSessionDep,
+)
 from ..errors import from_validation_error, not_found, unprocessable
 from ..jobs.kinds import KINDS, get_kind
-from ..models import FINAL_STATES, Artifact, JobCreate, JobPublic, JobsPublic, JobState, Motor
+from ..models import FINAL_STATES, Artifact, JobCreate, JobPublic, JobsPublic, JobState
 from ..pagecache import PageCache
 from ..schemas import KindPublic, KindsPublic
 from ._responses import IdPath, errors
@@ -53,6 +60,7 @@ def submit_job(
     response: Response,
     session: WriteSessionDep,
     manager: ManagerDep,
+    motors: MotorStoreDep,
     idempotency_key: Annotated[
         str | None, Header(alias="Idempotency-Key", min_length=1, max_length=200)
     ] = None,
@@ -70,16 +78,21 @@ def submit_job(
     for name in kind.motor_params:  # a stored motor, named by id
         if params.get(name) is None:
             continue
-        motor = session.get(Motor, params[name])
-        need = kind.motor_encoder_states
-        problem = (
-            f"motor {params[name]} does not exist"
-            if motor is None
-            else f"motor {params[name]} has {motor.encoder_states} encoder states; "
-            f"this job needs {need}"
-            if need is not None and motor.encoder_states != need
-            else None
-        )
+        try:
+            found = motors.load(session=session, motor_id=params[name])
+        except (AttributeError, OSError, ValueError):  # a row whose tables are gone
+            session.rollback()
+            raise unprocessable(
+                f"the tables of motor {params[name]} cannot be read", ("body", "params", name)
+            ) from None
+        problem = None
+        if found is None:
+            problem = f"motor {params[name]} does not exist"
+        elif kind.motor_check is not None:
+            try:
+                kind.motor_check(params, name, found[1])
+            except ValueError as e:
+                problem = str(e)
         if problem:
             session.rollback()
             raise unprocessable(problem, ("body", "params", name))

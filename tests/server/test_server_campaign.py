@@ -98,9 +98,12 @@ def test_rig_and_sensitivity_jobs_run_on_a_stored_motor(client):
     assert bad.status_code == 422 and "999" in bad.text
     both = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor": spec}})
     assert both.status_code == 422 and "either" in both.text
-    coarse = client.post(f"{API}/motors", json={**spec, "encoder_states": 1024}).json()["id"]
+    # the rig's encoder follows the stored motor's tables; too few states per electrical
+    # revolution for the 18th electrical order are refused, naming the field and the fix
+    coarse = client.post(f"{API}/motors", json={**spec, "encoder_states": 256}).json()["id"]
     r = client.post(f"{API}/jobs", json={"kind": "rig", "params": {**rig, "motor_id": coarse}})
-    assert r.status_code == 422 and "4096" in r.text  # the rig's encoder (§6.4.2)
+    assert r.status_code == 422 and "motor_id: 256 encoder states" in r.text
+    assert "give at least 296 states" in r.text
 
 
 def test_tolerance_job_reports_the_distribution_over_drawn_rigs(client):

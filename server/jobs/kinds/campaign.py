@@ -11,11 +11,11 @@ from pydantic import Field, model_validator
 from sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
 from sim.ptd import build_calibration
 from sim.ptd.export import calibration_to_dict
-from sim.rig import F_HZ_MAX, cdu_rig
+from sim.rig import F_HZ_MAX, rig_for
 from sim.thesis import SPEEDS_HZ, TORQUES_NM
 
-from ..base import JobKind, JobOutput, Params, Progress, RecordContext
-from .common import no_repeats
+from ..base import JobKind, JobOutput, Progress, RecordContext
+from .common import MotorChoice, check_rig_motor, inline_motor, job_motor, no_repeats
 
 ConfigurationName = Literal[tuple(c.name for c in CONFIGURATIONS)]  # type: ignore[valid-type]
 
@@ -33,7 +33,7 @@ def campaign_settings(params: dict[str, Any]) -> CampaignSettings:
     )
 
 
-class CampaignParams(Params):
+class CampaignParams(MotorChoice):
     name: str = Field("campaign", min_length=1, max_length=100)
     speeds_hz: list[Annotated[float, Field(ge=0.1, le=float(F_HZ_MAX))]] = Field(
         list(SPEEDS_HZ), min_length=2, max_length=12, description="Speeds (Hz)."
@@ -52,21 +52,35 @@ class CampaignParams(Params):
         """What the campaign itself would refuse, refused at submission (422, no row)."""
         no_repeats(self)
         campaign_settings({**self.model_dump(), "seed": 0})  # e.g. no TDM series to decouple
-        rig = cdu_rig()
-        for f in self.speeds_hz:
-            if max(self.torques) > rig.max_torque(f):
-                raise ValueError(
-                    f"torques: {max(self.torques)} Nm at {f} Hz is beyond the brake's "
-                    f"{rig.max_torque(f):.2f} Nm (§7.3)"
-                )
+        if self.motor_id is None:  # a stored motor: check_stored_motor
+            check(self.model_dump(), "motor", inline_motor(self.motor))
         return self
+
+
+def check(params, name: str, motor) -> None:
+    """ValueError naming the field when the rig cannot run the campaign on ``motor``
+    (``sim.rig.limits``): speeds against the torque sensor's resonance (§6.3.2), set-points
+    against the brake (§7.3), the encoder against the pole count, the back EMF's triplen
+    content against the PTD's view of a common current offset."""
+    check_rig_motor(
+        motor,
+        motor_field=name,
+        speeds_hz=params["speeds_hz"],
+        torques=params["torques"],
+        speed_field="speeds_hz",
+        torque_field="torques",
+        campaign=True,
+    )
 
 
 def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     """``sim.campaign.run_campaign``: uncalibrated and PTD-calibrated PRCW configurations
     over the operating range (§7.4–7.6, fig. 7.23, Tables 7.1, 7.2)."""
     settings = campaign_settings(params)
-    res = run_campaign(settings=settings, progress=lambda f, m: progress(0.95 * f, m))
+    motor = job_motor(params)
+    res = run_campaign(
+        motor, rig_for(motor), settings=settings, progress=lambda f, m: progress(0.95 * f, m)
+    )
     progress(0.96, "building the calibration")
     stage = res.calibrated  # referred to the torque sensor (eqs 5.1-5.3)
     cal = build_calibration(  # true units: divided by epsilon (dynamic sensor)
@@ -140,7 +154,9 @@ KIND = JobKind(
     params=CampaignParams,
     run=run_campaign_job,
     description="The PRCW configurations uncalibrated and PTD-calibrated over the "
-    "operating range on the simulated rig (fig. 7.23, Tables 7.1, 7.2); makes a "
+    "operating range on the simulated rig, any motor (fig. 7.23, Tables 7.1, 7.2); makes a "
     "calibration.",
     record=record_campaign_calibration,
+    motor_params=("motor_id",),
+    motor_check=check,
 )

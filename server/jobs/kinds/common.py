@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from collections.abc import Iterable
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -52,6 +55,43 @@ def job_motor(params: dict[str, Any], name: str = "motor") -> Motor:
             name=f"motor {params[key]}",
         )
     return motor_from_spec(motor_spec(params[name]))
+
+
+@lru_cache(maxsize=32)
+def _built(spec_json: str) -> Motor:
+    return motor_from_spec(json.loads(spec_json))
+
+
+def inline_motor(description) -> Motor:
+    """The ``sim`` motor of an inline description, a validated model or its dict (cached
+    by its JSON)."""
+    d = motor_spec(description) if isinstance(description, dict) else spec_dict(description)
+    return _built(json.dumps(d, sort_keys=True))
+
+
+def check_rig_motor(
+    motor: Motor,
+    *,
+    motor_field: str,
+    speeds_hz: Iterable[float],
+    torques: Iterable[float],
+    speed_field: str,
+    torque_field: str,
+    campaign: bool = False,
+) -> None:
+    """What the rig cannot measure with ``motor`` (``sim.rig.limits``), as a ValueError
+    naming the job parameter at fault and what to change (422 at submission)."""
+    from sim.rig import check_rig_request, rig_for
+
+    check_rig_request(
+        pole_pairs=motor.P,
+        n_enc=motor.n_enc,
+        speeds_hz=list(speeds_hz),
+        torques=list(torques),
+        rig=rig_for(motor),
+        K=motor.K if campaign else None,
+        names={"speed": speed_field, "torque": torque_field, "motor": motor_field},
+    )
 
 
 def no_repeats(p: Params, names: tuple[str, ...] = ("speeds_hz", "torques", "configurations")):

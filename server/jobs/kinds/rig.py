@@ -5,14 +5,21 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from sim.methods import METHODS
-from sim.rig import F_HZ_MAX, OperatingPoint, cdu_rig, run_method
+from sim.rig import F_HZ_MAX, OperatingPoint, rig_for, run_method
 from sim.spec import motor_from_spec
 
 from ..base import JobKind, JobOutput, Progress
-from .common import MotorChoice, MotorDescription, job_motor, motor_spec
+from .common import (
+    MotorChoice,
+    MotorDescription,
+    check_rig_motor,
+    inline_motor,
+    job_motor,
+    motor_spec,
+)
 
 MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
 
@@ -30,6 +37,36 @@ class RigParams(MotorChoice):
     L: int | None = Field(None, ge=1, le=100)
     N: int | None = Field(None, ge=1, le=100)
 
+    @model_validator(mode="after")
+    def rig_can_measure(self):
+        """What the rig cannot measure with the inline motor, refused at submission
+        (``sim.rig.limits``; a stored motor is checked by :func:`check_stored_motor`)."""
+        if self.motor_id is None:
+            check(self.model_dump(), "motor", inline_motor(self.motor))
+        return self
+
+
+def check(params, name: str, motor) -> None:
+    """ValueError naming the field when the rig cannot run ``params`` on ``motor``: the
+    speed against the torque sensor's resonance (§6.3.2) and the encoder, the set-point
+    against the brake (§7.3), the encoder against the pole count."""
+    if params.get("estimate"):
+        est = inline_motor(params["estimate"])
+        if (est.n_enc, est.P) != (motor.n_enc, motor.P):
+            raise ValueError(
+                f"estimate: {est.n_enc} encoder states and {est.P} pole pairs, the motor "
+                f"{motor.n_enc} and {motor.P}: give the estimate the motor's encoder_states "
+                "and pole_pairs"
+            )
+    check_rig_motor(
+        motor,
+        motor_field=name,
+        speeds_hz=[params["f_hz"]],
+        torques=[params["tau_ref"]],
+        speed_field="f_hz",
+        torque_field="tau_ref",
+    )
+
 
 def run_rig(params: dict[str, Any], progress: Progress) -> JobOutput:
     """``sim.rig.run_method``: a method's reference on the simulated rig (§6.5)."""
@@ -42,14 +79,17 @@ def run_rig(params: dict[str, Any], progress: Progress) -> JobOutput:
         f"running the rig: {params['method'].upper()}{'*' if params['star'] else ''} at "
         f"{params['tau_ref']:g} Nm, {params['f_hz']:g} Hz, {params['revs']} logged rev(s)",
     )
+    rig = rig_for(motor)  # an encoder of the motor's states (§6.4.2)
     run = run_method(
         motor,
         params["method"],
         OperatingPoint(tau_ref=params["tau_ref"], f_hz=params["f_hz"]),
+        rig,
         star=params["star"],
         estimate=estimate,
         revs=params["revs"],
         seed=params["seed"],
+        progress=lambda f, m: progress(0.1 + 0.8 * f, m),
         **options,
     )
     progress(0.9, f"storing the logs ({run.n_samples} samples)")
@@ -68,8 +108,9 @@ KIND = JobKind(
     title="Rig run",
     params=RigParams,
     run=run_rig,
-    description="One operating point on the simulated test rig (sim.rig): "
-    "position-based logs of measured torque, currents and speed (§6.5).",
+    description="One operating point on the simulated test rig (sim.rig), any motor: "
+    "position-based logs of measured torque, currents and speed (§6.5). The rig's encoder "
+    "has the motor's table length (Gray code for 2^n states, binary otherwise).",
     motor_params=("motor_id",),
-    motor_encoder_states=cdu_rig().encoder.n_enc,
+    motor_check=check,
 )
