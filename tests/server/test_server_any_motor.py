@@ -89,3 +89,18 @@ def test_what_the_rig_cannot_measure_is_refused_at_submission(client):
     assert r.status_code == 422
     assert client.get(f"{API}/jobs").json()["count"] == before
     assert client.get(f"{API}/health").status_code == 200
+
+
+def test_the_rig_job_reports_progress_while_the_rig_runs(monkeypatch):
+    """The rig kind's run function hands the rig's progress on between 0.1 and 0.9."""
+    from server.jobs.kinds.rig import RigParams, run_rig
+    from sim.rig import startup
+
+    monkeypatch.setattr(startup, "PROGRESS_POLL_S", 0.005)
+    params = RigParams.model_validate({**RIG, "revs": 4, "f_hz": 0.5}).model_dump(mode="json")
+    seen = []
+    run_rig({**params, "seed": 1}, lambda f, m: seen.append((f, m)))
+    during = [f for f, m in seen if m.startswith("rig:") and "done" not in m.split(",")[-1]]
+    assert len(during) >= 2, seen
+    assert all(0.1 <= f <= 0.9 for f in during)
+    assert during[-1] > during[0]
