@@ -235,6 +235,30 @@ class ComparisonPublic(SQLModel):
 # Calibrations (PTD, chapter 5)
 
 
+ALPHA_DOC = (
+    "Current scaling error per phase, referred to the torque sensor (eqs 5.1-5.2): the "
+    "current chain's error times the sensor's gain u/u*. The calibration file hands it on "
+    "in true units (divided by epsilon, for a dynamic sensor)."
+)
+BETA_DOC = (
+    "Current offset error per phase (A), referred to the torque sensor (eqs 5.1-5.2). The "
+    "calibration file hands it on in true units (divided by epsilon, for a dynamic sensor)."
+)
+EPSILON_DOC = (
+    "System gain (eq. 5.24): the torque sensor's gain times the current chains' common "
+    "gain; alpha, beta and the cogging divided by it are in true units. Null for a full "
+    "(static) sensor."
+)
+COGGING_DOC = (
+    "The cogging estimate (Nm, .npy) as the calibration file hands it on: in true units "
+    "(divided by epsilon) for a dynamic sensor, referred to the sensor otherwise."
+)
+FILE_DOC = (
+    "The ripplelab-calibration file: alpha, beta, cogging and tables handed on in true "
+    "units (divided by epsilon) for a dynamic sensor."
+)
+
+
 class CalibrationBase(SQLModel):
     name: str = Field(min_length=1, max_length=100)
 
@@ -244,13 +268,15 @@ class Calibration(CalibrationBase, table=True):
     source: str = Field(max_length=20, description="campaign or upload.")
     job_id: int | None = Field(default=None, foreign_key="job.id", index=True)
     motor_id: int | None = Field(default=None, foreign_key="motor.id")
-    alpha: list[float] = Field(sa_type=JSON, description="Current scaling error per phase.")
-    beta: list[float] = Field(sa_type=JSON, description="Current offset error per phase (A).")
-    epsilon: float | None = Field(default=None, description="Overall system gain (eq. 5.24).")
+    alpha: list[float] = Field(sa_type=JSON, description=ALPHA_DOC)
+    beta: list[float] = Field(sa_type=JSON, description=BETA_DOC)
+    epsilon: float | None = Field(default=None, description=EPSILON_DOC)
     metrics: dict[str, Any] = Field(default_factory=dict, sa_type=JSON)
-    cogging_artifact_id: int | None = Field(default=None, foreign_key="artifact.id")
+    cogging_artifact_id: int | None = Field(
+        default=None, foreign_key="artifact.id", description=COGGING_DOC
+    )
     file_artifact_id: int | None = Field(
-        default=None, foreign_key="artifact.id", description="The ripplelab-calibration file."
+        default=None, foreign_key="artifact.id", description=FILE_DOC
     )
     created_at: datetime = Field(default_factory=utcnow)
 
@@ -260,12 +286,12 @@ class CalibrationPublic(CalibrationBase):
     source: str
     job_id: int | None
     motor_id: int | None
-    alpha: list[float]
-    beta: list[float]
-    epsilon: float | None
+    alpha: list[float] = Field(description=ALPHA_DOC)
+    beta: list[float] = Field(description=BETA_DOC)
+    epsilon: float | None = Field(description=EPSILON_DOC)
     metrics: dict[str, Any]
-    cogging_artifact_id: int | None
-    file_artifact_id: int | None
+    cogging_artifact_id: int | None = Field(description=COGGING_DOC)
+    file_artifact_id: int | None = Field(description=FILE_DOC)
     created_at: datetime
 
 
