@@ -66,9 +66,19 @@ def _output(walked, start: str) -> str:
 
 def test_every_step_runs_and_writes_its_files(walked):
     work = Path(walked["_dir"])
-    for name in ("log.csv", "emf.csv", "cog.csv", "cal.json", "currents.csv", "odrive.json"):
+    for name in (
+        "log.csv",
+        "emf.csv",
+        "cog.csv",
+        "cal.json",
+        "currents.csv",
+        "odrive.json",
+        "ten-log.csv",
+        "ten-emf.csv",
+        "ten-cal.json",
+    ):
         assert (work / name).stat().st_size > 0, name
-    assert len(_commands()) == 8
+    assert len(_commands()) == 11
 
 
 def test_the_examples_are_what_the_commands_write(walked):
@@ -94,12 +104,12 @@ def test_the_figures_the_text_quotes(walked):
     wf = _output(walked, "ripplelab waveform")
     assert re.search(r"three-phase RMS current\s+12\.2\d* A", wf) and "12.21 A" in text
     assert re.search(r"peak phase current\s+9\.59\d* A", wf)
-    rig = _output(walked, "ripplelab rig run")
+    rig = _output(walked, "ripplelab rig run --motor examples/eight")
     assert len(re.findall(r"measured\s+3\.3\d+ % of T_max", rig)) == 2
     prop = _output(walked, "ripplelab rig proportionality")
     slope = float(re.search(r"slope\s+([0-9.]+)", prop).group(1))
     assert round(slope, 3) == 0.818 and "--epsilon 0.818" in text
-    cal = _output(walked, "ripplelab calibrate")
+    cal = _output(walked, "ripplelab calibrate --log log.csv")
     assert "referred to the torque sensor's datasheet scaling (eqs 5.1-5.2)" in cal
     assert "true units: divided by the system gain epsilon" in cal
     true_block = cal.split("true units: divided by the system gain epsilon")[1]
@@ -113,3 +123,40 @@ def test_the_figures_the_text_quotes(walked):
     rig_true = cdu_rig()
     assert_allclose(np.round(rig_true.beta, 3), [-0.007, 1.512, 0.057])
     assert_allclose(beta, rig_true.beta, atol=0.05)
+
+
+def test_the_ten_pole_motor_on_its_4000_state_encoder(walked):
+    """Step 7: the rig's encoder follows the motor's 4000 states; the log has 4000 rows a
+    run; the calibration finds the same current chain and the motor's cogging."""
+    text = DOC.read_text(encoding="utf-8")
+    work = Path(walked["_dir"])
+    rig = _output(walked, "ripplelab rig run --motor examples/ten-pole")
+    assert rig.count("absolute encoder of 4000 states (binary output)") == 2
+    assert len(re.findall(r"measured\s+3\.[34]\d+ % of T_max", rig)) == 2
+    log = _csv(work / "ten-log.csv")
+    assert log.shape == (2 * 4000, 6) and log[:, 1].max() == 3999
+    cal = _output(walked, "ripplelab calibrate --log ten-log.csv")
+    true_block = cal.split("true units: divided by the system gain epsilon")[1]
+    alpha = [float(x) for x in re.search(r"alpha\s+(\S+)\s+(\S+)\s+(\S+)", true_block).groups()]
+    beta = [float(x) for x in re.search(r"beta \(A\)\s+(\S+)\s+(\S+)\s+(\S+)", true_block).groups()]
+    assert_allclose(alpha, [0.999, 1.005, 0.996], atol=6e-4)
+    assert_allclose(beta, [-0.001, 1.477, 0.049], atol=6e-4)
+    assert "alpha 0.999, 1.005, 0.996" in text and "1.477, 0.049 A" in text
+    rms = float(re.search(r"([0-9.]+) Nm RMS, peak [0-9.]+ Nm in true units", cal).group(1))
+    assert round(rms, 3) == 0.106 and "0.106 Nm RMS" in text
+    from sim.spec import load_motor
+
+    m = load_motor(ROOT / "examples" / "ten-pole.json")
+    assert round(float(np.sqrt(np.mean(m.tau_cog**2))), 3) == 0.110
+
+
+def test_the_refusal_the_text_shows(walked):
+    """The refused command of step 7 exits 2 with the message printed in the text."""
+    (block,) = [b for b in _blocks("text") if "--speed-hz 6" in b]
+    cmd_line, message = block.strip().splitlines()
+    cmd = cmd_line.removeprefix("$ ")
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    r = subprocess.run(
+        cmd, shell=True, cwd=walked["_dir"], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 2 and r.stderr.strip() == message
