@@ -46,7 +46,7 @@ def test_rig_run_json(capsys):
     [
         (["--speed-hz", "0", "--torque", "3"], "positive"),
         (["--speed-hz", "-1", "--torque", "3"], "positive"),
-        (["--speed-hz", "0.5", "--torque", "9"], "brake cannot hold"),
+        (["--speed-hz", "0.5", "--torque", "9"], "--torque: 9 Nm at 0.5 Hz is beyond the brake"),
         (["--speed-hz", "0.5", "--torque", "2", "--N", "13"], "FDM only"),
     ],
 )
