@@ -104,3 +104,31 @@ def test_the_rig_job_reports_progress_while_the_rig_runs(monkeypatch):
     assert len(during) >= 2, seen
     assert all(0.1 <= f <= 0.9 for f in during)
     assert during[-1] > during[0]
+
+
+def test_a_campaign_on_a_stored_ten_pole_motor_calibrates_it(client):
+    """Chapter 7's campaign on the stored 10-pole motor: the PTD calibration lowers the
+    TDM's ripple, the cogging estimate's orders are the motor's (30th, 60th mechanical),
+    and the calibration row names the motor."""
+    mid = client.post(f"{API}/motors", json=TEN_POLE).json()["id"]
+    params = {
+        "motor_id": mid,
+        "speeds_hz": [0.5, 1.0],
+        "torques": [1.0, 3.0],
+        "configurations": ["SIN", "TDM"],
+        "revs": 1,
+        "induced": False,
+        "name": "ten-pole campaign",
+    }
+    r = _submit(client, "campaign", params)
+    assert r.status_code == 201, r.text
+    job = wait_job(client, r.json()["id"], timeout=300)
+    assert job["state"] == "succeeded", job
+    m = client.get(f"{API}/results/{job['id']}").json()["metrics"]
+    assert m["TDM_calibrated_mean_pct"] < 0.3 * m["TDM_uncalibrated_mean_pct"]
+    assert all(0.97 < m[f"alpha_{p}"] < 1.03 for p in "abc")  # true units
+    assert abs(m["beta_b"] - 1.512) < 0.1  # the rig's phase-b offset (A)
+    (cal,) = [
+        c for c in client.get(f"{API}/calibrations").json()["data"] if c["job_id"] == job["id"]
+    ]
+    assert cal["motor_id"] == mid

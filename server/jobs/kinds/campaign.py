@@ -133,6 +133,7 @@ def record_campaign_calibration(ctx: RecordContext) -> None:
         name=ctx.job.params.get("name") or f"campaign {ctx.job.id}",
         source="campaign",
         job_id=ctx.job.id,
+        motor_id=ctx.job.params.get("motor_id"),
         alpha=[float(x) for x in summary.get("alpha", [])],
         beta=[float(x) for x in summary.get("beta", [])],
         epsilon=summary.get("epsilon"),
