@@ -10,7 +10,7 @@ import os
 from pathlib import Path
 from typing import Literal
 
-from pydantic import AliasChoices, Field
+from pydantic import AliasChoices, Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 ENV_PREFIX = "RIPPLELAB_"
@@ -54,6 +54,19 @@ class Settings(BaseSettings):
     workers: int = Field(
         default_factory=_default_workers, ge=1, le=64, description="Job pool size."
     )
+    dask_scheduler: str | None = Field(
+        None,
+        pattern=r"^(tcp|tls)://[^/\s]+:[0-9]{1,5}$",
+        description="Dask scheduler (tcp://HOST:PORT) that runs the jobs instead of the local "
+        "pool; unset: the local pool (docs/scale.md).",
+    )
+    dask_local: int | None = Field(
+        None,
+        ge=1,
+        le=64,
+        description="Run the jobs on a Dask LocalCluster of this many worker processes "
+        "started by the server (ripplelab serve --dask-local N); unset: no cluster.",
+    )
     max_upload_bytes: int = Field(
         10_000_000, ge=1024, description="Largest request body (uploads included), bytes."
     )
@@ -73,6 +86,12 @@ class Settings(BaseSettings):
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field(
         "info", description="uvicorn log level."
     )
+
+    @model_validator(mode="after")
+    def _one_executor(self) -> Settings:
+        if self.dask_scheduler and self.dask_local:
+            raise ValueError("give RIPPLELAB_DASK_SCHEDULER or RIPPLELAB_DASK_LOCAL, not both")
+        return self
 
     @property
     def db_path(self) -> Path:

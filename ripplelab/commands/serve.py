@@ -37,6 +37,13 @@ def register(subparsers) -> None:
     p.add_argument("--port", type=int, default=None, help="HTTP port (RIPPLELAB_PORT)")
     p.add_argument("--data", default=None, help="data directory (RIPPLELAB_DATA)")
     p.add_argument("--workers", type=int, default=None, help="job pool size (RIPPLELAB_WORKERS)")
+    p.add_argument(
+        "--dask-local",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the jobs on a Dask LocalCluster of N worker processes (RIPPLELAB_DASK_LOCAL)",
+    )
     p.set_defaults(handler=serve)
 
 
@@ -78,6 +85,7 @@ def serve(args: argparse.Namespace) -> int:
             ("port", args.port),
             ("data_dir", args.data),
             ("workers", args.workers),
+            ("dask_local", args.dask_local),
         )
         if v is not None
     }

@@ -60,7 +60,12 @@ MAX_RESTARTS = 3
 
 
 def default_executor_factory(settings: Settings) -> ExecutorFactory:
-    """The pool of the settings: a spawn-context process pool, or threads."""
+    """The pool of the settings: a Dask cluster (``dask_scheduler``, ``dask_local``), a
+    spawn-context process pool, or threads."""
+    if settings.dask_scheduler or settings.dask_local:
+        from .dask import dask_executor_factory
+
+        return dask_executor_factory(settings.dask_scheduler, local_workers=settings.dask_local)
     if settings.executor == "thread":
         return lambda: ThreadPoolExecutor(settings.workers, thread_name_prefix="job")
     parent = os.getpid()

@@ -14,6 +14,7 @@ import os
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -93,14 +94,17 @@ class ProgressReporter:
         if f < 1.0 and now - self._last < self.min_interval_s:
             return
         self._last = now
-        write_progress(
-            self.task.progress_path,
+        self.write(
             attempt=self.task.attempt,
             pid=os.getpid(),
             started=self.started,
             progress=100.0 * f,
             message=str(message)[:500],
         )
+
+    def write(self, **fields: Any) -> None:
+        """Hand a progress report to the API process (here: the progress file)."""
+        write_progress(self.task.progress_path, **fields)
 
 
 def _metrics(raw: Any) -> dict[str, float | None]:
@@ -129,9 +133,21 @@ def _store(task: Task, output: JobOutput) -> list[artifacts.StoredFile]:
     return files
 
 
-def execute(task: Task) -> Outcome:
-    """Run one attempt; never raises (errors come back as a failed outcome)."""
-    progress = ProgressReporter(task)
+Store = Callable[[Task, JobOutput], list[artifacts.StoredFile]]
+"""Keeps a kind's output (default: files in the attempt's artifact directory)."""
+
+
+def execute(
+    task: Task, *, progress: ProgressReporter | None = None, store: Store | None = None
+) -> Outcome:
+    """Run one attempt; never raises (errors come back as a failed outcome).
+
+    ``progress`` and ``store`` default to the shared-disk ones (progress and cancel files,
+    artifacts written here); a worker without the API's disk passes its own
+    (:mod:`server.jobs.dask`).
+    """
+    progress = ProgressReporter(task) if progress is None else progress
+    store = _store if store is None else store
     root = Path(task.artifacts_root)
     try:
         progress(0.0, "running")
@@ -146,7 +162,7 @@ def execute(task: Task) -> Outcome:
             raise TypeError(f"kind {task.kind!r} returned {type(output).__name__}, not JobOutput")
         if progress.cancelled():
             raise JobCancelled()
-        files = _store(task, output)
+        files = store(task, output)
         return Outcome(
             job_id=task.job_id,
             attempt=task.attempt,

@@ -19,6 +19,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..dispatch import current_mapper
 from ..motor import Motor
 from ..plain import plain as _plain
 from ..rig import CurrentSensor, Rig, cdu_rig
@@ -181,6 +182,13 @@ def run_draw(
     }
 
 
+def _draw_task(item: tuple) -> dict:
+    """One draw of :func:`tolerance_study`: ``(sensor, settings, rig, motor)`` in,
+    :func:`run_draw`'s dict out (a task of a distributed mapper)."""
+    cs, settings, rig, motor = item
+    return run_draw(cs, settings=settings, rig=rig, motor=motor)
+
+
 def tolerance_study(
     n_draws: int = STUDY_DRAWS,
     *,
@@ -201,22 +209,36 @@ def tolerance_study(
     s = study_settings() if settings is None else settings
     base = cdu_rig() if rig is None else rig
     sensors: list[CurrentSensor] = tol.draw_many(n_draws, seed=seed)
-    eps, unc, cal, bc, bd = [], [], [], [], []
-    configs: tuple[str, ...] = ()
-    for i, cs in enumerate(sensors):
-        one = run_draw(cs, settings=s, rig=base, motor=motor)
-        configs = one["configurations"]
-        unc.append(one["uncalibrated_pct"])
-        cal.append(one["calibrated_pct"])
-        eps.append(one["epsilon"])
-        bc.append(one["beta_common_A"])
-        bd.append(one["beta_differential_A"])
+    items = [(cs, s, base, motor) for cs in sensors]
+
+    def on_done(finished: int, total: int) -> None:
         if progress is not None:
-            progress(
-                (i + 1) / len(sensors),
-                f"rig {i + 1}/{len(sensors)}: uncalibrated "
-                + ", ".join(f"{c} {v:.2f} %" for c, v in zip(configs, unc[-1], strict=True)),
-            )
+            progress(finished / total, f"rig {finished}/{total} done")
+
+    # one task per draw on a distributed mapper (sim.dispatch); here, one after another
+    mapper = current_mapper()
+    if mapper.distributed:
+        results = mapper.map(_draw_task, items, on_done=on_done)
+    else:
+        results = []
+        for i, item in enumerate(items):
+            results.append(_draw_task(item))
+            if progress is not None:
+                unc_i = results[-1]["uncalibrated_pct"]
+                progress(
+                    (i + 1) / len(items),
+                    f"rig {i + 1}/{len(items)}: uncalibrated "
+                    + ", ".join(
+                        f"{c} {v:.2f} %"
+                        for c, v in zip(results[-1]["configurations"], unc_i, strict=True)
+                    ),
+                )
+    configs: tuple[str, ...] = results[-1]["configurations"] if results else ()
+    eps = [r["epsilon"] for r in results]
+    unc = [r["uncalibrated_pct"] for r in results]
+    cal = [r["calibrated_pct"] for r in results]
+    bc = [r["beta_common_A"] for r in results]
+    bd = [r["beta_differential_A"] for r in results]
     return ToleranceStudy(
         seed=int(seed),
         configurations=tuple(configs),

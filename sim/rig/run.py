@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..dispatch import current_mapper
 from ..methods import reference_current
 from ..motor import Motor
 from ..thesis import FDM_L
@@ -69,6 +70,14 @@ def _run_powered(
         seed_list = [check_seed(s) for s in seeds]
         if len(seed_list) != len(ops):
             raise ValueError(f"{len(seed_list)} seeds for {len(ops)} operating points")
+    mapper = current_mapper()
+    if mapper.distributed and len(ops) > 1 and not trace:
+        # one task per operating point, each with its own seed: the same runs as one batch
+        items = [
+            (motor, I, op, rig, revs, seed)
+            for I, op, seed in zip(I_list, ops, seed_list, strict=True)
+        ]
+        return mapper.map(_run_point, items)
     n = motor.n_enc
     tabs = tables(motor)
     base = rig_params(rig)
@@ -94,6 +103,15 @@ def _run_powered(
         )
         for k in range(len(ops))
     ]
+
+
+def _run_point(item: tuple) -> RigRun:
+    """One operating point of a split :func:`run_many`: ``(motor, I_ref, op, rig, revs,
+    seed)`` in, its run out (a task of a distributed mapper)."""
+    motor, I_ref, op, rig, revs, seed = item
+    return _run_powered(
+        motor, [I_ref], [op], rig, revs=revs, seeds=[seed], parallel=False, trace=False
+    )[0]
 
 
 def run_many(
@@ -123,6 +141,9 @@ def run_many(
         One seed per point, or a base seed (point k gets ``seeds + k``).
     parallel : bool
         Spread the points over the cores.
+
+    Under a distributed mapper (:mod:`sim.dispatch`) each point is one task; the runs
+    are the same as in one batch (each point carries its own seed).
 
     Returns
     -------
