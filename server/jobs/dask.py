@@ -275,9 +275,7 @@ class DaskExecutor(Executor):
                     c.close(timeout=2)
                 except Exception:
                     pass
-            c = self._client = Client(
-                self.address, timeout=CONNECT_TIMEOUT_S, set_as_default=False
-            )
+            c = self._client = Client(self.address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
         c.subscribe_topic(self.topic, self._on_progress)
         return c
 
@@ -300,8 +298,13 @@ class DaskExecutor(Executor):
             try:
                 client = self._connect()
             except Exception as e:  # unreachable scheduler: the job fails, clearly
-                fut.set_result(self._failed(task, f"the Dask scheduler at {self.address} "
-                                            f"cannot be reached ({type(e).__name__}: {e})"))
+                fut.set_result(
+                    self._failed(
+                        task,
+                        f"the Dask scheduler at {self.address} "
+                        f"cannot be reached ({type(e).__name__}: {e})",
+                    )
+                )
                 return fut
             try:
                 blobs = {

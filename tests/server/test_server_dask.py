@@ -25,7 +25,7 @@ from server.jobs import dask as jobs_dask
 from server.main import create_app
 
 CAMPAIGN = {
-    "speeds_hz": [0.5, 1.0],
+    "speeds_hz": [1.0, 2.0],
     "torques": [1.0, 3.0],
     "configurations": ["SIN", "TDM"],
     "revs": 1,
@@ -33,8 +33,8 @@ CAMPAIGN = {
     "name": "dask campaign",
 }
 TOLERANCE = {
-    "draws": 4,
-    "speeds_hz": [0.5, 1.0],
+    "draws": 3,
+    "speeds_hz": [0.8, 1.0],
     "torques": [1.0, 5.0],
     "configurations": ["SIN", "TDM"],
     "revs": 1,
@@ -68,13 +68,31 @@ class Cluster:
 
     def start(self, n_workers: int) -> Cluster:
         self.scheduler = self._spawn(
-            ["scheduler", "--host", "127.0.0.1", "--port", str(self.port),
-             "--dashboard-address", ":0", "--no-show"]
+            [
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(self.port),
+                "--dashboard-address",
+                ":0",
+                "--no-show",
+            ]
         )
         for _ in range(n_workers):
             self.workers.append(
-                self._spawn(["worker", self.address, "--nthreads", "1", "--no-nanny",
-                             "--host", "127.0.0.1", "--no-dashboard"])
+                self._spawn(
+                    [
+                        "worker",
+                        self.address,
+                        "--nthreads",
+                        "1",
+                        "--no-nanny",
+                        "--host",
+                        "127.0.0.1",
+                        "--no-dashboard",
+                    ]
+                )
             )
         self.wait_workers(n_workers)
         return self
@@ -149,8 +167,9 @@ def result(client, job: dict) -> dict:
     return {
         "job": job,
         "metrics": {k: v for k, v in res.get("metrics", {}).items() if k != "wall_s"},
-        "arrays": {a["name"]: a["sha256"] for a in res.get("artifacts", [])
-                   if a["name"].endswith(".npy")},
+        "arrays": {
+            a["name"]: a["sha256"] for a in res.get("artifacts", []) if a["name"].endswith(".npy")
+        },
     }
 
 
@@ -177,6 +196,25 @@ def test_campaign_and_tolerance_on_dask_equal_the_local_pool_bit_for_bit(
         assert st["env"]["MALLOC_TRIM_THRESHOLD_"] == "65536"
 
 
+def test_cancelling_a_job_cancels_its_tasks(dask_client, cluster):
+    from distributed import Client
+
+    r = dask_client.post(
+        f"{API}/jobs", json={"kind": "tolerance", "params": {**TOLERANCE, "draws": 40}}
+    )
+    job_id = r.json()["id"]
+    wait_job(dask_client, job_id, timeout=120, states=("running",))
+    assert dask_client.post(f"{API}/jobs/{job_id}/cancel").status_code in (200, 202)
+    job = wait_job(dask_client, job_id, timeout=60)
+    assert job["state"] == "cancelled", job
+    # nothing of the job is left on the cluster: its task and its pieces are gone
+    with Client(cluster.address, timeout=10) as c:
+        deadline = time.monotonic() + 30
+        while (left := sum(len(v) for v in c.processing().values())) > 0:
+            assert time.monotonic() < deadline, f"{left} task(s) still running"
+            time.sleep(0.1)
+
+
 def test_a_worker_killed_mid_job_reruns_its_tasks_and_the_result_is_unchanged(
     local, dask_client, cluster
 ):
@@ -197,9 +235,7 @@ def test_a_worker_killed_mid_job_reruns_its_tasks_and_the_result_is_unchanged(
 def test_the_scheduler_lost_fails_the_job_clearly_and_it_can_be_resubmitted(
     local, dask_client, cluster
 ):
-    r = dask_client.post(
-        f"{API}/jobs", json={"kind": "tolerance", "params": TOLERANCE, "seed": 12345}
-    )
+    r = dask_client.post(f"{API}/jobs", json={"kind": "campaign", "params": CAMPAIGN, "seed": 3})
     job_id = r.json()["id"]
     wait_job(dask_client, job_id, timeout=120, states=("running",))
     cluster.kill(cluster.scheduler)
@@ -210,6 +246,6 @@ def test_the_scheduler_lost_fails_the_job_clearly_and_it_can_be_resubmitted(
     cluster.stop()
     again = Cluster(cluster.port).start(1)
     try:
-        same(run(dask_client, "tolerance", TOLERANCE, seed=12345), local["tolerance"])
+        same(run(dask_client, "campaign", CAMPAIGN, seed=3), local["campaign"])
     finally:
         again.stop()
