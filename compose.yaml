@@ -54,5 +54,41 @@ services:
     volumes:
       - data:/data
 
+  # --- profile `dask`: the jobs on a Dask cluster (docs/scale.md) -------------------------
+  #   RIPPLELAB_DASK_SCHEDULER=tcp://scheduler:8786 \
+  #     docker compose --profile dask up --scale worker=N
+  # A scheduler and N workers from the server's image; the server runs its jobs on them
+  # when RIPPLELAB_DASK_SCHEDULER points at the scheduler. The workers need no volume:
+  # inputs travel with the tasks, outputs come back to the server, which stores them.
+  scheduler:
+    image: ${RIPPLELAB_IMAGE:-ripplelab:latest}
+    profiles: [dask]
+    command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786",
+              "--dashboard-address", ":8787"]
+    healthcheck:
+      test: ["CMD", "python", "-c",
+             "import socket; socket.create_connection(('127.0.0.1', 8786), 4)"]
+      interval: 10s
+      timeout: 5s
+      retries: 3
+    restart: unless-stopped
+
+  worker:
+    image: ${RIPPLELAB_IMAGE:-ripplelab:latest}
+    profiles: [dask]
+    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1"]
+    environment:
+      # Dask's advice for numpy work ("Memory not released back to the OS"): set before
+      # the worker process starts (the nanny spawns it with this environment)
+      MALLOC_TRIM_THRESHOLD_: "65536"
+      # one task per worker thread: the compiled rig kernel runs on one core per task
+      NUMBA_NUM_THREADS: "1"
+    healthcheck:
+      disable: true
+    depends_on:
+      scheduler:
+        condition: service_started
+    restart: unless-stopped
+
 volumes:
   data:

@@ -38,7 +38,8 @@ def test_compose_passes_every_server_setting_through_the_environment():
 
 def test_default_stack_is_one_server_on_a_named_volume_published_on_loopback():
     doc = yaml.safe_load(COMPOSE.read_text())
-    assert list(doc["services"]) == ["server"]
+    default = [n for n, svc in doc["services"].items() if not svc.get("profiles")]
+    assert default == ["server"]
     server = doc["services"]["server"]
     assert server["volumes"] == ["data:/data"] and "data" in doc["volumes"]
     for p in server["ports"]:
@@ -93,3 +94,24 @@ def test_podman_compose_up_serves_health_and_runs_a_job_then_down(image):
     time.sleep(0.2)
     with pytest.raises(httpx.TransportError):  # nothing listens on the port any more
         httpx.get(f"http://127.0.0.1:{port}{podkit.API}/health", timeout=2)
+
+
+def test_dask_profile_is_a_scheduler_and_workers_from_the_server_image():
+    """``--profile dask``: the scheduler and scalable workers run the server's image, the
+    workers reach the scheduler by its service name with one thread each and Dask's malloc
+    trim threshold, and the scheduler address the docs give matches the one it listens on."""
+    from server.jobs.dask import WORKER_ENV
+
+    doc = yaml.safe_load(COMPOSE.read_text())
+    sch, wk = doc["services"]["scheduler"], doc["services"]["worker"]
+    image = doc["services"]["server"]["image"]
+    for svc in (sch, wk):
+        assert svc["profiles"] == ["dask"] and svc["image"] == image
+        assert "ports" not in svc and "container_name" not in svc  # --scale worker=N works
+    cmd = sch["command"]
+    assert cmd[:2] == ["dask", "scheduler"] and cmd[cmd.index("--port") + 1] == "8786"
+    assert wk["command"][:3] == ["dask", "worker", "tcp://scheduler:8786"]
+    assert wk["command"][wk["command"].index("--nthreads") + 1] == "1"
+    assert wk["environment"] == WORKER_ENV
+    assert "RIPPLELAB_DASK_SCHEDULER=tcp://scheduler:8786" in COMPOSE.read_text()
+    Settings(dask_scheduler="tcp://scheduler:8786")  # the address the docs give is valid

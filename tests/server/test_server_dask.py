@@ -249,3 +249,18 @@ def test_the_scheduler_lost_fails_the_job_clearly_and_it_can_be_resubmitted(
         same(run(dask_client, "campaign", CAMPAIGN, seed=3), local["campaign"])
     finally:
         again.stop()
+
+
+def test_the_dask_settings_are_checked():
+    """A scheduler address is tcp:// or tls:// with a port; a scheduler and a local cluster
+    together are refused (one executor)."""
+    from pydantic import ValidationError
+
+    from server.config import Settings
+
+    assert Settings(dask_scheduler="tcp://10.0.0.5:8786").dask_scheduler == "tcp://10.0.0.5:8786"
+    for bad in ("10.0.0.5:8786", "tcp://host", "http://host:8786", "tcp://host:port"):
+        with pytest.raises(ValidationError):
+            Settings(dask_scheduler=bad)
+    with pytest.raises(ValidationError, match="not both"):
+        Settings(dask_scheduler="tcp://127.0.0.1:8786", dask_local=2)
