@@ -7,6 +7,7 @@ context, which runs ``fn`` on every item and returns the results in the items' o
 
 - :class:`LocalMapper` (the default) runs them in this process, as one compiled call
   where the caller batches them (``run_many``), or one after another;
+- :class:`ProcessMapper` spreads them over a pool of local processes (one core each);
 - a distributed mapper (``server.jobs.dask.DaskMapper``) sends each piece as one task to a
   cluster. ``sim`` knows no cluster: a mapper is any object with the :class:`Mapper`
   protocol, installed for a block with :func:`use_mapper`.
@@ -56,6 +57,48 @@ class LocalMapper:
             out.append(fn(x))
             if on_done is not None:
                 on_done(len(out), len(items))
+        return out
+
+
+class ProcessMapper:
+    """Runs the pieces on a pool of ``workers`` local processes (spawned, so each one
+    compiles or loads the rig kernel once and keeps it for all its pieces).
+
+    The pieces must be picklable module-level functions and arguments. Inside a piece
+    the mapper is :data:`LOCAL` again (no pool in a pool).
+    """
+
+    distributed = True
+
+    def __init__(self, workers: int) -> None:
+        if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        self.workers = int(workers)
+
+    def map(
+        self, fn: Callable[[Any], Any], items: Sequence[Any], *, on_done: Done | None = None
+    ) -> list[Any]:
+        import multiprocessing
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+        items = list(items)
+        out: list[Any] = [None] * len(items)
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(self.workers, max(1, len(items))), mp_context=ctx) as ex:
+            pending = {ex.submit(fn, x): k for k, x in enumerate(items)}
+            finished = 0
+            try:
+                while pending:
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in done:
+                        out[pending.pop(f)] = f.result()
+                        finished += 1
+                        if on_done is not None:
+                            on_done(finished, len(items))
+            except BaseException:
+                for f in pending:
+                    f.cancel()
+                raise
         return out
 
 

@@ -177,7 +177,10 @@ def _plain_json(d: dict) -> dict:
 
 
 def _tolerance(args, plot=None) -> int:
+    import os
+
     from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
+    from sim.dispatch import ProcessMapper, use_mapper
 
     if args.tolerance < 1:
         raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
@@ -185,7 +188,9 @@ def _tolerance(args, plot=None) -> int:
     seed = STUDY_SEED if args.seed == 0 else args.seed
     bar = _Bar(sys.stderr)
     try:
-        st = tolerance_study(args.tolerance, seed=seed, settings=settings, progress=bar)
+        # the draws spread over the cores, one process each (same result as in one)
+        with use_mapper(ProcessMapper(os.cpu_count() or 1)):
+            st = tolerance_study(args.tolerance, seed=seed, settings=settings, progress=bar)
     finally:
         bar.close()
     if plot is not None:

@@ -14,6 +14,7 @@ winding its chain identifies as 46.3 A, so the study does not depend on the defa
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 
@@ -203,20 +204,26 @@ def tolerance_study(
     ``tolerances`` (everything else as ``rig``, default :func:`cdu_rig`), each with the
     winding its chain identifies as eq. 7.1's 46.3 A (:func:`~sim.rig.tolerance.with_chain`).
 
-    About 0.8 s per draw on the default reduced grid (2 cores).
+    The draws are independent pieces (:mod:`sim.dispatch`): under a distributed mapper
+    (``ProcessMapper``, Dask) each is one task on one core, with the same result. About
+    14 million 100 kHz steps of the rig kernel per draw on the default reduced grid
+    (docs/scale.md).
     """
     tol = PartTolerances() if tolerances is None else tolerances
     s = study_settings() if settings is None else settings
     base = cdu_rig() if rig is None else rig
     sensors: list[CurrentSensor] = tol.draw_many(n_draws, seed=seed)
-    items = [(cs, s, base, motor) for cs in sensors]
+    mapper = current_mapper()
+    # one task per draw on a distributed mapper (sim.dispatch), each on one core (the
+    # points of a draw in one compiled call, not spread over cores: the same runs);
+    # here, one after another
+    s_task = dataclasses.replace(s, parallel=False) if mapper.distributed else s
+    items = [(cs, s_task, base, motor) for cs in sensors]
 
     def on_done(finished: int, total: int) -> None:
         if progress is not None:
             progress(finished / total, f"rig {finished}/{total} done")
 
-    # one task per draw on a distributed mapper (sim.dispatch); here, one after another
-    mapper = current_mapper()
     if mapper.distributed:
         results = mapper.map(_draw_task, items, on_done=on_done)
     else:
