@@ -1,0 +1,145 @@
+"""Wall time of the large sweeps on this machine's cores and on a Dask cluster (issue 15).
+
+In one run, after a warm-up that compiles (or loads) the rig kernel in every process:
+
+- the chapter 7 campaign (default settings, no Table 7.1 check): in this process on all
+  cores (``run_many`` batches, ``parallel=True``), then split into one Dask task per rig
+  run on a ``LocalCluster`` of ``--dask-workers`` one-thread workers;
+- the tolerance study of ``--draws`` rigs (default 200, §7.4.1): on a pool of local
+  processes, one draw per task (``ProcessMapper``, as ``ripplelab campaign --tolerance``
+  runs it), then one Dask task per draw on the same cluster; with ``--baseline`` also in
+  one process with the points of each draw spread over the cores;
+- the rig kernel's compiled versions in each Dask worker (numba keeps one per process);
+- the production study, when ``sim.production`` is there (:data:`PRODUCTION`): its
+  wall time on ``--motors`` motors is the last line, ``production_s: X``.
+
+Every split result is checked equal to the in-process one (bit for bit) before its time
+is printed.
+
+    .venv/bin/python benchmarks/scale.py [--draws N] [--dask-workers W] [--baseline]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+# benchmarks/server.py would shadow the server package that this benchmark imports
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+
+PRODUCTION = ("sim.production", "production_study")
+"""Module and function of the production study, called as ``fn(n_motors, seed=...)``."""
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def _same_tolerance(a, b) -> None:
+    for k in ("epsilon", "uncalibrated_pct", "calibrated_pct", "beta_common_A"):
+        if not np.array_equal(getattr(a, k), getattr(b, k)):
+            raise SystemExit(f"tolerance study: {k} differs between the runs")
+
+
+def _same_campaign(a, b) -> None:
+    for k, v in a.arrays().items():
+        if not np.array_equal(v, b.arrays()[k], equal_nan=True):
+            raise SystemExit(f"campaign: {k} differs between the runs")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--draws", type=int, default=200, help="rigs of the tolerance study")
+    ap.add_argument("--dask-workers", type=int, default=2, help="Dask workers (one thread)")
+    ap.add_argument("--motors", type=int, default=1000, help="motors of the production study")
+    ap.add_argument("--baseline", action="store_true", help="also time the study in one process")
+    args = ap.parse_args()
+
+    from distributed import Client
+
+    from server.jobs.dask import DaskMapper, local_cluster, worker_state
+    from sim.campaign import CampaignSettings, run_campaign
+    from sim.campaign.tolerance import STUDY_SEED, tolerance_study
+    from sim.dispatch import ProcessMapper, use_mapper
+    from sim.methods import reference_current
+    from sim.motor import cdu_motor
+    from sim.rig import OperatingPoint, cdu_rig, run_many
+
+    cores = os.cpu_count() or 1
+    motor, rig = cdu_motor(), cdu_rig()
+    op = OperatingPoint(tau_ref=1.0, f_hz=1.0)
+    I = [reference_current(motor, "tdm", 1.0)] * 2
+
+    def warm() -> int:
+        run_many(motor, I, [op, op], rig, revs=1, parallel=True)
+        run_many(motor, I, [op, op], rig, revs=1, parallel=False)
+        return os.getpid()
+
+    _, t_warm = _timed(warm)
+    print(f"scale benchmark: {cores} cores, {args.dask_workers} Dask workers, {args.draws} draws")
+    print(f"  warm-up here (compile or cache load)      {t_warm:8.2f} s")
+
+    settings = CampaignSettings(induced=False)
+    camp, t_camp = _timed(lambda: run_campaign(motor, rig, settings))
+    n_runs = 2 * len(camp.configurations) * camp.ripple_pct[0, 0].size
+    print(f"  campaign, this process, all cores ({n_runs} runs)  {t_camp:8.2f} s")
+
+    (cluster, t_cluster) = _timed(lambda: local_cluster(args.dask_workers))
+    try:
+        with Client(cluster) as client:
+            _, t_wwarm = _timed(lambda: client.run(warm))
+            print(f"  Dask cluster start + worker warm-up       {t_cluster + t_wwarm:8.2f} s")
+            with use_mapper(DaskMapper()):
+                dcamp, t_dcamp = _timed(lambda: run_campaign(motor, rig, settings))
+            _same_campaign(camp, dcamp)
+            print(f"  campaign, Dask, one task per run          {t_dcamp:8.2f} s  (equal)")
+
+            study = lambda: tolerance_study(args.draws, seed=STUDY_SEED)  # noqa: E731
+            with use_mapper(ProcessMapper(cores)):
+                tol, t_tol = _timed(study)
+            print(
+                f"  tolerance, {cores} local processes           {t_tol:8.2f} s  "
+                f"({t_tol / args.draws:.2f} s per draw)"
+            )
+            with use_mapper(DaskMapper()):
+                dtol, t_dtol = _timed(study)
+            _same_tolerance(tol, dtol)
+            print(f"  tolerance, Dask, one task per draw        {t_dtol:8.2f} s  (equal)")
+            if args.baseline:
+                btol, t_btol = _timed(study)
+                _same_tolerance(tol, btol)
+                print(f"  tolerance, this process, all cores        {t_btol:8.2f} s  (equal)")
+            for addr, st in client.run(worker_state).items():
+                print(
+                    f"  worker {addr}: pid {st['pid']}, kernel compiled "
+                    f"{st['compiled']['simulate_batch']}x, MALLOC_TRIM_THRESHOLD_="
+                    f"{st['env']['MALLOC_TRIM_THRESHOLD_']}"
+                )
+    finally:
+        cluster.close()
+    print(f"campaign_s: {t_camp:.2f}")
+    print(f"campaign_dask_s: {t_dcamp:.2f}")
+    print(f"tolerance_s: {t_tol:.2f}")
+    print(f"tolerance_dask_s: {t_dtol:.2f}")
+
+    try:
+        mod = importlib.import_module(PRODUCTION[0])
+    except ImportError:
+        print(f"  ({PRODUCTION[0]} not present: no production study)")
+        return
+    fn = getattr(mod, PRODUCTION[1])
+    _, t_prod = _timed(lambda: fn(args.motors, seed=1))
+    print(f"production_s: {t_prod:.2f}")
+
+
+if __name__ == "__main__":
+    main()
