@@ -38,10 +38,35 @@ PRODUCTION = ("sim.production", "production_study")
 """Module and function of the production study, called as ``fn(n_motors, seed=...)``."""
 
 
-def _timed(fn):
-    t0 = time.perf_counter()
+_PIDS: list[int] = []
+"""Processes whose CPU time counts besides this one's (the Dask workers)."""
+
+
+def _cpu() -> float:
+    """CPU time (user + system, s) of this process, its ended children and the workers."""
+    import psutil
+
+    own = os.times()
+    total = own.user + own.system + own.children_user + own.children_system
+    for pid in _PIDS:
+        try:
+            t = psutil.Process(pid).cpu_times()
+            total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
+CPU: dict[str, float] = {}
+
+
+def _timed(fn, name: str | None = None):
+    c0, t0 = _cpu(), time.perf_counter()
     out = fn()
-    return out, time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    if name:
+        CPU[name] = _cpu() - c0
+    return out, wall
 
 
 def _same_tolerance(a, b) -> None:
@@ -89,35 +114,48 @@ def main() -> None:
     print(f"  warm-up here (compile or cache load)      {t_warm:8.2f} s")
 
     settings = CampaignSettings(induced=False)
-    camp, t_camp = _timed(lambda: run_campaign(motor, rig, settings))
+    camp, t_camp = _timed(lambda: run_campaign(motor, rig, settings), "campaign")
     n_runs = 2 * len(camp.configurations) * camp.ripple_pct[0, 0].size
-    print(f"  campaign, this process, all cores ({n_runs} runs)  {t_camp:8.2f} s")
+    print(
+        f"  campaign, this process, all cores ({n_runs} runs)  {t_camp:8.2f} s"
+        f"  cpu {CPU['campaign']:7.1f} s"
+    )
 
     (cluster, t_cluster) = _timed(lambda: local_cluster(args.dask_workers))
     try:
         with Client(cluster) as client:
             _, t_wwarm = _timed(lambda: client.run(warm))
+            _PIDS.extend(client.run(os.getpid).values())
             print(f"  Dask cluster start + worker warm-up       {t_cluster + t_wwarm:8.2f} s")
             with use_mapper(DaskMapper()):
-                dcamp, t_dcamp = _timed(lambda: run_campaign(motor, rig, settings))
+                dcamp, t_dcamp = _timed(lambda: run_campaign(motor, rig, settings), "dcamp")
             _same_campaign(camp, dcamp)
-            print(f"  campaign, Dask, one task per run          {t_dcamp:8.2f} s  (equal)")
+            print(
+                f"  campaign, Dask, one task per run          {t_dcamp:8.2f} s"
+                f"  cpu {CPU['dcamp']:7.1f} s  (equal)"
+            )
 
             study = lambda: tolerance_study(args.draws, seed=STUDY_SEED)  # noqa: E731
             with use_mapper(ProcessMapper(cores)):
-                tol, t_tol = _timed(study)
+                tol, t_tol = _timed(study, "tol")
             print(
-                f"  tolerance, {cores} local processes           {t_tol:8.2f} s  "
-                f"({t_tol / args.draws:.2f} s per draw)"
+                f"  tolerance, {cores} local processes           {t_tol:8.2f} s"
+                f"  cpu {CPU['tol']:7.1f} s  ({CPU['tol'] / args.draws:.2f} s cpu per draw)"
             )
             with use_mapper(DaskMapper()):
-                dtol, t_dtol = _timed(study)
+                dtol, t_dtol = _timed(study, "dtol")
             _same_tolerance(tol, dtol)
-            print(f"  tolerance, Dask, one task per draw        {t_dtol:8.2f} s  (equal)")
+            print(
+                f"  tolerance, Dask, one task per draw        {t_dtol:8.2f} s"
+                f"  cpu {CPU['dtol']:7.1f} s  (equal)"
+            )
             if args.baseline:
-                btol, t_btol = _timed(study)
+                btol, t_btol = _timed(study, "btol")
                 _same_tolerance(tol, btol)
-                print(f"  tolerance, this process, all cores        {t_btol:8.2f} s  (equal)")
+                print(
+                    f"  tolerance, this process, all cores        {t_btol:8.2f} s"
+                    f"  cpu {CPU['btol']:7.1f} s  (equal)"
+                )
             for addr, st in client.run(worker_state).items():
                 print(
                     f"  worker {addr}: pid {st['pid']}, kernel compiled "
@@ -130,6 +168,8 @@ def main() -> None:
     print(f"campaign_dask_s: {t_dcamp:.2f}")
     print(f"tolerance_s: {t_tol:.2f}")
     print(f"tolerance_dask_s: {t_dtol:.2f}")
+    # what the cores would take free of other work: the study's CPU time over the cores
+    print(f"tolerance_cpu_per_core_s: {CPU['tol'] / cores:.2f}")
 
     try:
         mod = importlib.import_module(PRODUCTION[0])

@@ -32,6 +32,7 @@ again, so the job can be resubmitted once the scheduler is back.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import os
 import tempfile
@@ -131,7 +132,8 @@ class DaskMapper:
         if not items:
             return []
         client = get_client()
-        futures = client.map(fn, items, pure=False)
+        call, parts, shared = _shared_once(client, fn, items)
+        futures = client.map(call, parts, pure=False, **shared)
         index = {f.key: k for k, f in enumerate(futures)}
         results: list[Any] = [None] * len(items)
         in_task = _in_task()
@@ -152,6 +154,43 @@ class DaskMapper:
             if in_task:
                 rejoin()
         return results
+
+
+def _shared_once(client, fn, items: list) -> tuple:
+    """``(fn, items, kwargs)`` for ``client.map``, with what every item shares sent once.
+
+    Items that are tuples holding the same object at a position (the motor and the rig of
+    every point of a ``run_many`` call) get it sent to the cluster once, as the result of
+    a task, and each piece receives that result instead of its own copy.
+    """
+    first = items[0]
+    if not isinstance(first, tuple) or len(items) < 2:
+        return fn, items, {}
+    if any(not isinstance(x, tuple) or len(x) != len(first) for x in items):
+        return fn, items, {}
+    shared = [
+        j
+        for j, v in enumerate(first)
+        if v is not None and not isinstance(v, int | float | str) and all(x[j] is v for x in items)
+    ]
+    if not shared:
+        return fn, items, {}
+    # a task that returns the value, not a scatter: lost with a worker, it runs again
+    stored = [client.submit(_value, first[j], pure=False) for j in shared]
+    rest = [tuple(v for j, v in enumerate(x) if j not in shared) for x in items]
+    call = functools.partial(_with_shared, fn, tuple(shared), len(first))
+    return call, rest, {"values": stored}  # futures in kwargs arrive as their values
+
+
+def _value(v):
+    return v
+
+
+def _with_shared(fn, positions: tuple, n: int, part: tuple, *, values: list):
+    """Rebuild an item from its own part and the shared values, then run ``fn`` on it."""
+    own = iter(part)
+    by_pos = dict(zip(positions, values, strict=True))
+    return fn(tuple(by_pos[j] if j in by_pos else next(own) for j in range(n)))
 
 
 def _in_task() -> bool:
