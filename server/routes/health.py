@@ -22,7 +22,7 @@ def health(
         version=__version__,
         database="sqlite",
         journal_mode=str(pragma(engine, "journal_mode")),
-        executor=settings.executor,
+        executor="dask" if settings.dask_scheduler or settings.dask_local else settings.executor,
         workers=settings.workers,
         active_jobs=len(manager.active_ids()),
         kinds=sorted(KINDS),

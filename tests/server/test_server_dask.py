@@ -182,6 +182,7 @@ def same(a: dict, b: dict) -> None:
 def test_campaign_and_tolerance_on_dask_equal_the_local_pool_bit_for_bit(
     local, dask_client, cluster
 ):
+    assert dask_client.get(f"{API}/health").json()["executor"] == "dask"
     same(run(dask_client, "campaign", CAMPAIGN, seed=3), local["campaign"])
     same(run(dask_client, "tolerance", TOLERANCE, seed=12345), local["tolerance"])
     # the pieces spread over both workers, each compiled the rig kernel once for all its
