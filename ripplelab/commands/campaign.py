@@ -176,11 +176,15 @@ def _plain_json(d: dict) -> dict:
     return json.loads(json.dumps(jsonable(d)))
 
 
+POOL_MIN_DRAWS_PER_CORE = 4
+"""Draws per core from which ``--tolerance`` runs them on a pool of processes."""
+
+
 def _tolerance(args, plot=None) -> int:
     import os
 
     from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
-    from sim.dispatch import ProcessMapper, use_mapper
+    from sim.dispatch import LOCAL, ProcessMapper, use_mapper
 
     if args.tolerance < 1:
         raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
@@ -188,8 +192,11 @@ def _tolerance(args, plot=None) -> int:
     seed = STUDY_SEED if args.seed == 0 else args.seed
     bar = _Bar(sys.stderr)
     try:
-        # the draws spread over the cores, one process each (same result as in one)
-        with use_mapper(ProcessMapper(os.cpu_count() or 1)):
+        # the draws spread over the cores, one process each (same result as in one), when
+        # each process gets enough draws to pay for its start (imports, kernel cache load)
+        cores = os.cpu_count() or 1
+        many = cores > 1 and args.tolerance >= POOL_MIN_DRAWS_PER_CORE * cores
+        with use_mapper(ProcessMapper(cores) if many else LOCAL):
             st = tolerance_study(args.tolerance, seed=seed, settings=settings, progress=bar)
     finally:
         bar.close()
