@@ -9,6 +9,8 @@ the study run in one process.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import operator
 
 import numpy as np
 import pytest
@@ -21,7 +23,8 @@ from sim.rig import OperatingPoint, cdu_rig, run_many
 
 
 class Recording(LocalMapper):
-    """A distributed mapper that runs the pieces here and counts them."""
+    """A distributed mapper that runs the pieces here, as a worker would (under the local
+    mapper), and counts them."""
 
     distributed = True
 
@@ -30,7 +33,8 @@ class Recording(LocalMapper):
 
     def map(self, fn, items, *, on_done=None):
         self.pieces += len(items)
-        return super().map(fn, items, on_done=on_done)
+        with use_mapper(LOCAL):
+            return super().map(fn, items, on_done=on_done)
 
 
 def _assert_runs_equal(a, b) -> None:
@@ -69,13 +73,21 @@ def test_tolerance_draws_as_tasks_equal_the_study_in_one_process():
         injection_f_hz=2.0,
     )
     here = tolerance_study(2, seed=5, settings=s)
-    with use_mapper(ProcessMapper(2)):
-        done = []
-        pool = tolerance_study(2, seed=5, settings=s, progress=lambda f, m: done.append(f))
-    assert done == [0.5, 1.0]  # progress counts finished draws
+    rec, done = Recording(), []
+    with use_mapper(rec):
+        split = tolerance_study(2, seed=5, settings=s, progress=lambda f, m: done.append(f))
+    assert rec.pieces == 2 and done == [0.5, 1.0]  # one task per draw; progress counts them
     for name in ("epsilon", "uncalibrated_pct", "calibrated_pct", "beta_common_A"):
-        assert np.array_equal(getattr(here, name), getattr(pool, name)), name
+        assert np.array_equal(getattr(here, name), getattr(split, name)), name
     assert not np.array_equal(here.uncalibrated_pct[0], here.uncalibrated_pct[1])
+
+
+def test_the_process_mapper_keeps_the_order_and_counts_finished_pieces():
+    done = []
+    out = ProcessMapper(2).map(operator.neg, list(range(5)), on_done=lambda n, t: done.append(n))
+    assert out == [0, -1, -2, -3, -4] and done == [1, 2, 3, 4, 5]
+    with pytest.raises(ZeroDivisionError):  # a piece's error reaches the caller
+        ProcessMapper(2).map(functools.partial(operator.truediv, 1.0), [2.0, 0.0])
 
 
 def test_mappers_refuse_what_they_cannot_run():
