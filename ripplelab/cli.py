@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "ripplelab.commands.export",
     "ripplelab.commands.sensitivity",
     "ripplelab.commands.serve",
+    "ripplelab.commands.db",
 )
 
 

@@ -43,7 +43,20 @@ class Settings(BaseSettings):
     data_dir: Path = Field(
         Path("./ripplelab-data"),
         validation_alias=AliasChoices("data_dir", "RIPPLELAB_DATA"),
-        description="Directory of the SQLite database and the artifacts.",
+        description="Directory of the artifacts, and of the SQLite database unless "
+        "RIPPLELAB_DATABASE_URL is set.",
+    )
+    database_url: str | None = Field(
+        None,
+        description="Database URL, e.g. postgresql+psycopg://user:password@host:5432/ripplelab; "
+        "unset: the SQLite file ripplelab.sqlite in the data directory.",
+    )
+    lease_s: float = Field(
+        10.0,
+        gt=0.5,
+        le=3600,
+        description="PostgreSQL: a server whose lease is older than this is dead and its "
+        "jobs are requeued by the others, s.",
     )
     token: str | None = Field(
         None, description="API token that every mutating request must carry when it is set."
@@ -76,8 +89,13 @@ class Settings(BaseSettings):
 
     @property
     def db_path(self) -> Path:
-        """The SQLite file."""
+        """The SQLite file (used when :attr:`database_url` is unset)."""
         return self.data_dir / "ripplelab.sqlite"
+
+    @property
+    def database(self) -> Path | str:
+        """What :func:`server.db.make_engine` opens: the URL, or else the SQLite file."""
+        return self.database_url or self.db_path
 
     @property
     def artifacts_dir(self) -> Path:
@@ -108,5 +126,7 @@ def config_help() -> str:
         else:
             default = info.default
         default = "unset" if default is None else default
+        if name == "database_url":
+            default = "unset: SQLite in the data directory"
         lines.append(f"  {env_name(name):<30} {info.description} (default: {default})")
     return "\n".join(lines)

@@ -1,7 +1,8 @@
 """The FastAPI application: ``create_app(settings)``.
 
-The lifespan opens the SQLite database (WAL, busy timeout), creates the tables, starts the
-job manager (which requeues jobs a killed server left behind) and stops it at shutdown.
+The lifespan opens the database (the SQLite file in WAL mode with a busy timeout, or the
+PostgreSQL of ``RIPPLELAB_DATABASE_URL``), applies the Alembic migrations, starts the job
+manager (which requeues jobs a killed server left behind) and stops it at shutdown.
 The API lives under ``/api/v1``; the browser dashboard (``web/``) is served at ``/`` and the
 API docs at ``/docs`` and ``/redoc``, all from local files (:mod:`server.webapp`).
 """
@@ -20,7 +21,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from . import __version__
 from .config import Settings
-from .db import init_db, make_engine
+from .db import make_engine, upgrade
 from .errors import json_safe, validation_error_handler
 from .jobs.manager import ExecutorFactory, JobManager
 from .limits import BodyLimitMiddleware
@@ -44,8 +45,8 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        engine = make_engine(settings.db_path, busy_timeout_ms=settings.busy_timeout_ms)
-        init_db(engine)
+        engine = make_engine(settings.database, busy_timeout_ms=settings.busy_timeout_ms)
+        upgrade(engine)
         manager = JobManager(engine=engine, settings=settings, executor_factory=executor_factory)
         app.state.engine = engine
         app.state.motors = MotorStore(engine=engine, root=settings.artifacts_dir)

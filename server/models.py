@@ -164,6 +164,30 @@ class Job(JobBase, table=True):
     started_at: datetime | None = None
     finished_at: datetime | None = None
     updated_at: datetime = Field(default_factory=utcnow)
+    owner: str | None = Field(
+        default=None,
+        max_length=40,
+        index=True,
+        description="The server (ServerLease.id) that claimed the job to run it; None while "
+        "no server has.",
+    )
+
+
+class ServerLease(SQLModel, table=True):
+    """A running server process on the database: who owns which jobs, and whether it lives.
+
+    A server inserts its row at start and renews ``heartbeat_at`` (the database's clock)
+    while it runs; a row older than the lease, or gone, marks a dead server whose jobs
+    another server requeues (:class:`server.jobs.manager.JobManager`).
+    """
+
+    __tablename__ = "server_lease"
+
+    id: str = Field(primary_key=True, max_length=40, description="The server's boot id.")
+    host: str = Field(max_length=255)
+    pid: int
+    started_at: datetime = Field(default_factory=utcnow)
+    heartbeat_at: datetime = Field(default_factory=utcnow)
 
 
 class JobPublic(JobBase):

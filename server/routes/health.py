@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from ..db import pragma
+from ..db import journal_mode
 from ..deps import EngineDep, ManagerDep, SettingsDep
 from ..jobs.kinds import KINDS
 from ..schemas import HealthPublic, ViewerStatus
@@ -20,8 +20,8 @@ def health(
     return HealthPublic(
         status="ok",
         version=__version__,
-        database="sqlite",
-        journal_mode=str(pragma(engine, "journal_mode")),
+        database=engine.dialect.name,
+        journal_mode=journal_mode(engine),
         executor=settings.executor,
         workers=settings.workers,
         active_jobs=len(manager.active_ids()),
