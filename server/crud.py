@@ -38,20 +38,26 @@ def create_job(
 ) -> tuple[Job, bool]:
     """Insert a queued job; with a known idempotency key, return the first job instead.
 
-    ``session`` must be a write session (``BEGIN IMMEDIATE``), so that the look-up and the
-    insert are one serialised transaction. Returns ``(job, created)``.
+    ``session`` must be a write session: on SQLite (``BEGIN IMMEDIATE``) the look-up and
+    the insert are one serialised transaction; on PostgreSQL two concurrent inserts of one
+    key meet the unique constraint, and the loser returns the winner's job. Returns
+    ``(job, created)``.
     """
+
+    def same_or_conflict(existing: Job) -> tuple[Job, bool]:
+        same = existing.kind == kind and existing.params == params
+        if not same or (seed is not None and existing.seed != seed):
+            raise Conflict(
+                f"idempotency key {idempotency_key!r} was used for another submission "
+                f"(job {existing.id})"
+            )
+        return existing, False
+
     if idempotency_key is not None:
         existing = session.exec(select(Job).where(Job.idempotency_key == idempotency_key)).first()
         if existing is not None:
             session.rollback()
-            same = existing.kind == kind and existing.params == params
-            if not same or (seed is not None and existing.seed != seed):
-                raise Conflict(
-                    f"idempotency key {idempotency_key!r} was used for another submission "
-                    f"(job {existing.id})"
-                )
-            return existing, False
+            return same_or_conflict(existing)
     job = Job(
         kind=kind,
         params=params,
@@ -61,11 +67,13 @@ def create_job(
     session.add(job)
     try:
         session.commit()
-    except IntegrityError:  # a concurrent insert of the same key (not reachable with IMMEDIATE)
+    except IntegrityError:  # a concurrent insert of the same key (PostgreSQL)
         session.rollback()
+        if idempotency_key is None:
+            raise
         existing = session.exec(select(Job).where(Job.idempotency_key == idempotency_key)).one()
         session.rollback()
-        return existing, False
+        return same_or_conflict(existing)
     return job, True  # expire_on_commit=False: the row's values (and id) stay loaded
 
 

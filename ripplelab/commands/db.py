@@ -15,9 +15,7 @@ def register(subparsers) -> None:
         "database of ripplelab 0.1.0 (no alembic_version table) is upgraded in place.",
     )
     p.add_argument("--data", default=None, help="data directory (RIPPLELAB_DATA)")
-    p.add_argument(
-        "--database-url", default=None, help="database URL (RIPPLELAB_DATABASE_URL)"
-    )
+    p.add_argument("--database-url", default=None, help="database URL (RIPPLELAB_DATABASE_URL)")
     sub = p.add_subparsers(dest="db_command", metavar="ACTION", required=True)
     up = sub.add_parser("upgrade", help="apply the migrations up to the newest (or REVISION)")
     up.add_argument("revision", nargs="?", default="head", help="target revision (head)")

@@ -19,6 +19,19 @@ Reliability:
 
 Every committed change of a job row is published to :attr:`JobManager.events`
 (:class:`~server.jobs.events.JobEvents`), which feeds the event streams.
+
+Claims (several servers on one PostgreSQL database): a server runs only the jobs it owns
+(``job.owner``, its :attr:`JobManager.server_id`). The route's new row has no owner;
+:meth:`JobManager.submit` claims it with a conditional update (``owner IS NULL``), so one
+server wins. Each server holds a lease (``server_lease``) that its monitor renews every
+third of ``RIPPLELAB_LEASE_S``; on PostgreSQL the monitor also requeues (owner cleared,
+attempt + 1) the active jobs of servers whose lease expired or whose row is gone, and
+claims unowned queued jobs with ``SELECT … FOR UPDATE SKIP LOCKED`` up to its pool's free
+places. Every state change a server writes is conditional on its ownership, so a server
+that lost a job (declared dead while it was only slow) cannot overwrite the new owner's
+attempt. With SQLite one server owns the file: at start it requeues every active job.
+The page cache's version (:attr:`JobManager.version`) follows the other servers' changes
+through PostgreSQL's ``LISTEN``/``NOTIFY``.
 """
 
 from __future__ import annotations
@@ -30,7 +43,9 @@ import os
 import queue
 import shutil
 import signal
+import socket
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -38,14 +53,14 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
-from sqlalchemy import update
+from sqlalchemy import delete, or_, text, update
 from sqlalchemy.engine import Engine
 from sqlmodel import select
 
 from .. import artifacts
 from ..config import Settings
-from ..db import read_session, writing
-from ..models import ACTIVE_STATES, Artifact, Job, JobState, Metric, Motor, utcnow
+from ..db import is_postgres, read_session, writing
+from ..models import ACTIVE_STATES, Artifact, Job, JobState, Metric, Motor, ServerLease, utcnow
 from .base import RecordContext
 from .events import JobEvents
 from .kinds import KINDS, get_kind
@@ -57,6 +72,9 @@ ExecutorFactory = Callable[[], Executor]
 
 MAX_RESTARTS = 3
 """How often a job is resubmitted after other jobs' workers broke its pool."""
+
+NOTIFY_CHANNEL = "ripplelab_jobs"
+"""PostgreSQL channel on which servers announce committed changes of job rows."""
 
 
 def default_executor_factory(settings: Settings) -> ExecutorFactory:
@@ -113,23 +131,48 @@ class JobManager:
         self._breaks_handled: set[int] = set()
         self.events = JobEvents()
         """Committed changes of job rows, for the event streams."""
-        self.boot_id = os.urandom(4).hex()
+        self.boot_id = os.urandom(8).hex()
+        self.server_id = self.boot_id
+        """This server's id: its ``server_lease`` row and the ``owner`` of its jobs."""
+        self.shared = is_postgres(engine)
+        """Whether other servers may use the same database (PostgreSQL)."""
+        self._host = socket.gethostname()[:255]
+        self._next_lease = 0.0
+        self._listener: threading.Thread | None = None
 
     # ------------------------------------------------------------------ change counter
 
     @property
     def version(self) -> int:
-        """Bumped after every committed change of job rows (this process is the only
-        writer), so a page of jobs read at one version stays valid until the next."""
+        """Bumped after every committed change of job rows by this server, and on
+        PostgreSQL after every change another server announces (``NOTIFY``), so a page of
+        jobs read at one version stays valid until the next."""
         return self._version
 
     def touch(self, changes: dict[int, dict] | None = None) -> None:
         """Count a committed change and publish what was written, ``{job_id: fields}``."""
-        with self._version_lock:
-            self._version += 1
-            version = self._version
+        version = self._bump()
         for job_id, fields in (changes or {}).items():
             self.events.publish(job_id, fields, version)
+        if self.shared:
+            self._notify()
+
+    def _bump(self) -> int:
+        with self._version_lock:
+            self._version += 1
+            return self._version
+
+    def _notify(self) -> None:
+        """Tell the other servers on the database that job rows changed."""
+        try:
+            with self.engine.connect() as conn:
+                conn.execute(
+                    text("SELECT pg_notify(:channel, :me)"),
+                    {"channel": NOTIFY_CHANNEL, "me": self.server_id},
+                )
+                conn.commit()
+        except Exception:  # a lost notification costs the others a stale page, not data
+            log.warning("could not notify the other servers", exc_info=True)
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -137,7 +180,12 @@ class JobManager:
         """Create the pool, requeue jobs a dead server left behind, start the monitor."""
         self.settings.artifacts_dir.mkdir(parents=True, exist_ok=True)
         self.settings.jobs_dir.mkdir(parents=True, exist_ok=True)
-        artifacts.remove_partial(self.settings.artifacts_dir)
+        if not self.shared:  # another live server's files may be in the making
+            artifacts.remove_partial(self.settings.artifacts_dir)
+        self._renew_lease()
+        if self.shared:
+            self._listener = threading.Thread(target=self._listen, name="job-listen", daemon=True)
+            self._listener.start()
         with self._lock:
             self._executor = self._factory()
             self._generation += 1
@@ -145,7 +193,9 @@ class JobManager:
             for _ in range(self.settings.workers):
                 self._executor.submit(warm_up)
         for job_id in self.recover():
-            self.submit(job_id)
+            self._submit_owned(job_id)
+        if self.shared:
+            self._lease_tick()  # claim the queued jobs no server has yet
         self._thread = threading.Thread(target=self._monitor, name="job-monitor", daemon=True)
         self._thread.start()
 
@@ -154,6 +204,13 @@ class JobManager:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=10)
+        if self._listener is not None:
+            self._listener.join(timeout=5)
+        try:  # without a lease, the other servers requeue this one's active jobs at once
+            with writing(self.engine) as session:
+                session.exec(delete(ServerLease).where(ServerLease.id == self.server_id))
+        except Exception:
+            log.warning("could not give up the lease", exc_info=True)
         with self._lock:
             ex, self._executor = self._executor, None
             acts = list(self._active.values())
@@ -167,11 +224,27 @@ class JobManager:
             _shutdown(ex)
 
     def recover(self) -> list[int]:
-        """Requeue every job left queued or running; returns their ids in order."""
+        """Requeue the jobs a dead server left queued or running, owned by this server;
+        returns their ids in order.
+
+        With SQLite every active job is a dead server's. On PostgreSQL only the jobs of
+        servers without a live lease are (:meth:`_dead_owners`); the other live servers'
+        jobs are theirs to finish.
+        """
         with writing(self.engine) as session:
-            jobs = session.exec(
-                select(Job).where(Job.state.in_(ACTIVE_STATES)).order_by(Job.id)
-            ).all()
+            query = select(Job).where(Job.state.in_(ACTIVE_STATES)).order_by(Job.id)
+            if self.shared:
+                dead = self._dead_owners(session)
+                query = query.where(
+                    or_(
+                        Job.owner.in_(dead),
+                        Job.owner.is_(None) & (Job.state == JobState.running),
+                        Job.owner.not_in(select(ServerLease.id)),
+                    )
+                ).with_for_update(skip_locked=True)
+            else:  # one server per SQLite file: earlier servers' leases are stale
+                session.exec(delete(ServerLease).where(ServerLease.id != self.server_id))
+            jobs = session.exec(query).all()
             ids, changes = [], {}
             for job in jobs:
                 if job.cancel_requested:
@@ -184,6 +257,7 @@ class JobManager:
                     job.progress = 0.0
                     job.started_at = None
                     job.message = "requeued after a server restart"
+                    job.owner = self.server_id
                     ids.append(job.id)
                 job.updated_at = utcnow()
                 session.add(job)
@@ -198,10 +272,33 @@ class JobManager:
     # ------------------------------------------------------------------ API
 
     def submit(self, job_id: int) -> None:
-        """Queue a job whose row exists (state queued)."""
+        """Claim a job whose row was just inserted (queued, no owner) and queue it; a job
+        another server (or this one's monitor) claimed first is left to it."""
+        if not self._claim([job_id]):
+            return
+        self._submit_owned(job_id)
+
+    def _claim(self, job_ids: list[int]) -> list[int]:
+        """Take ownership of those of ``job_ids`` that are active and unowned."""
+        if not job_ids:
+            return []
+        with writing(self.engine) as session:
+            claimed = session.exec(
+                update(Job)
+                .where(Job.id.in_(job_ids), Job.owner.is_(None), Job.state.in_(ACTIVE_STATES))
+                .values(owner=self.server_id)
+                .returning(Job.id)
+            ).all()
+        return sorted(int(r[0]) for r in claimed)
+
+    def _submit_owned(self, job_id: int) -> None:
+        """Queue a job this server owns."""
+        with self._lock:
+            if job_id in self._active:
+                return
         with read_session(self.engine) as session:
             job = session.get(Job, job_id)
-            if job is None or job.state not in ACTIVE_STATES:
+            if job is None or job.state not in ACTIVE_STATES or job.owner != self.server_id:
                 return
             scratch = self.settings.jobs_dir / str(job_id) / str(job.attempt)
             scratch.mkdir(parents=True, exist_ok=True)
@@ -279,6 +376,7 @@ class JobManager:
         if not n:
             return False
         self.touch({job_id: {"cancel_requested": True}})
+        # a job another server runs: its monitor sees cancel_requested (_lease_tick)
         with self._lock:
             act = self._active.get(job_id)
         if act is not None:
@@ -345,8 +443,153 @@ class JobManager:
                 self._poll_progress()
                 for job_id, fut in events:
                     self._finish(job_id, fut)
+                if time.monotonic() >= self._next_lease:
+                    self._lease_tick()
             except Exception:  # the monitor must outlive any one bad write
                 log.exception("job monitor")
+
+    # ------------------------------------------------------------------ claims
+
+    def _mine(self, job_id: int) -> tuple:
+        """The condition of a write to a job this server runs: active and owned by it."""
+        return (Job.id == job_id, Job.state.in_(ACTIVE_STATES), Job.owner == self.server_id)
+
+    def _renew_lease(self) -> None:
+        """Insert or renew this server's lease (the database's clock on PostgreSQL)."""
+        self._next_lease = time.monotonic() + self.settings.lease_s / 3
+        with writing(self.engine) as session:
+            if self.shared:
+                session.execute(
+                    text(
+                        "INSERT INTO server_lease (id, host, pid, started_at, heartbeat_at) "
+                        "VALUES (:id, :host, :pid, now(), now()) "
+                        "ON CONFLICT (id) DO UPDATE SET heartbeat_at = now()"
+                    ),
+                    {"id": self.server_id, "host": self._host, "pid": os.getpid()},
+                )
+                return
+            lease = session.get(ServerLease, self.server_id)
+            if lease is None:
+                lease = ServerLease(id=self.server_id, host=self._host, pid=os.getpid())
+            lease.heartbeat_at = utcnow()
+            session.add(lease)
+
+    def _dead_owners(self, session) -> list[str]:
+        """Servers on the database that are dead, their lease rows deleted (PostgreSQL).
+
+        Dead: a lease older than ``lease_s``, or a server of this host whose process is gone
+        (or whose pid is this process's: a previous life of a restarted container).
+        """
+        rows = session.execute(
+            text(
+                "SELECT id, host, pid, heartbeat_at < now() - make_interval(secs => :lease) "
+                "FROM server_lease WHERE id <> :me"
+            ),
+            {"lease": float(self.settings.lease_s), "me": self.server_id},
+        ).all()
+        dead = [
+            sid
+            for sid, host, pid, stale in rows
+            if stale or (host == self._host and (pid == os.getpid() or not _pid_alive(pid)))
+        ]
+        if dead:
+            session.exec(delete(ServerLease).where(ServerLease.id.in_(dead)))
+        return dead
+
+    def _lease_tick(self) -> None:
+        """Renew the lease; on PostgreSQL requeue dead servers' jobs, claim free ones and
+        forward cancellations other servers recorded."""
+        self._renew_lease()
+        if not self.shared or self._stop.is_set():
+            return
+        requeued = self._requeue_dead()
+        with self._lock:
+            free = self.settings.workers * 2 - len(self._active)
+        if free > 0:
+            with writing(self.engine) as session:
+                ids = session.exec(
+                    select(Job.id)
+                    .where(Job.state == JobState.queued, Job.owner.is_(None))
+                    .order_by(Job.id)
+                    .limit(free)
+                    .with_for_update(skip_locked=True)
+                ).all()
+                if ids:
+                    session.exec(update(Job).where(Job.id.in_(ids)).values(owner=self.server_id))
+            for job_id in ids:
+                self._submit_owned(job_id)
+        if requeued or (free > 0 and ids):
+            self.touch()
+        with read_session(self.engine) as session:
+            cancelled = session.exec(
+                select(Job.id, Job.attempt).where(
+                    Job.owner == self.server_id,
+                    Job.cancel_requested,
+                    Job.state.in_(ACTIVE_STATES),
+                )
+            ).all()
+        for job_id, attempt in cancelled:
+            with self._lock:
+                act = self._active.get(job_id)
+            if act is not None and act.task.attempt == attempt:
+                Path(act.task.cancel_path).touch()
+
+    def _requeue_dead(self) -> int:
+        """Give the active jobs of dead servers back to the queue (no owner, attempt + 1)."""
+        with writing(self.engine) as session:
+            dead = self._dead_owners(session)
+            jobs = session.exec(
+                select(Job)
+                .where(
+                    Job.state.in_(ACTIVE_STATES),
+                    Job.owner.is_not(None),
+                    or_(Job.owner.in_(dead), Job.owner.not_in(select(ServerLease.id))),
+                )
+                .with_for_update(skip_locked=True)
+            ).all()
+            changes = {}
+            for job in jobs:
+                if job.cancel_requested:
+                    job.state = JobState.cancelled
+                    job.finished_at = utcnow()
+                    job.message = "cancelled"
+                else:
+                    job.attempt += 1
+                    job.state = JobState.queued
+                    job.progress = 0.0
+                    job.started_at = None
+                    job.message = "requeued: the server running it stopped"
+                job.owner = None
+                job.updated_at = utcnow()
+                session.add(job)
+                changes[job.id] = _row_fields(job)
+        if jobs:
+            log.info("requeued %d job(s) of stopped servers: %s", len(jobs), sorted(changes))
+            for job in jobs:
+                self._clean_attempts(job.id)
+            self.touch(changes)
+        return len(jobs)
+
+    def _listen(self) -> None:
+        """Count the other servers' announced changes of job rows (``LISTEN``)."""
+        import psycopg
+
+        url = self.engine.url.set(drivername="postgresql")
+        dsn = url.render_as_string(hide_password=False)
+        while not self._stop.is_set():
+            try:
+                with psycopg.connect(dsn, autocommit=True) as conn:
+                    conn.execute(f"LISTEN {NOTIFY_CHANNEL}")
+                    self._bump()  # changes may have been missed while not listening
+                    while not self._stop.is_set():
+                        for note in conn.notifies(timeout=0.5):
+                            if note.payload != self.server_id:
+                                self._bump()
+            except Exception:
+                if self._stop.is_set():
+                    return
+                log.warning("listening for other servers' changes failed", exc_info=True)
+                self._stop.wait(1.0)
 
     def _poll_progress(self) -> None:
         with self._lock:
@@ -379,11 +622,7 @@ class JobManager:
                 }
                 if first:
                     values["started_at"] = datetime.fromtimestamp(float(p.get("started", 0)), UTC)
-                n = session.exec(
-                    update(Job)
-                    .where(Job.id == job_id, Job.state.in_(ACTIVE_STATES))
-                    .values(**values)
-                ).rowcount
+                n = session.exec(update(Job).where(*self._mine(job_id)).values(**values)).rowcount
                 if n:
                     changes[job_id] = values
         self.touch(changes)
@@ -484,9 +723,7 @@ class JobManager:
             }
             with writing(self.engine) as session:
                 n = session.exec(
-                    update(Job)
-                    .where(Job.id == task.job_id, Job.state.in_(ACTIVE_STATES))
-                    .values(**values)
+                    update(Job).where(*self._mine(task.job_id)).values(**values)
                 ).rowcount
             self.touch({task.job_id: values} if n else None)
         log.info("job %s resubmitted after a broken pool", task.job_id)
@@ -495,8 +732,10 @@ class JobManager:
     def _succeed(self, job_id: int, act: _Active, outcome: Outcome) -> None:
         try:
             with writing(self.engine) as session:
-                job = session.get(Job, job_id)
+                job = session.get(Job, job_id, with_for_update=self.shared)
                 if job is None or job.state not in ACTIVE_STATES:
+                    raise _Gone()
+                if job.owner != self.server_id:
                     raise _Gone()
                 if job.attempt != outcome.attempt:
                     raise _Gone()
@@ -563,9 +802,7 @@ class JobManager:
         }
         values["updated_at"] = values["finished_at"]
         with writing(self.engine) as session:
-            n = session.exec(
-                update(Job).where(Job.id == job_id, Job.state.in_(ACTIVE_STATES)).values(**values)
-            ).rowcount
+            n = session.exec(update(Job).where(*self._mine(job_id)).values(**values)).rowcount
         self.touch({job_id: values} if n else None)
         self._forget(job_id)
 
@@ -589,6 +826,21 @@ def _row_fields(job: Job) -> dict:
         "finished_at": job.finished_at,
         "updated_at": job.updated_at,
     }
+
+
+def _pid_alive(pid: int) -> bool:
+    """Whether a process of this host lives (a zombie does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return True
 
 
 def _ending(code: int | None) -> str:
