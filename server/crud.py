@@ -93,10 +93,11 @@ def list_jobs(
     """A page of jobs and the number matching the filters.
 
     The hot listing path: plain column mappings, no ORM objects, and no traceback (it can
-    be long; ``get_job`` has it), which is ``None`` in the mappings.
+    be long; ``get_job`` has it), which is ``None`` in the mappings, and no ``owner``
+    (internal to the job claims).
     """
     table = Job.__table__
-    q = select(*(c for c in table.columns if c.name != "traceback"))
+    q = select(*(c for c in table.columns if c.name not in ("traceback", "owner")))
     c = select(func.count()).select_from(table)
     if state:
         q = q.where(table.c.state.in_(list(state)))

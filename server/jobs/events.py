@@ -1,7 +1,7 @@
 """Job changes from the job manager's thread to the event streams on the asyncio loop.
 
-The manager is the only writer of job rows; after each commit it publishes what it wrote
-(``{job_id: fields}``) to one :class:`JobEvents` hub. Every ``/jobs/{id}/events`` stream
+After each commit the manager publishes what it wrote (``{job_id: fields}``) to one
+:class:`JobEvents` hub, and on PostgreSQL the rows other servers announce they changed. Every ``/jobs/{id}/events`` stream
 subscribes to its job there, so no stream reads the database after its first snapshot,
 however many clients follow a job.
 """
@@ -43,6 +43,11 @@ class JobEvents:
             loop.call_soon_threadsafe(_deliver, queues, change)
         except RuntimeError:  # the loop closed meanwhile: nobody is listening
             pass
+
+    def followed(self, job_id: int) -> bool:
+        """Whether any stream follows the job."""
+        with self._lock:
+            return bool(self._subs.get(job_id))
 
     @contextmanager
     def subscribe(self, job_id: int) -> Iterator[asyncio.Queue[Change]]:

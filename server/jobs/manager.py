@@ -1,10 +1,10 @@
-"""The job manager: one ``concurrent.futures.Executor`` and the only writer of job rows.
+"""The job manager: one ``concurrent.futures.Executor`` and the writer of its jobs' rows.
 
 Submission inserts a queued row (the route) and hands the job to :meth:`JobManager.submit`.
 A single monitor thread in the API process then does every state change: it polls the
 progress files of active jobs (queued -> running, progress %, message) and finishes jobs
 whose futures are done (metrics and artifact rows in the same transaction as the final
-state). Workers never write SQLite.
+state). Workers never write the database.
 
 Reliability:
 
@@ -30,8 +30,9 @@ claims unowned queued jobs with ``SELECT … FOR UPDATE SKIP LOCKED`` up to its 
 places. Every state change a server writes is conditional on its ownership, so a server
 that lost a job (declared dead while it was only slow) cannot overwrite the new owner's
 attempt. With SQLite one server owns the file: at start it requeues every active job.
-The page cache's version (:attr:`JobManager.version`) follows the other servers' changes
-through PostgreSQL's ``LISTEN``/``NOTIFY``.
+The page cache's version (:attr:`JobManager.version`) and the event streams follow the
+other servers' changes through PostgreSQL's ``LISTEN``/``NOTIFY`` (the payload names the
+server and the changed jobs).
 """
 
 from __future__ import annotations
@@ -155,20 +156,23 @@ class JobManager:
         for job_id, fields in (changes or {}).items():
             self.events.publish(job_id, fields, version)
         if self.shared:
-            self._notify()
+            self._notify(sorted(changes or ()))
 
     def _bump(self) -> int:
         with self._version_lock:
             self._version += 1
             return self._version
 
-    def _notify(self) -> None:
-        """Tell the other servers on the database that job rows changed."""
+    def _notify(self, job_ids: list[int]) -> None:
+        """Tell the other servers on the database that job rows changed:
+        ``"<server id> <job id>,<job id>…"`` (ids left out past PostgreSQL's 8000 bytes)."""
+        ids = ",".join(map(str, job_ids))
+        payload = f"{self.server_id} {ids if len(ids) < 7000 else ''}"
         try:
             with self.engine.connect() as conn:
                 conn.execute(
-                    text("SELECT pg_notify(:channel, :me)"),
-                    {"channel": NOTIFY_CHANNEL, "me": self.server_id},
+                    text("SELECT pg_notify(:channel, :payload)"),
+                    {"channel": NOTIFY_CHANNEL, "payload": payload},
                 )
                 conn.commit()
         except Exception:  # a lost notification costs the others a stale page, not data
@@ -570,6 +574,18 @@ class JobManager:
             self.touch(changes)
         return len(jobs)
 
+    def _relay(self, job_ids: list[int]) -> None:
+        """Count another server's change and publish the rows of the changed jobs that an
+        event stream of this server follows."""
+        version = self._bump()
+        followed = [i for i in job_ids if self.events.followed(i)]
+        if not followed:
+            return
+        with read_session(self.engine) as session:
+            jobs = session.exec(select(Job).where(Job.id.in_(followed))).all()
+        for job in jobs:
+            self.events.publish(job.id, _row_fields(job), version)
+
     def _listen(self) -> None:
         """Count the other servers' announced changes of job rows (``LISTEN``)."""
         import psycopg
@@ -583,8 +599,9 @@ class JobManager:
                     self._bump()  # changes may have been missed while not listening
                     while not self._stop.is_set():
                         for note in conn.notifies(timeout=0.5):
-                            if note.payload != self.server_id:
-                                self._bump()
+                            sender, _, ids = note.payload.partition(" ")
+                            if sender != self.server_id:
+                                self._relay([int(i) for i in ids.split(",") if i.isdigit()])
             except Exception:
                 if self._stop.is_set():
                     return

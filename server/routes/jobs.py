@@ -132,9 +132,10 @@ async def list_jobs(
 ) -> Response:
     """Jobs, newest first, filtered by state(s) and kind, with the total count.
 
-    The API process is the only writer of job rows and counts its changes, so a page is
-    served from memory until the next change, with an ``ETag``; a poller that sends it
-    back in ``If-None-Match`` gets ``304 Not Modified`` while nothing changed.
+    The server counts the changes of job rows (its own, and on PostgreSQL those other
+    servers on the database announce), so a page is served from memory until the next
+    change, with an ``ETag``; a poller that sends it back in ``If-None-Match`` gets
+    ``304 Not Modified`` while nothing changed.
     """
     manager = request.app.state.manager
     cache: PageCache = request.app.state.job_pages
@@ -213,8 +214,8 @@ async def job_events(job_id: IdPath, request: Request, engine: EngineDep) -> Str
     ``id``, ``state``, ``progress``, ``message`` and whatever else changed at every change,
     then ``end`` when it is finished.
 
-    The stream reads the job once; the changes come from the job manager, the only writer
-    of job rows, shared by every stream."""
+    The stream reads the job once; the changes come from the job manager (its own writes,
+    and on PostgreSQL those other servers announce), shared by every stream."""
     manager = request.app.state.manager
     sub = manager.events.subscribe(job_id)
     changes = sub.__enter__()  # before the snapshot: no change is missed
