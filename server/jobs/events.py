@@ -1,9 +1,9 @@
 """Job changes from the job manager's thread to the event streams on the asyncio loop.
 
 After each commit the manager publishes what it wrote (``{job_id: fields}``) to one
-:class:`JobEvents` hub, and on PostgreSQL the rows other servers announce they changed. Every ``/jobs/{id}/events`` stream
-subscribes to its job there, so no stream reads the database after its first snapshot,
-however many clients follow a job.
+:class:`JobEvents` hub, and on PostgreSQL the rows other servers announce they changed.
+Every ``/jobs/{id}/events`` stream subscribes to its job there, so no stream polls the
+database after its first snapshot, however many clients follow a job.
 """
 
 from __future__ import annotations
