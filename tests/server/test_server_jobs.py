@@ -30,22 +30,22 @@ def test_kinds_are_listed_with_their_parameter_schemas(client):
     assert "table-4.2" in json.dumps(kinds["study"]["params_schema"])
 
 
-def test_a_job_runs_to_success_with_metrics_and_checksummed_arrays(client):
-    job = submit(client, params={"n": 64, "steps": 3}, seed=7)
+def test_a_job_runs_to_success_with_metrics_and_checksummed_arrays(db_client):
+    job = submit(db_client, params={"n": 64, "steps": 3}, seed=7)
     assert job["state"] == "queued" and job["seed"] == 7
-    done = wait_job(client, job["id"])
+    done = wait_job(db_client, job["id"])
     assert done["state"] == "succeeded", done
     assert done["progress"] == 100.0 and done["started_at"] and done["finished_at"]
-    res = client.get(f"{API}/results/{job['id']}").json()
+    res = db_client.get(f"{API}/results/{job['id']}").json()
     noise = np.random.default_rng(7).normal(size=64)
     assert_allclose(res["metrics"]["mean"], noise.mean())
     assert res["summary"] == {"n": 64, "seed": 7}
     (art,) = [a for a in res["artifacts"] if a["name"] == "noise.npy"]
     assert (art["dtype"], art["shape"]) == ("<f8", [64])
-    raw = client.get(art["url"]).content
+    raw = db_client.get(art["url"]).content
     assert hashlib.sha256(raw).hexdigest() == art["sha256"]
     assert_allclose(np.load(io.BytesIO(raw)), noise)
-    as_json = client.get(f"{API}/artifacts/{art['id']}/json").json()
+    as_json = db_client.get(f"{API}/artifacts/{art['id']}/json").json()
     assert as_json["shape"] == [64] and len(as_json["data"]) == 64
 
 
@@ -77,23 +77,23 @@ def test_bad_submissions_are_422_and_create_nothing(client):
     assert client.get(f"{API}/jobs").json()["count"] == 0
 
 
-def test_listing_filters_and_pagination(client):
-    ids = [submit(client, params={"n": 1})["id"] for _ in range(5)]
-    failing = submit(client, params={"fail": True})["id"]
+def test_listing_filters_and_pagination(db_client):
+    ids = [submit(db_client, params={"n": 1})["id"] for _ in range(5)]
+    failing = submit(db_client, params={"fail": True})["id"]
     for i in [*ids, failing]:
-        wait_job(client, i)
-    page = client.get(f"{API}/jobs", params={"limit": 2, "offset": 1}).json()
+        wait_job(db_client, i)
+    page = db_client.get(f"{API}/jobs", params={"limit": 2, "offset": 1}).json()
     assert page["count"] == 6
     assert [j["id"] for j in page["data"]] == [ids[4], ids[3]]
-    oldest = client.get(f"{API}/jobs", params={"limit": 1, "order": "oldest"}).json()
+    oldest = db_client.get(f"{API}/jobs", params={"limit": 1, "order": "oldest"}).json()
     assert oldest["data"][0]["id"] == ids[0]
-    failed = client.get(f"{API}/jobs", params={"state": "failed"}).json()
+    failed = db_client.get(f"{API}/jobs", params={"state": "failed"}).json()
     assert [j["id"] for j in failed["data"]] == [failing]
-    both = client.get(f"{API}/jobs", params=[("state", "failed"), ("state", "succeeded")])
+    both = db_client.get(f"{API}/jobs", params=[("state", "failed"), ("state", "succeeded")])
     assert both.json()["count"] == 6
-    assert client.get(f"{API}/jobs", params={"kind": "study"}).json()["count"] == 0
-    assert client.get(f"{API}/jobs", params={"state": "bogus"}).status_code == 422
-    assert client.get(f"{API}/jobs", params={"limit": 0}).status_code == 422
+    assert db_client.get(f"{API}/jobs", params={"kind": "study"}).json()["count"] == 0
+    assert db_client.get(f"{API}/jobs", params={"state": "bogus"}).status_code == 422
+    assert db_client.get(f"{API}/jobs", params={"limit": 0}).status_code == 422
 
 
 def test_results_rows_and_comparison(client):
@@ -136,16 +136,16 @@ def client_artifacts(c, job_id):
     return c.get(f"{API}/artifacts", params={"job_id": job_id}).json()["data"]
 
 
-def test_cancel_a_running_job(client):
-    job = submit(client, params={"duration_s": 20, "steps": 200})
-    wait_job(client, job["id"], states=("running",))
-    r = client.post(f"{API}/jobs/{job['id']}/cancel")
+def test_cancel_a_running_job(db_client):
+    job = submit(db_client, params={"duration_s": 20, "steps": 200})
+    wait_job(db_client, job["id"], states=("running",))
+    r = db_client.post(f"{API}/jobs/{job['id']}/cancel")
     assert r.status_code == 202 and r.json()["cancel_requested"]
-    done = wait_job(client, job["id"], timeout=10)
+    done = wait_job(db_client, job["id"], timeout=10)
     assert done["state"] == "cancelled"
-    assert client_artifacts(client, job["id"]) == []
-    assert client.post(f"{API}/jobs/{job['id']}/cancel").status_code == 409
-    assert client.post(f"{API}/jobs/999/cancel").status_code == 404
+    assert client_artifacts(db_client, job["id"]) == []
+    assert db_client.post(f"{API}/jobs/{job['id']}/cancel").status_code == 409
+    assert db_client.post(f"{API}/jobs/999/cancel").status_code == 404
 
 
 def test_cancel_a_queued_job(tmp_path):
@@ -159,33 +159,33 @@ def test_cancel_a_queued_job(tmp_path):
         assert wait_job(c, blocker["id"])["state"] == "cancelled"
 
 
-def test_idempotency_key_returns_the_first_job(client):
+def test_idempotency_key_returns_the_first_job(db_client):
     body = {"kind": "selftest", "params": {"n": 2}, "idempotency_key": "k-1"}
-    first = client.post(f"{API}/jobs", json=body)
-    second = client.post(f"{API}/jobs", json=body)
+    first = db_client.post(f"{API}/jobs", json=body)
+    second = db_client.post(f"{API}/jobs", json=body)
     assert (first.status_code, second.status_code) == (201, 200)
     assert first.json()["id"] == second.json()["id"]
-    header = client.post(
+    header = db_client.post(
         f"{API}/jobs",
         json={"kind": "selftest", "params": {"n": 2}},
         headers={"Idempotency-Key": "k-1"},
     )
     assert header.json()["id"] == first.json()["id"]
-    clash = client.post(f"{API}/jobs", json={**body, "params": {"n": 3}})
+    clash = db_client.post(f"{API}/jobs", json={**body, "params": {"n": 3}})
     assert clash.status_code == 409
-    assert client.get(f"{API}/jobs").json()["count"] == 1
+    assert db_client.get(f"{API}/jobs").json()["count"] == 1
 
 
-def test_server_sent_events_follow_a_job(client):
-    job = submit(client, params={"duration_s": 0.3, "steps": 3})
-    with client.stream("GET", f"{API}/jobs/{job['id']}/events") as r:
+def test_server_sent_events_follow_a_job(db_client):
+    job = submit(db_client, params={"duration_s": 0.3, "steps": 3})
+    with db_client.stream("GET", f"{API}/jobs/{job['id']}/events") as r:
         assert r.headers["content-type"].startswith("text/event-stream")
         text = "".join(r.iter_text())
     events = [b for b in text.split("\n\n") if b.startswith("event:")]
     assert events[-1].startswith("event: end")
     last = json.loads(events[-2].split("data: ", 1)[1])
     assert last["state"] == "succeeded" and last["progress"] == 100.0
-    assert client.get(f"{API}/jobs/12345/events").status_code == 404
+    assert db_client.get(f"{API}/jobs/12345/events").status_code == 404
 
 
 def test_progress_moves_while_running(client):

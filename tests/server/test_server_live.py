@@ -1,4 +1,6 @@
-"""Reliability against real uvicorn processes: SIGKILL and restart, concurrent clients."""
+"""Reliability against real uvicorn processes: SIGKILL and restart, concurrent clients.
+
+Both run on SQLite and on PostgreSQL (``db_live_server``)."""
 
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ def _result(c: httpx.Client, job_id: int) -> tuple[dict, dict]:
     return res["metrics"], {a["name"]: a["sha256"] for a in res["artifacts"]}
 
 
-def test_jobs_left_by_a_sigkilled_server_rerun_to_the_same_result(live_server):
-    server = live_server(workers=1).start()
+def test_jobs_left_by_a_sigkilled_server_rerun_to_the_same_result(db_live_server):
+    server = db_live_server(workers=1).start()
     params = {"n": 5000, "duration_s": 4.0, "steps": 40}
     with httpx.Client(base_url=server.url, timeout=30) as c:
         running = c.post(f"{API}/jobs", json={"kind": "selftest", "params": params, "seed": 1234})
@@ -74,8 +76,8 @@ def test_jobs_left_by_a_sigkilled_server_rerun_to_the_same_result(live_server):
     server.stop()
 
 
-def test_200_concurrent_submissions_from_20_clients_give_exactly_one_job_each(live_server):
-    server = live_server(workers=2).start()
+def test_200_concurrent_submissions_from_20_clients_give_exactly_one_job_each(db_live_server):
+    server = db_live_server(workers=2).start()
     keys = [f"sub-{i:03d}" for i in range(200)]
     rng = random.Random(5)
     plans = []
@@ -130,4 +132,7 @@ def test_200_concurrent_submissions_from_20_clients_give_exactly_one_job_each(li
                 break
             time.sleep(0.2)
         assert done["count"] == 200
+        # none ran twice: every job finished at its first attempt
+        runs = c.get(f"{API}/jobs", params={"limit": 1000}).json()["data"]
+        assert sorted({j["attempt"] for j in runs}) == [1]
     server.stop()
