@@ -1,6 +1,8 @@
 """``selftest``: exercises the job machinery (seeded noise, optional delay, failure, crash).
 
-For tests and benchmarks of the pool, not science.
+For tests and benchmarks of the pool, not science. When the environment variable
+``RIPPLELAB_SELFTEST_RUNS`` names a file, every run appends ``<seed> <pid> <parent pid>``
+to it as it starts, so a test counts how often, and under which server, each job ran.
 """
 
 from __future__ import annotations
@@ -25,6 +27,13 @@ class SelftestParams(Params):
 
 def run_selftest(params: dict[str, Any], progress: Progress) -> JobOutput:
     """Seeded normal noise after ``duration_s`` of reported progress (cancellable)."""
+    runs = os.environ.get("RIPPLELAB_SELFTEST_RUNS")
+    if runs:  # one short O_APPEND write per run: concurrent runs do not interleave
+        fd = os.open(runs, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, f"{params['seed']} {os.getpid()} {os.getppid()}\n".encode())
+        finally:
+            os.close(fd)
     rng = np.random.default_rng(params["seed"])
     steps, duration = params["steps"], params["duration_s"]
     t0 = time.monotonic()
