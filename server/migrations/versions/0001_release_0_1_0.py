@@ -20,6 +20,7 @@ depends_on = None
 
 
 def upgrade() -> None:
+    # tables, columns and constraints in the order 0.1.0's create_all wrote them
     op.create_table(
         "job",
         sa.Column("kind", sqlmodel.sql.sqltypes.AutoString(length=40), nullable=False),
@@ -82,12 +83,12 @@ def upgrade() -> None:
         sa.Column("value", sa.Float(), nullable=True),
         sa.Column("id", sa.Integer(), nullable=False),
         sa.Column("job_id", sa.Integer(), nullable=False),
+        sa.PrimaryKeyConstraint("id"),
+        sa.UniqueConstraint("job_id", "key"),
         sa.ForeignKeyConstraint(
             ["job_id"],
             ["job.id"],
         ),
-        sa.PrimaryKeyConstraint("id"),
-        sa.UniqueConstraint("job_id", "key"),
     )
     with op.batch_alter_table("metric", schema=None) as batch_op:
         batch_op.create_index(batch_op.f("ix_metric_job_id"), ["job_id"], unique=False)
@@ -105,11 +106,11 @@ def upgrade() -> None:
         sa.Column("cogging_artifact_id", sa.Integer(), nullable=False),
         sa.Column("created_at", sqlmodel.sql.sqltypes.UTCDateTime(), nullable=False),
         sa.ForeignKeyConstraint(
-            ["cogging_artifact_id"],
+            ["emf_artifact_id"],
             ["artifact.id"],
         ),
         sa.ForeignKeyConstraint(
-            ["emf_artifact_id"],
+            ["cogging_artifact_id"],
             ["artifact.id"],
         ),
         sa.PrimaryKeyConstraint("id"),
@@ -129,20 +130,20 @@ def upgrade() -> None:
         sa.Column("file_artifact_id", sa.Integer(), nullable=True),
         sa.Column("created_at", sqlmodel.sql.sqltypes.UTCDateTime(), nullable=False),
         sa.ForeignKeyConstraint(
-            ["cogging_artifact_id"],
-            ["artifact.id"],
-        ),
-        sa.ForeignKeyConstraint(
-            ["file_artifact_id"],
-            ["artifact.id"],
-        ),
-        sa.ForeignKeyConstraint(
             ["job_id"],
             ["job.id"],
         ),
         sa.ForeignKeyConstraint(
             ["motor_id"],
             ["motor.id"],
+        ),
+        sa.ForeignKeyConstraint(
+            ["cogging_artifact_id"],
+            ["artifact.id"],
+        ),
+        sa.ForeignKeyConstraint(
+            ["file_artifact_id"],
+            ["artifact.id"],
         ),
         sa.PrimaryKeyConstraint("id"),
     )
