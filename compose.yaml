@@ -1,7 +1,14 @@
 # ripplelab's default stack: one `server` (API + the local process pool of workers), its SQLite
 # database and artifacts on the named volume `data`.
 #
-#   docker compose up            # or: podman-compose up
+#   docker compose up                      # or: podman-compose up
+#   docker compose --profile postgres up   # adds PostgreSQL 15 and a server on it
+#
+# The `postgres` profile adds a PostgreSQL 15 service (`postgres`, its data on the volume
+# `pgdata`) and `server-postgres`, the server with RIPPLELAB_DATABASE_URL pointed at it and
+# its artifacts on the volume `data-postgres`, published on RIPPLELAB_PG_HTTP_PORT (8001) and
+# RIPPLELAB_PG_VISER_HTTP_PORT (8081). `docker compose --profile postgres up server-postgres`
+# starts that server and its database only.
 #
 # Published on 127.0.0.1 only unless RIPPLELAB_BIND says otherwise; set RIPPLELAB_TOKEN before
 # publishing on another address. Every server setting is read from the environment of
@@ -14,9 +21,13 @@
 #   RIPPLELAB_BIND             host address ports are published on (127.0.0.1)
 #   RIPPLELAB_HTTP_PORT        host port of the API               (8000)
 #   RIPPLELAB_VISER_HTTP_PORT  host port of the viser 3D view     (8080)
+#   RIPPLELAB_PG_HTTP_PORT     host port of server-postgres's API (8001)
+#   RIPPLELAB_PG_VISER_HTTP_PORT  ... of its viser 3D view       (8081)
+#   RIPPLELAB_POSTGRES_IMAGE   image of the postgres service      (postgres:15)
+#   RIPPLELAB_POSTGRES_PASSWORD  its password                     (ripplelab; set your own)
 #
-# A further backend goes in as a profile: its service under `services:` with
-# `profiles: [<name>]`, and a server variant built from the `x-server` block below
+# A further backend goes in as a profile, as `postgres` does: its service under `services:`
+# with `profiles: [<name>]`, and a server variant built from the `x-server` block below
 # (`<<: *server`) whose environment points at it.
 
 x-server: &server
@@ -32,6 +43,8 @@ x-server: &server
     - RIPPLELAB_VISER_PORT
     - RIPPLELAB_VISER
     - RIPPLELAB_TOKEN
+    - RIPPLELAB_DATABASE_URL
+    - RIPPLELAB_LEASE_S
     - RIPPLELAB_EXECUTOR
     - RIPPLELAB_WORKERS
     - RIPPLELAB_MAX_UPLOAD_BYTES
@@ -52,5 +65,51 @@ services:
     volumes:
       - data:/data
 
+  postgres:
+    profiles: [postgres]
+    image: ${RIPPLELAB_POSTGRES_IMAGE:-postgres:15}
+    environment:
+      POSTGRES_USER: ripplelab
+      POSTGRES_PASSWORD: ${RIPPLELAB_POSTGRES_PASSWORD:-ripplelab}
+      POSTGRES_DB: ripplelab
+    volumes:
+      - pgdata:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD", "pg_isready", "-h", "127.0.0.1", "-U", "ripplelab", "-d", "ripplelab"]
+      interval: 2s
+      timeout: 5s
+      retries: 30
+    restart: unless-stopped
+
+  server-postgres:
+    <<: *server
+    profiles: [postgres]
+    depends_on:
+      - postgres
+    # the server's settings as above, with the database pointed at the postgres service
+    # (the server waits for it at start, then applies the migrations)
+    environment:
+      - RIPPLELAB_DATABASE_URL=postgresql+psycopg://ripplelab:${RIPPLELAB_POSTGRES_PASSWORD:-ripplelab}@postgres:5432/ripplelab
+      - RIPPLELAB_PORT
+      - RIPPLELAB_VISER_PORT
+      - RIPPLELAB_VISER
+      - RIPPLELAB_TOKEN
+      - RIPPLELAB_LEASE_S
+      - RIPPLELAB_EXECUTOR
+      - RIPPLELAB_WORKERS
+      - RIPPLELAB_MAX_UPLOAD_BYTES
+      - RIPPLELAB_MAX_ENCODER_STATES
+      - RIPPLELAB_CORS_ORIGINS
+      - RIPPLELAB_BUSY_TIMEOUT_MS
+      - RIPPLELAB_POLL_INTERVAL_S
+      - RIPPLELAB_LOG_LEVEL
+    ports:
+      - "${RIPPLELAB_BIND:-127.0.0.1}:${RIPPLELAB_PG_HTTP_PORT:-8001}:${RIPPLELAB_PORT:-8000}"
+      - "${RIPPLELAB_BIND:-127.0.0.1}:${RIPPLELAB_PG_VISER_HTTP_PORT:-8081}:${RIPPLELAB_VISER_PORT:-8080}"
+    volumes:
+      - data-postgres:/data
+
 volumes:
   data:
+  data-postgres:
+  pgdata:

@@ -140,6 +140,25 @@ def upgrade(engine: Engine, revision: str = "head") -> tuple[str | None, str]:
     return before, after
 
 
+def wait_reachable(engine: Engine, timeout_s: float = 60.0) -> None:
+    """Wait until the database accepts connections (a PostgreSQL started beside the server,
+    as compose does, takes a few seconds); raise the last error after ``timeout_s``."""
+    import time
+
+    from sqlalchemy.exc import OperationalError
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with engine.connect() as conn:
+                conn.execute(text("SELECT 1"))
+            return
+        except OperationalError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.5)
+
+
 def init_db(engine: Engine) -> None:
     """Bring the schema to the newest revision (:func:`upgrade`)."""
     upgrade(engine)

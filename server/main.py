@@ -21,7 +21,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from . import __version__
 from .config import Settings
-from .db import make_engine, upgrade
+from .db import is_postgres, make_engine, upgrade, wait_reachable
 from .errors import json_safe, validation_error_handler
 from .jobs.manager import ExecutorFactory, JobManager
 from .limits import BodyLimitMiddleware
@@ -46,6 +46,8 @@ def create_app(
     async def lifespan(app: FastAPI):
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         engine = make_engine(settings.database, busy_timeout_ms=settings.busy_timeout_ms)
+        if is_postgres(engine):
+            wait_reachable(engine)
         upgrade(engine)
         manager = JobManager(engine=engine, settings=settings, executor_factory=executor_factory)
         app.state.engine = engine

@@ -19,6 +19,7 @@ import re
 import shutil
 import socket
 import subprocess
+import sys
 import tarfile
 import time
 import uuid
@@ -298,3 +299,40 @@ class Api:
 def container_logs(name: str) -> str:
     p = podman("logs", name, check=False)
     return p.stdout + p.stderr
+
+
+# ----------------------------------------------------------------------------------------
+# PostgreSQL 15 for compose's `postgres` profile
+
+
+POSTGRES_CONTEXT = ROOT / "deploy" / "postgres"
+
+
+def postgres_image() -> str:
+    """The local stand-in for postgres:15 (deploy/postgres, Debian's PostgreSQL 15 on the
+    local base), built once per content of its directory and kept between runs."""
+    digest = hashlib.sha256()
+    for p in sorted(POSTGRES_CONTEXT.iterdir()):
+        digest.update(p.name.encode() + b"\0" + p.read_bytes())
+    tag = f"localhost/postgres:15-{digest.hexdigest()[:12]}"
+    if podman("image", "exists", tag, check=False).returncode != 0:
+        podman(
+            "build",
+            "--format",
+            "docker",
+            "--network",
+            "host",
+            "--build-arg",
+            f"BASE={BASE_IMAGE}",
+            "-t",
+            tag,
+            str(POSTGRES_CONTEXT),
+            timeout=1800,
+        )
+    return tag
+
+
+def compose_command() -> list[str]:
+    """podman-compose >= 1.1 (profiles), from the environment's Python packages (PyPI's;
+    Debian bookworm's 1.0.3 has no profiles)."""
+    return [sys.executable, "-m", "podman_compose"]

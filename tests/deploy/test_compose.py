@@ -1,8 +1,8 @@
-"""compose.yaml: the file passes every server setting through, and the default stack runs.
+"""compose.yaml: the file passes every server setting through, and both stacks run.
 
-The stack test brings the default stack up with podman-compose on the test image, checks
-that settings given in the environment reach the server (pool size, API token), runs a job,
-and brings it down again.
+The stack tests bring the default stack, and the `postgres` profile (PostgreSQL 15 and a
+server on it), up with podman-compose on the test image, check that settings given in the
+environment reach the server (pool size, API token), run a job, and bring them down again.
 """
 
 from __future__ import annotations
@@ -38,11 +38,77 @@ def test_compose_passes_every_server_setting_through_the_environment():
 
 def test_default_stack_is_one_server_on_a_named_volume_published_on_loopback():
     doc = yaml.safe_load(COMPOSE.read_text())
-    assert list(doc["services"]) == ["server"]
+    assert [n for n, s in doc["services"].items() if "profiles" not in s] == ["server"]
     server = doc["services"]["server"]
     assert server["volumes"] == ["data:/data"] and "data" in doc["volumes"]
     for p in server["ports"]:
         assert p.startswith("${RIPPLELAB_BIND:-127.0.0.1}:")
+
+
+def test_postgres_profile_points_a_server_at_postgresql_15():
+    doc = yaml.safe_load(COMPOSE.read_text())
+    services = doc["services"]
+    assert {n for n, s in services.items() if "postgres" in s.get("profiles", [])} == {
+        "postgres",
+        "server-postgres",
+    }
+    assert services["postgres"]["image"].endswith("postgres:15}")
+    server = services["server-postgres"]
+    url = [e for e in server["environment"] if e.startswith("RIPPLELAB_DATABASE_URL=")]
+    assert len(url) == 1 and "postgresql+psycopg://" in url[0] and "@postgres:5432/" in url[0]
+    passed = {e for e in server["environment"] if "=" not in e}
+    settings = {env_name(f) for f in Settings.model_fields}
+    assert passed == settings - FIXED_BY_IMAGE - {"RIPPLELAB_DATABASE_URL"}
+    assert server["image"] == services["server"]["image"]
+    assert {"pgdata", "data-postgres"} <= set(doc["volumes"])
+
+
+def test_podman_compose_postgres_profile_serves_health_and_runs_a_job_then_down(image):
+    project = podkit.unique("rlp").replace("-", "")
+    port = podkit.free_port()
+    env = podkit.podman_env(
+        RIPPLELAB_IMAGE=image.tag,
+        RIPPLELAB_POSTGRES_IMAGE=podkit.postgres_image(),
+        RIPPLELAB_POSTGRES_PASSWORD=secrets.token_hex(12),
+        RIPPLELAB_PG_HTTP_PORT=str(port),
+        RIPPLELAB_PG_VISER_HTTP_PORT=str(podkit.free_port()),
+        RIPPLELAB_WORKERS="2",
+    )
+    cmd = [*podkit.compose_command(), "-p", project, "-f", str(COMPOSE), "--profile", "postgres"]
+    api = podkit.Api(port)
+    name = f"{project}_server-postgres_1"
+    try:
+        podkit.run([*cmd, "up", "-d", "--no-build", "server-postgres"], env=env, timeout=300)
+        health = api.wait_healthy(logs=lambda: podkit.container_logs(name))
+        assert health["database"] == "postgresql"
+        job = api.submit("study", {"name": "table-4.1"})
+        assert api.wait_job(job["id"])["state"] == "succeeded"
+        assert "summary.json" in api.artifacts_of(job["id"])
+        tables = podkit.podman(
+            "exec",
+            f"{project}_postgres_1",
+            "psql",
+            "-h",
+            "127.0.0.1",
+            "-U",
+            "ripplelab",
+            "-d",
+            "ripplelab",
+            "-Atc",
+            "SELECT version_num FROM alembic_version",
+            env={**env, "PGPASSWORD": env["RIPPLELAB_POSTGRES_PASSWORD"]},
+        )
+        assert tables.stdout.strip() == "0002"  # the server migrated the database at start
+    finally:
+        api.close()
+        down = podkit.run([*cmd, "down", "-v"], env=env, timeout=180, check=False)
+        podkit.podman("network", "rm", "-f", f"{project}_default", check=False)
+    left = podkit.podman(
+        "ps", "-a", "--filter", f"label=io.podman.compose.project={project}", "-q"
+    ).stdout.split()
+    assert left == [], down.stdout
+    volumes = podkit.podman("volume", "ls", "--format", "{{.Name}}").stdout.split()
+    assert f"{project}_pgdata" not in volumes
 
 
 def _compose(project: str, *args: str, env: dict, timeout: float = 300):
