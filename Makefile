@@ -61,3 +61,12 @@ containers-setup:
 	.ci/containers-setup
 
 test: containers-setup
+
+# The store tests run against SQLite and a PostgreSQL 15 they start themselves from Debian's
+# packages: apt installs postgresql when it is missing. RIPPLELAB_SKIP_POSTGRES=1 skips the
+# PostgreSQL variants off CI (docs/server.md).
+.PHONY: postgres-setup
+postgres-setup:
+	.ci/postgres-setup
+
+test: postgres-setup
