@@ -1,6 +1,7 @@
-"""Speed of the experiment server, measured against a real ``ripplelab serve`` process.
+"""Speed of the experiment server, measured against a real ``ripplelab serve`` process, on
+SQLite and on PostgreSQL 15 in the same run (one column each).
 
-Prints three figures (targets from issue 5; benchmarks, not tests):
+Prints three figures per store (targets from issue 5; benchmarks, not tests):
 
 - waveform endpoint latency at 4096 encoder states, per method (p50 <= 20 ms);
 - job listing latency with 10 000 jobs in the database under 20 concurrent clients
@@ -9,7 +10,9 @@ Prints three figures (targets from issue 5; benchmarks, not tests):
   server's own timestamps and as a polling client sees it.
 
 The server runs on a free loopback port with a temporary data directory and is stopped
-(by pid) at the end.
+(by pid) at the end. The PostgreSQL column runs against a throwaway cluster started from
+Debian's packages (tests/server/pgkit.py), or against ``RIPPLELAB_BENCH_DATABASE_URL``
+(an empty database) when that is set.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import httpx
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests" / "server"))
 API = "/api/v1"
 
 
@@ -39,15 +43,20 @@ def _port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(data: Path, workers: int = 2) -> tuple[subprocess.Popen, str]:
+def start_server(
+    data: Path, workers: int = 2, database_url: str | None = None
+) -> tuple[subprocess.Popen, str]:
     port = _port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("RIPPLELAB_")}
     env |= {
         "RIPPLELAB_DATA": str(data),
         "RIPPLELAB_WORKERS": str(workers),
         "RIPPLELAB_LOG_LEVEL": "warning",
+        "RIPPLELAB_VISER": "false",
         "PYTHONPATH": str(ROOT),
     }
+    if database_url:
+        env["RIPPLELAB_DATABASE_URL"] = database_url
     proc = subprocess.Popen(
         [sys.executable, "-m", "ripplelab.cli", "serve", "--port", str(port)],
         cwd=str(data.parent),
@@ -79,9 +88,9 @@ def pct(xs: list[float], q: float) -> float:
     return xs[min(len(xs) - 1, int(round(q / 100 * (len(xs) - 1))))]
 
 
-def bench_waveforms(url: str, repeat: int = 100) -> None:
-    print("waveform endpoint, cdu motor, 4096 encoder states, tau_ref 5 Nm (ms)")
-    print(f"  {'case':<22}{'p50':>8}{'p95':>8}")
+def bench_waveforms(url: str, repeat: int = 100) -> dict[str, tuple[float, float]]:
+    """Waveform endpoint latency per case: ``{case: (p50, p95)}`` in ms."""
+    out = {}
     with httpx.Client(base_url=url, timeout=30) as c:
         mid = c.post(f"{API}/motors", json={"preset": "cdu"}).json()["id"]
         for method, star, tables in (
@@ -103,16 +112,18 @@ def bench_waveforms(url: str, repeat: int = 100) -> None:
                 times.append(1e3 * (time.perf_counter() - t0))
                 r.raise_for_status()
             label = f"{method}{'*' if star else ''}{'' if tables else ' (no tables)'}"
-            print(f"  {label:<22}{statistics.median(times):8.1f}{pct(times, 95):8.1f}")
+            out[label] = (statistics.median(times), pct(times, 95))
+    return out
 
 
-def fill_jobs(data: Path, n: int = 10_000) -> None:
-    """Insert finished jobs with metrics directly (a server must not be running)."""
-    from server.db import init_db, make_engine, writing
+def fill_jobs(target: Path | str, n: int = 10_000) -> None:
+    """Insert finished jobs with metrics directly into a SQLite file or a database URL
+    (a server must not be running)."""
+    from server.db import make_engine, upgrade, writing
     from server.models import Job, JobState, Metric
 
-    engine = make_engine(data / "ripplelab.sqlite")
-    init_db(engine)
+    engine = make_engine(target)
+    upgrade(engine)
     t0 = datetime.now(UTC) - timedelta(days=1)
     states = [JobState.succeeded] * 8 + [JobState.failed, JobState.cancelled]
     with writing(engine) as s:
@@ -163,7 +174,9 @@ def _list_client(args: tuple[str, int, int, float]) -> list[float]:
     return times
 
 
-def bench_listing(url: str, clients: int = 20, per_client: int = 50, busy: bool = False) -> None:
+def bench_listing(
+    url: str, clients: int = 20, per_client: int = 50, busy: bool = False
+) -> tuple[float, float, str]:
     """Closed-loop clients, one process each (so that the load generator's own GIL does
     not queue the requests). With ``busy``, jobs are submitted and run meanwhile, so the
     listing changes all the time and most pages come from the database, not memory."""
@@ -192,15 +205,13 @@ def bench_listing(url: str, clients: int = 20, per_client: int = 50, busy: bool 
     times = [t for part in parts for t in part]
     with httpx.Client(base_url=url) as c:
         count = c.get(f"{API}/jobs", params={"limit": 1}).json()["count"]
-    what = f"while {submitted[0]} jobs were submitted and run" if busy else "quiet database"
-    print(
-        f"job listing, {count} jobs, {clients} concurrent clients, {len(times)} requests "
-        f"of up to 100 jobs, {what} (ms): p50 {statistics.median(times):.1f}  "
-        f"p95 {pct(times, 95):.1f}"
-    )
+    what = f"{submitted[0]} jobs submitted meanwhile" if busy else "quiet"
+    note = f"{count} jobs, {clients} clients, {len(times)} requests, {what}"
+    return statistics.median(times), pct(times, 95), note
 
 
-def bench_trivial_job(url: str, repeat: int = 50) -> None:
+def bench_trivial_job(url: str, repeat: int = 50) -> dict[str, tuple[float, float]]:
+    """Submit to succeeded of a trivial job, ms: the server's timestamps and the client's."""
     server_ms, client_ms = [], []
     with httpx.Client(base_url=url, timeout=30) as c:
         for i in range(repeat + 3):
@@ -220,27 +231,60 @@ def bench_trivial_job(url: str, repeat: int = 50) -> None:
             finished = datetime.fromisoformat(j["finished_at"])
             server_ms.append(1e3 * (finished - created).total_seconds())
             client_ms.append(dt)
-    print(
-        f"trivial job, submit to succeeded (ms), process pool: server p50 "
-        f"{statistics.median(server_ms):.1f} p95 {pct(server_ms, 95):.1f}; "
-        f"polling client p50 {statistics.median(client_ms):.1f} p95 {pct(client_ms, 95):.1f}"
-    )
+    return {
+        "server": (statistics.median(server_ms), pct(server_ms, 95)),
+        "client": (statistics.median(client_ms), pct(client_ms, 95)),
+    }
 
 
-def main() -> None:
+def run_store(name: str, database_url: str | None) -> dict[str, tuple[float, float]]:
+    """Every figure on one store: ``{row: (p50, p95)}``, ms."""
+    rows: dict[str, tuple[float, float]] = {}
     with tempfile.TemporaryDirectory(prefix="ripplelab-bench-") as tmp:
         data = Path(tmp) / "data"
         data.mkdir()
-        print("filling the database with 10 000 jobs ...", flush=True)
-        fill_jobs(data)
-        proc, url = start_server(data)
+        print(f"{name}: filling the database with 10 000 jobs ...", flush=True)
+        fill_jobs(database_url or data / "ripplelab.sqlite")
+        proc, url = start_server(data, database_url=database_url)
         try:
-            bench_waveforms(url)
-            bench_listing(url)
-            bench_listing(url, busy=True)
-            bench_trivial_job(url)
+            for case, v in bench_waveforms(url).items():
+                rows[f"waveform {case}"] = v
+            p50, p95, note = bench_listing(url)
+            rows["job listing, quiet"] = (p50, p95)
+            print(f"{name}: listing {note}", flush=True)
+            p50, p95, note = bench_listing(url, busy=True)
+            rows["job listing, busy"] = (p50, p95)
+            print(f"{name}: listing {note}", flush=True)
+            trivial = bench_trivial_job(url)
+            rows["trivial job (server)"] = trivial["server"]
+            rows["trivial job (client)"] = trivial["client"]
         finally:
             stop_server(proc)
+    return rows
+
+
+def main() -> None:
+    results = {"SQLite": run_store("SQLite", None)}
+    url = os.environ.get("RIPPLELAB_BENCH_DATABASE_URL")
+    cluster = None
+    if not url:
+        import pgkit
+
+        cluster = pgkit.PostgresServer().start()
+        url = cluster.create_database("bench")
+    try:
+        results["PostgreSQL 15"] = run_store("PostgreSQL", url)
+    finally:
+        if cluster is not None:
+            cluster.stop()
+    names = list(results)
+    print()
+    print("ms: waveforms at 4096 encoder states (cdu motor, 5 Nm); job listing of up to 100")
+    print("of 10 000 jobs under 20 concurrent clients; trivial job from submit to succeeded")
+    print(f"  {'':<26}" + "".join(f"{n + ' p50':>18}{n + ' p95':>18}" for n in names))
+    for row in results[names[0]]:
+        cells = "".join(f"{results[n][row][0]:18.1f}{results[n][row][1]:18.1f}" for n in names)
+        print(f"  {row:<26}{cells}")
     print(f"(python {sys.version.split()[0]}, {os.cpu_count()} CPUs)")
 
 
