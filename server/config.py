@@ -48,8 +48,8 @@ class Settings(BaseSettings):
     )
     database_url: str | None = Field(
         None,
-        description="Database URL, e.g. postgresql+psycopg://user:password@host:5432/ripplelab; "
-        "unset: the SQLite file ripplelab.sqlite in the data directory.",
+        description="PostgreSQL database URL, e.g. "
+        "postgresql+psycopg://user:password@host:5432/ripplelab.",
     )
     lease_s: float = Field(
         10.0,
@@ -127,6 +127,6 @@ def config_help() -> str:
             default = info.default
         default = "unset" if default is None else default
         if name == "database_url":
-            default = "unset: SQLite in the data directory"
+            default = "unset: SQLite file ripplelab.sqlite in the data directory"
         lines.append(f"  {env_name(name):<30} {info.description} (default: {default})")
     return "\n".join(lines)

@@ -1,4 +1,5 @@
-"""``ripplelab serve``: the experiment server (FastAPI + uvicorn, SQLite, a job pool)."""
+"""``ripplelab serve``: the experiment server (FastAPI + uvicorn, SQLite or PostgreSQL, a job
+pool)."""
 
 from __future__ import annotations
 
@@ -27,8 +28,9 @@ def register(subparsers) -> None:
         "serve",
         help="run the experiment server (API, job pool, database)",
         description="Start the experiment server on embedded defaults: uvicorn on "
-        "127.0.0.1:8000, SQLite and artifacts in ./ripplelab-data, a local process pool "
-        "for jobs. Every setting also comes from the environment or a .env file.",
+        "127.0.0.1:8000, SQLite and artifacts in ./ripplelab-data (PostgreSQL with "
+        "RIPPLELAB_DATABASE_URL), a local process pool for jobs. Every setting also comes "
+        "from the environment or a .env file.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         add_help=False,
     )

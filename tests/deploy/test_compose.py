@@ -86,6 +86,8 @@ def test_podman_compose_postgres_profile_serves_health_and_runs_a_job_then_down(
         assert "summary.json" in api.artifacts_of(job["id"])
         tables = podkit.podman(
             "exec",
+            "-e",
+            f"PGPASSWORD={env['RIPPLELAB_POSTGRES_PASSWORD']}",
             f"{project}_postgres_1",
             "psql",
             "-h",
@@ -96,7 +98,6 @@ def test_podman_compose_postgres_profile_serves_health_and_runs_a_job_then_down(
             "ripplelab",
             "-Atc",
             "SELECT version_num FROM alembic_version",
-            env={**env, "PGPASSWORD": env["RIPPLELAB_POSTGRES_PASSWORD"]},
         )
         assert tables.stdout.strip() == "0002"  # the server migrated the database at start
     finally:
