@@ -5,7 +5,9 @@ configurations over the operating range, Table 7.1's induced errors) returns a
 :class:`CampaignResult`; :func:`rig_sensitivity` varies the calibrated estimates on the rig
 (figs 7.28–7.31); :func:`ripple_floor` repeats the calibration with a better current path
 (§9.1.1); :func:`tolerance_study` runs it on rigs whose current chains are drawn within their
-datasheet limits. Every result has ``to_dict()`` (JSON-ready) and ``arrays()`` (named arrays).
+datasheet limits; :func:`production_study` calibrates a production line of motors, each
+with its manufacturing spread, by PTD from a brief test run (§8.2.2). Every result has
+``to_dict()`` (JSON-ready) and ``arrays()`` (named arrays).
 """
 
 from .campaign import (
@@ -19,6 +21,13 @@ from .campaign import (
     stage_tables,
 )
 from .induced import estimate_error_ripple, induced_error_check
+from .production import (
+    ProductionSettings,
+    ProductionSpread,
+    ProductionStudy,
+    production_study,
+    run_motor,
+)
 from .sensitivity import (
     FLOOR_STEPS,
     FloorResult,
@@ -54,6 +63,9 @@ __all__ = [
     "Configuration",
     "FloorResult",
     "InducedCheck",
+    "ProductionSettings",
+    "ProductionSpread",
+    "ProductionStudy",
     "Progress",
     "RigCurve",
     "RigSensitivity",
@@ -65,8 +77,10 @@ __all__ = [
     "fdm_harmonic_limit",
     "floating_point_pi",
     "induced_error_check",
+    "production_study",
     "rig_sensitivity",
     "ripple_floor",
+    "run_motor",
     "run_campaign",
     "stage_tables",
     "study_settings",
