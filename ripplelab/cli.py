@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "ripplelab.commands.calibrate",
     "ripplelab.commands.export",
     "ripplelab.commands.sensitivity",
+    "ripplelab.commands.production",
     "ripplelab.commands.serve",
 )
 

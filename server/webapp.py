@@ -38,6 +38,7 @@ PAGES = (
     "campaign",
     "calibration",
     "sensitivity",
+    "production",
     "compare",
 )
 """The dashboard's pages besides the home page, each ``web/<page>.html``."""

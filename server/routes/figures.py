@@ -22,7 +22,7 @@ Endpoints:
 - ``GET /figures/studies[?name=table-4.2]`` — Tables 4.1–4.3 with the thesis's numbers
   beside, figs 4.1–4.7 (computed once per process).
 - ``GET /figures/jobs/{job_id}`` — a succeeded job's figures by kind: ``rig``,
-  ``campaign``, ``tolerance``, ``sensitivity``, ``study``, ``calibration``.
+  ``campaign``, ``tolerance``, ``sensitivity``, ``study``, ``calibration``, ``production``.
 - ``GET /figures/calibrations/{calibration_id}`` — alpha, beta, epsilon and the cogging
   estimate; per set-point cogging (figs 7.21, 7.22) for a campaign's calibration.
 - ``GET /figures/compare?jobs=1,2[,...]&calibrations=3[,...]`` — at least two results
@@ -55,6 +55,7 @@ from ..figures.campaign import campaign_figures, tolerance_figures
 from ..figures.compare import compare_figures
 from ..figures.explorer import label, waveform_figures
 from ..figures.motor import motor_figures
+from ..figures.production import production_figures
 from ..figures.run import run_figures, run_label
 from ..figures.sensitivity import sensitivity_figures
 from ..figures.studies import THESIS_REF, study_figures
@@ -75,7 +76,7 @@ router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 40
 
 MAX_OVERLAY = 8
 MAX_COMPARE = 12
-JOB_KINDS = ("rig", "campaign", "tolerance", "sensitivity", "study", "calibration")
+JOB_KINDS = ("rig", "campaign", "tolerance", "sensitivity", "study", "calibration", "production")
 
 
 # ----------------------------------------------------------------------------------------
@@ -374,6 +375,8 @@ def _job_set(job, files, session, settings, motors) -> FigureSet:
         return campaign_figures(_summary(settings, files, jid), _all_arrays(settings, files, jid))
     if job.kind == "tolerance":
         return tolerance_figures(_summary(settings, files, jid), _all_arrays(settings, files, jid))
+    if job.kind == "production":
+        return production_figures(_summary(settings, files, jid), _all_arrays(settings, files, jid))
     if job.kind == "sensitivity":
         return sensitivity_figures(
             _summary(settings, files, jid), _all_arrays(settings, files, jid)

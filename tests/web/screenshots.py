@@ -1,8 +1,8 @@
 """A screenshot of every dashboard page, with real results: ``make screenshots``.
 
 Starts ``ripplelab serve`` on a temporary data directory and a free loopback port, seeds it
-(two rig runs, a reduced campaign, a tolerance study, a sensitivity sweep, a calibration of
-uploaded logs), opens each page in Debian's chromium at 1280 px wide and writes
+(two rig runs, a reduced campaign, a tolerance study, a sensitivity sweep, a production line,
+a calibration of uploaded logs), opens each page in Debian's chromium at 1280 px wide and writes
 ``<out>/<page>.png`` (and ``explorer-narrow.png`` at 420 px). Stops the server.
 
 Usage: ``python tests/web/screenshots.py [OUT_DIR]`` (default ``docs/screenshots``).
@@ -33,6 +33,7 @@ def views(ids: dict[str, int]) -> list[tuple[str, str, int]]:
         ("tolerance", f"/campaign?job={ids['tolerance']}", 1280),
         ("calibration", f"/calibration?calibration={ids['campaign_calibration']}", 1280),
         ("sensitivity", f"/sensitivity?job={ids['sensitivity']}", 1280),
+        ("production", f"/production?job={ids['production']}", 1280),
         ("compare", f"/compare?jobs={ids['rig_tdm']},{ids['rig_sin']}", 1280),
     ]
 

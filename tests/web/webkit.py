@@ -3,8 +3,8 @@
 Debian's chromium driven by Playwright for Python (never a browser download: ``make test``
 installs the ``chromium`` package with apt), a real ``ripplelab serve`` on a free loopback
 port (``tests/server/srvkit.py``), and a seeding of that server with real results: two rig
-runs, a reduced campaign, a tolerance study, a sensitivity sweep and a calibration of
-uploaded logs.
+runs, a reduced campaign, a tolerance study, a sensitivity sweep, a production line of three
+motors and a calibration of uploaded logs.
 """
 
 from __future__ import annotations
@@ -45,11 +45,21 @@ PAGES = (
     "campaign",
     "calibration",
     "sensitivity",
+    "production",
     "compare",
 )
 """The dashboard's pages (``""`` is the home page)."""
 
-CHART_PAGES = {"motor", "explorer", "studies", "run", "campaign", "calibration", "sensitivity"}
+CHART_PAGES = {
+    "motor",
+    "explorer",
+    "studies",
+    "run",
+    "campaign",
+    "calibration",
+    "sensitivity",
+    "production",
+}
 """Pages that draw charts as soon as they load on a seeded server."""
 
 
@@ -163,6 +173,7 @@ SEED_JOBS = {
         "kind": "sensitivity",
         "params": {"tau_ref": [1.0, 3.0, 5.0], "n_points": 61, "grid_points": 11},
     },
+    "production": {"kind": "production", "params": {"motors": 3, "revs": 1, "setpoints": 2}},
 }
 """Jobs of the seeded server: small enough for a test session, real results all."""
 

@@ -16,7 +16,7 @@ from ..base import (
     Progress,
     RecordContext,
 )
-from . import calibration, campaign, rig, selftest, sensitivity, study, tolerance
+from . import calibration, campaign, production, rig, selftest, sensitivity, study, tolerance
 
 BUILTIN: tuple[JobKind, ...] = (
     selftest.KIND,
@@ -26,6 +26,7 @@ BUILTIN: tuple[JobKind, ...] = (
     sensitivity.KIND,
     campaign.KIND,
     tolerance.KIND,
+    production.KIND,
 )
 """The built-in kinds, in registration order."""
 

@@ -14,6 +14,7 @@ const PAGES = [
   ["campaign", "Campaign"],
   ["calibration", "Calibration"],
   ["sensitivity", "Sensitivity"],
+  ["production", "Production"],
   ["compare", "Compare"],
 ];
 
@@ -23,6 +24,7 @@ export const RESULT_PAGE = {
   campaign: "campaign",
   tolerance: "campaign",
   sensitivity: "sensitivity",
+  production: "production",
   calibration: "calibration",
   study: "studies",
 };

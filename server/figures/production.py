@@ -1,0 +1,219 @@
+"""The production-line study's figures (§8.2.2): each motor's pulsating torque before and
+after its PTD calibration from a brief test run, as histograms and per motor, and the
+search for the shortest test.
+
+The builder takes the study's summary (``ProductionStudy.to_dict()``, as the job stores it)
+and its per-motor arrays (``ProductionStudy.arrays()``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ._common import FigureSet, axis_title, figure, lean
+
+BEFORE_COLOUR = "#d62728"
+AFTER_COLOUR = "#2ca02c"
+LIMITS_PCT = (1.0, 0.5)
+REF = "§8.2.2 (beyond the thesis)"
+NEEDED = ("before_pct", "after_pct")
+
+
+def _arr(arrays: Mapping[str, Any], name: str) -> np.ndarray:
+    if name not in arrays:
+        raise ValueError(f"the production study's array {name!r} is missing")
+    return np.asarray(arrays[name], dtype=float)
+
+
+def _histogram(values: np.ndarray, name: str, colour: str, unit: str) -> dict[str, Any]:
+    return {
+        "type": "histogram",
+        "x": lean(values),
+        "name": name,
+        "opacity": 0.65,
+        "marker": {"color": colour},
+        "hovertemplate": f"<b>{name}</b><br>pulsating torque: %{{x}} {unit}<br>"
+        "motors: %{y}<extra></extra>",
+    }
+
+
+def _limit_lines(fig) -> None:
+    for lim, dash in zip(LIMITS_PCT, ("dash", "dot"), strict=True):
+        fig.add_vline(
+            x=lim,
+            line_dash=dash,
+            line_color="#555",
+            annotation_text=f"{lim:g} %",
+            annotation_position="top right",
+            annotation_font_size=10,
+        )
+
+
+def _row(label: str, d: Mapping[str, Any] | None) -> list[Any]:
+    d = d or {}
+    share = [d.get(f"share_under_{lim:g}_pct") for lim in LIMITS_PCT]
+    return [
+        label,
+        d.get("p10"),
+        d.get("p50"),
+        d.get("p90"),
+        d.get("worst"),
+        *[None if s is None else 100.0 * s for s in share],
+    ]
+
+
+def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> FigureSet:
+    """Histograms of the pulsating torque before and after calibration (true and as the
+    bench's sensor reads it), each motor's before against after, the system gain found
+    on each bench, and the tables: percentiles, shares under 1 % and 0.5 % of T_max and
+    the shortest-test search (§8.2.2).
+
+    Parameters
+    ----------
+    summary : mapping
+        ``ProductionStudy.to_dict()``.
+    arrays : mapping
+        ``ProductionStudy.arrays()``: at least ``before_pct`` and ``after_pct`` (n,).
+
+    Returns
+    -------
+    FigureSet
+    """
+    before, after = _arr(arrays, "before_pct"), _arr(arrays, "after_pct")
+    if before.ndim != 1 or before.shape != after.shape or before.size == 0:
+        raise ValueError(
+            f"before_pct and after_pct must be two (n,) arrays of the same n >= 1, got "
+            f"{before.shape} and {after.shape}"
+        )
+    n = before.size
+    unit = "% of T_max = 5 Nm"
+    fs = FigureSet()
+    fig = figure(
+        [
+            _histogram(before, "before: uncalibrated", BEFORE_COLOUR, unit),
+            _histogram(after, "after: PTD-calibrated", AFTER_COLOUR, unit),
+        ],
+        title=f"Pulsating torque of {n} motors off the line, before and after calibration "
+        "from a brief test run (true torque, §8.2.2)",
+        x=axis_title("RMS pulsating torque (eq. 2.45)", unit),
+        y=axis_title("motors", "count"),
+        barmode="overlay",
+        height=420,
+    )
+    _limit_lines(fig)
+    fs.add("production_histogram", REF, fig)
+    if "before_meas_pct" in arrays and "after_meas_pct" in arrays:
+        bm, am = _arr(arrays, "before_meas_pct"), _arr(arrays, "after_meas_pct")
+        fig = figure(
+            [
+                _histogram(bm, "before: uncalibrated", BEFORE_COLOUR, unit),
+                _histogram(am, "after: PTD-calibrated", AFTER_COLOUR, unit),
+            ],
+            title=f"The same as the bench's torque sensor reads it (datasheet scaling, "
+            f"eq. 7.23), {n} motors",
+            x=axis_title("RMS pulsating measured torque (eq. 2.45)", unit),
+            y=axis_title("motors", "count"),
+            barmode="overlay",
+            height=380,
+        )
+        _limit_lines(fig)
+        fs.add("production_histogram_measured", "§8.2.2, eq. 7.23", fig)
+    top = float(max(before.max(), after.max(), LIMITS_PCT[0])) * 1.05
+    fig = figure(
+        [
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": lean(before),
+                "y": lean(after),
+                "name": "motor",
+                "marker": {"color": "#1f77b4", "size": 5, "opacity": 0.7},
+                "customdata": np.arange(n, dtype=np.int32),
+                "hovertemplate": "<b>motor %{customdata}</b><br>before: %{x:.3f} %<br>"
+                "after: %{y:.3f} %<extra></extra>",
+            },
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": lean([0.0, top]),
+                "y": lean([0.0, top]),
+                "name": "after = before",
+                "line": {"color": "#999", "dash": "dot"},
+                "hoverinfo": "skip",
+            },
+        ],
+        title="Each motor's pulsating torque after calibration against before (§8.2.2)",
+        x=axis_title("before: uncalibrated", unit),
+        y=axis_title("after: PTD-calibrated", unit),
+        height=400,
+    )
+    fs.add("production_before_after", REF, fig)
+    if "epsilon" in arrays:
+        eps = _arr(arrays, "epsilon")
+        fs.add(
+            "production_epsilon",
+            "§7.5.1, fig. 7.18",
+            figure(
+                [
+                    {
+                        "type": "histogram",
+                        "x": lean(eps),
+                        "name": "epsilon",
+                        "marker": {"color": "#1f77b4"},
+                        "hovertemplate": "epsilon: %{x}<br>motors: %{y}<extra></extra>",
+                    }
+                ],
+                title=f"System gain epsilon found on each motor's bench ({n} motors, §7.5.1)",
+                x=axis_title("system gain epsilon", "dimensionless"),
+                y=axis_title("motors", "count"),
+                height=340,
+            ),
+        )
+    s = summary.get("summary") or {}
+    columns = ["pulsating torque", "p10 (%)", "p50 (%)", "p90 (%)", "worst (%)"]
+    columns += [f"under {lim:g} % (% of motors)" for lim in LIMITS_PCT]
+    fs.table(
+        "production_distribution",
+        f"Pulsating torque over {n} motors, % of T_max = 5 Nm",
+        REF,
+        columns,
+        [
+            _row("before (true)", s.get("before")),
+            _row("after (true)", s.get("after")),
+            _row("before (measured)", s.get("before_measured")),
+            _row("after (measured)", s.get("after_measured")),
+        ],
+    )
+    search = summary.get("search") or []
+    if search:
+        target = s.get("target_share", 0.95)
+        fs.table(
+            "production_search",
+            f"Shortest test keeping {100 * target:g} % of the motors under 1 % of T_max",
+            REF,
+            [
+                "R (revs)",
+                "S (set-points)",
+                "R × S",
+                "p50 (%)",
+                "worst (%)",
+                "under 1 % (% of motors)",
+                "meets the target",
+            ],
+            [
+                [
+                    r.get("revs"),
+                    r.get("setpoints"),
+                    r.get("test_revs"),
+                    r.get("p50"),
+                    r.get("worst"),
+                    None if r.get("share_under_1_pct") is None else 100 * r["share_under_1_pct"],
+                    "yes" if r.get("meets_target") else "no",
+                ]
+                for r in search
+            ],
+        )
+    return fs
