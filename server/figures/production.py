@@ -142,7 +142,7 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
                 "y": lean([0.0, top]),
                 "name": "after = before",
                 "line": {"color": "#999", "dash": "dot"},
-                "hoverinfo": "skip",
+                "hovertemplate": "after = before: %{x:.3f} %<extra></extra>",
             },
         ],
         title="Each motor's pulsating torque after calibration against before (§8.2.2)",

@@ -20,6 +20,7 @@ def test_every_builtin_kind_is_registered_from_its_own_module():
         "sensitivity",
         "campaign",
         "tolerance",
+        "production",
     ]
     assert list(kinds.KINDS) == names
     for k in kinds.BUILTIN:
