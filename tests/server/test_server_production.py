@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pydantic import ValidationError
+from test_figures_api import FIG, checked, client, stored_job  # noqa: F401 (fixture)
 from test_figures_kit import check_figure_set, figure_of, table_of, trace
 
 from server.figures import values
@@ -128,3 +129,16 @@ def test_the_production_kind_stores_metrics_and_per_motor_arrays():
     doc = json.loads(json.dumps(out.summary))
     assert doc["settings"]["seed"] == 3 and len(doc["after_pct"]) == 2
     check_figure_set(production_figures(doc, out.arrays))
+
+
+def test_the_figures_api_draws_a_stored_production_job(client):  # noqa: F811
+    summary, arrays = _small()
+    jid = stored_job(client, "production", summary=summary, arrays=arrays)
+    d = checked(client.get(f"{FIG}/jobs/{jid}"))
+    a = trace(d, "production_histogram", "after: PTD-calibrated")
+    assert_allclose(values(a["x"]), arrays["after_pct"], **F32)
+    broken = stored_job(
+        client, "production", summary=summary, arrays={"after_pct": arrays["after_pct"]}
+    )
+    r = client.get(f"{FIG}/jobs/{broken}")
+    assert r.status_code == 409 and "before_pct" in r.json()["detail"]
