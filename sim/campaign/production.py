@@ -332,8 +332,10 @@ def _positive_int(name: str, v) -> None:
 
 
 def _seed(seed: int, k: int, step: int) -> int:
-    """The noise seed of step ``step`` of motor ``k``'s test (disjoint for every k, step)."""
-    return int(np.random.SeedSequence([seed, k, step]).generate_state(1, np.uint32)[0]) * 64
+    """The base noise seed of step ``step`` of motor ``k``'s test: 32 random bits of
+    ``(seed, k, step)`` shifted by 16 bits: the points of a step (offsets below 2**16) stay
+    inside the step's own range of seeds."""
+    return int(np.random.SeedSequence([seed, k, step]).generate_state(1, np.uint32)[0]) << 16
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -351,26 +353,39 @@ class MotorResult:
     search_after_pct: np.ndarray
 
 
-def _calibrate(
-    motor: Motor,
-    bench: Rig,
-    est: StageEstimates,
-    eps: float,
-    s: ProductionSettings,
-    revs: int,
-    setpoints: int,
-    seed: int,
-) -> StageEstimates:
-    """The PTD run at (revs, setpoints) and the decoupling (§5.2–5.3, §7.5.2)."""
-    cfg = Configuration.parse(s.configuration)
-    torques = np.linspace(*s.torque_range, setpoints)
-    tabs = stage_tables(est, cfg, torques, P=motor.P, L=FDM_L)
-    ops = [OperatingPoint(tau_ref=float(t), f_hz=s.f_hz) for t in torques]
-    runs = run_many(motor, tabs, ops, bench, revs=revs, seeds=seed, parallel=s.parallel)
+def _batches(motor, bench, items, seed: int, parallel: bool) -> list:
+    """Run ``items`` (reference table, operating point, revolutions) through
+    :func:`sim.rig.run_many`, one batch per number of revolutions; the runs in item order.
+    The batch of ``revs`` revolutions gives its point j the noise seed
+    ``seed + 4096 revs + j``."""
+    out: list = [None] * len(items)
+    for revs in sorted({it[2] for it in items}):
+        idx = [i for i, it in enumerate(items) if it[2] == revs]
+        runs = run_many(
+            motor,
+            [items[i][0] for i in idx],
+            [items[i][1] for i in idx],
+            bench,
+            revs=revs,
+            seeds=seed + 4096 * revs,
+            parallel=parallel,
+        )
+        for i, r in zip(idx, runs, strict=True):
+            out[i] = r
+    return out
+
+
+def _ops(torques, f_hz: float) -> list[OperatingPoint]:
+    return [OperatingPoint(tau_ref=float(t), f_hz=f_hz) for t in torques]
+
+
+def _decoupled(runs, est: StageEstimates, eps: float, P: int) -> StageEstimates:
+    """The PTD decoupling of a test's uncalibrated runs (§5.2–5.3, §7.5.2, eqs 5.22–5.27:
+    a dynamic sensor, one cogging for all runs) as the calibrated stage's estimates."""
     I_dec = np.stack([r.i_ref[0] for r in runs])  # the tables as the DSP holds them
     T_dec = np.stack([r.tau_meas_avg for r in runs])
-    d = decouple(I_dec, T_dec, est.K, P=motor.P, sensor="dynamic", epsilon=eps, model="shared")
-    cal = StageEstimates(
+    d = decouple(I_dec, T_dec, est.K, P=P, sensor="dynamic", epsilon=eps, model="shared")
+    return StageEstimates(
         stage="calibrated",
         K=est.K,
         tau_cog=d.tau_cog,
@@ -379,11 +394,6 @@ def _calibrate(
         epsilon=eps,
         fdm_N=est.fdm_N,
     )
-    return cal
-
-
-def _eval_ops(s: ProductionSettings) -> list[OperatingPoint]:
-    return [OperatingPoint(tau_ref=t, f_hz=s.f_hz) for t in s.eval_torques]
 
 
 def _pulsating(runs) -> tuple[float, float]:
@@ -392,16 +402,6 @@ def _pulsating(runs) -> tuple[float, float]:
         float(np.mean([r.pulsating_pct_true for r in runs])),
         float(np.mean([r.pulsating_pct for r in runs])),
     )
-
-
-def _measure(motor, bench, est, s: ProductionSettings, seed: int) -> tuple[float, float]:
-    """Mean pulsating torque (true, measured) over the evaluation set-points (eq. 2.45)."""
-    cfg = Configuration.parse(s.configuration)
-    tabs = stage_tables(est, cfg, s.eval_torques, P=motor.P, L=FDM_L)
-    runs = run_many(
-        motor, tabs, _eval_ops(s), bench, revs=s.eval_revs, seeds=seed, parallel=s.parallel
-    )
-    return _pulsating(runs)
 
 
 def _open_circuit_estimates(motor: Motor, bench: Rig, s: ProductionSettings, seed: int):
@@ -478,64 +478,63 @@ def run_motor(
         epsilon=1.0,
         fdm_N=FDM_L,
     )
-    # 2. one batch: the system gain by harmonic injection (§5.4, §7.5.1) and the
-    # uncalibrated tables at the evaluation set-points (before, §7.4). The injection runs
-    # on the back EMF alone (injection_tables' cogging=False): the open-circuit cogging
-    # estimate carries the measurement's noise at every order, common to all tables, which
-    # a short injection cannot tell from the injected orders by coherence (eq. 5.30).
+    # 2. the uncalibrated batch (§7.4): the harmonic injection for the system gain (§5.4,
+    # §7.5.1), the PTD test at S set-points for R revolutions (§7.5.2) and, unless the
+    # test is itself at the evaluation set-points for as many revolutions, the before
+    # measurement. The injection runs on the back EMF alone (injection_tables' cogging=
+    # False): the open-circuit cogging estimate carries the measurement's noise at every
+    # order, common to all tables, which a short injection cannot tell from the injected
+    # orders by coherence (eq. 5.30).
     m_k = Motor(P=P, K=K_est)
     inj = _injection_pattern(n, s.injection_tables, s.injection_amplitude, s.seed)
     I_inj = [
         reference_current(m_k, cfg.method, s.injection_tau, star=cfg.star, tau_cog=-x) for x in inj
     ]
     tau_em = [np.sum(I * K_est, axis=-1) for I in I_inj]
-    before_tabs = stage_tables(est_u, cfg, s.eval_torques, P=P, L=FDM_L)
-    n_inj = len(I_inj)
-    ops = [OperatingPoint(tau_ref=s.injection_tau, f_hz=s.f_hz)] * n_inj + _eval_ops(s)
-    if s.injection_revs == s.eval_revs:
-        runs = run_many(
-            motor,
-            I_inj + before_tabs,
-            ops,
-            bench,
-            revs=s.eval_revs,
-            seeds=_seed(s.seed, k, 1),
-            parallel=s.parallel,
-        )
-        r_inj, r_before = runs[:n_inj], runs[n_inj:]
-    else:
-        r_inj = run_many(
-            motor,
-            I_inj,
-            ops[:n_inj],
-            bench,
-            revs=s.injection_revs,
-            seeds=_seed(s.seed, k, 1),
-            parallel=s.parallel,
-        )
-        r_before = run_many(
-            motor,
-            before_tabs,
-            ops[n_inj:],
-            bench,
-            revs=s.eval_revs,
-            seeds=_seed(s.seed, k, 2),
-            parallel=s.parallel,
-        )
+    tests = [(int(s.revs), int(s.setpoints))]
+    tests += [t for t in search if t != tests[0]]
+    items = [
+        (I, op, s.injection_revs)
+        for I, op in zip(I_inj, _ops([s.injection_tau] * len(I_inj), s.f_hz), strict=True)
+    ]
+    main = np.linspace(*s.torque_range, s.setpoints)
+    before_is_test = s.revs == s.eval_revs and np.array_equal(main, s.eval_torques)
+    spans: list[tuple[int, int]] = []
+    b0 = -1
+    for j, (R, S) in enumerate(tests):
+        torques = np.linspace(*s.torque_range, S)
+        tabs = stage_tables(est_u, cfg, torques, P=P, L=FDM_L)
+        spans.append((len(items), len(items) + S))
+        items += [(I, op, R) for I, op in zip(tabs, _ops(torques, s.f_hz), strict=True)]
+        if j == 0 and not before_is_test:  # ahead of the search: its seeds stay the same
+            tabs = stage_tables(est_u, cfg, s.eval_torques, P=P, L=FDM_L)
+            b0 = len(items)
+            items += [
+                (I, op, s.eval_revs)
+                for I, op in zip(tabs, _ops(s.eval_torques, s.f_hz), strict=True)
+            ]
+    runs = _batches(motor, bench, items, _seed(s.seed, k, 1), s.parallel)
     A = np.concatenate([np.repeat(t[None], s.injection_revs, axis=0) for t in tau_em])
-    B = np.concatenate([r.tau_meas for r in r_inj])
+    B = np.concatenate([r.tau_meas for r in runs[: len(I_inj)]])
     eps = system_gain(A, B, n_enc=n, P=P).epsilon  # eqs 5.29-5.30
+    r_before = (
+        runs[spans[0][0] : spans[0][1]] if before_is_test else runs[b0 : b0 + len(s.eval_torques)]
+    )
     before, before_m = _pulsating(r_before)
-    # 3. the PTD run, its decoupling and the calibrated measurement (§7.5)
-    cal = _calibrate(motor, bench, est_u, eps, s, s.revs, s.setpoints, _seed(s.seed, k, 3))
-    after, after_m = _measure(motor, bench, cal, s, _seed(s.seed, k, 4))
-    more = []
-    for j, (R, S) in enumerate(search):
-        if (R, S) == (s.revs, s.setpoints):
-            more.append(after)
-            continue
-        cal_j = _calibrate(motor, bench, est_u, eps, s, R, S, _seed(s.seed, k, 5 + 2 * j))
-        more.append(_measure(motor, bench, cal_j, s, _seed(s.seed, k, 6 + 2 * j))[0])
+    # 3. each test's decoupling, and the calibrated tables measured (eqs 5.12-5.15, §7.5)
+    cals = [_decoupled(runs[i:j], est_u, eps, P) for i, j in spans]
+    ops = _ops(s.eval_torques, s.f_hz)
+    items = [
+        (I, op, s.eval_revs)
+        for c in cals
+        for I, op in zip(stage_tables(c, cfg, s.eval_torques, P=P, L=FDM_L), ops, strict=True)
+    ]
+    runs = _batches(motor, bench, items, _seed(s.seed, k, 2), s.parallel)
+    m = len(ops)
+    afters = [_pulsating(runs[i * m : (i + 1) * m]) for i in range(len(cals))]
+    after, after_m = afters[0]
+    cal = cals[0]
+    more = [afters[tests.index(t)][0] for t in search]
     return MotorResult(
         before_pct=before,
         after_pct=after,
@@ -678,6 +677,12 @@ class ProductionStudy:
         }
 
 
+def _run_chunk(ks, settings, spread, rig, search) -> list[MotorResult]:
+    """Motors ``ks`` in one worker process (each batch on one core)."""
+    s = settings.replace(parallel=False)
+    return [run_motor(k, s, spread, rig, search=search) for k in ks]
+
+
 def production_study(
     n_motors: int,
     settings: ProductionSettings | None = None,
@@ -685,6 +690,7 @@ def production_study(
     rig: Rig | None = None,
     *,
     search: Sequence[tuple[int, int]] = (),
+    workers: int = 1,
     progress: Progress | None = None,
 ) -> ProductionStudy:
     """Test, calibrate and measure ``n_motors`` motors off the line (module docstring).
@@ -699,8 +705,11 @@ def production_study(
     search : sequence of (R, S)
         PTD tests of the shortest-test search (e.g. :data:`DEFAULT_SEARCH`); each
         calibrates every motor once more.
+    workers : int
+        Processes the motors are spread over (1: this process, each batch of runs over
+        the cores if ``settings.parallel``). A motor's result is the same either way.
     progress : callable, optional
-        ``progress(fraction, message)`` after each motor.
+        ``progress(fraction, message)`` as the motors finish.
 
     Returns
     -------
@@ -708,20 +717,42 @@ def production_study(
     """
     if isinstance(n_motors, bool) or int(n_motors) != n_motors or n_motors < 1:
         raise ValueError(f"n_motors must be a positive integer, got {n_motors!r}")
+    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
     s = ProductionSettings() if settings is None else settings
     sp = ProductionSpread() if spread is None else spread
     grid = tuple(_check_search(search))
     t0 = time.perf_counter()
-    res = []
     n = int(n_motors)
-    for k in range(n):
-        r = run_motor(k, s, sp, rig, search=grid)
-        res.append(r)
+
+    def told(done: int, r: MotorResult) -> None:
         if progress is not None:
             progress(
-                (k + 1) / n,
-                f"motor {k + 1}/{n}: {r.before_pct:.2f} % -> {r.after_pct:.2f} % of T_max",
+                done / n,
+                f"motor {done}/{n}: {r.before_pct:.2f} % -> {r.after_pct:.2f} % of T_max",
             )
+
+    if workers == 1 or n == 1:
+        res = []
+        for k in range(n):
+            res.append(run_motor(k, s, sp, rig, search=grid))
+            told(k + 1, res[-1])
+        return collect(res, s, sp, grid, time.perf_counter() - t0)
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    size = max(1, min(20, n // (4 * int(workers))))
+    chunks = [list(range(i, min(i + size, n))) for i in range(0, n, size)]
+    out: dict[int, list[MotorResult]] = {}
+    # spawn: numba's threading layer is not safe in a forked child of a threaded parent
+    with ProcessPoolExecutor(int(workers), mp_context=mp.get_context("spawn")) as ex:
+        futs = {ex.submit(_run_chunk, c, s, sp, rig, grid): i for i, c in enumerate(chunks)}
+        done = 0
+        for f in as_completed(futs):
+            out[futs[f]] = f.result()
+            done += len(out[futs[f]])
+            told(done, out[futs[f]][-1])
+    res = [r for i in range(len(chunks)) for r in out[i]]
     return collect(res, s, sp, grid, time.perf_counter() - t0)
 
 
