@@ -1,7 +1,7 @@
 """``ripplelab production``: a production line of motors calibrated from a brief test run.
 
 ``ripplelab production --motors N [--revs R] [--setpoints S] [--seed SEED] [--search]
-[--json] [--plot FILE.html]`` draws N motors off the line, each the cdu motor with
+[--workers W] [--json] [--plot FILE.html]`` draws N motors off the line, each the cdu motor with
 manufacturing spread (back EMF, cogging, its drive's current chain within the parts'
 datasheets, the bench's torque sensor gain), tests each on the rig (open-circuit test,
 harmonic injection, the uncalibrated TDM at S set-points over 1-5 Nm for R revolutions),
@@ -41,6 +41,13 @@ def register(subparsers) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="the line's seed (default 0)")
     p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="W",
+        help="processes the motors are spread over (1: this one, each batch over the cores)",
+    )
+    p.add_argument(
         "--search",
         action="store_true",
         help="also search the shortest (R, S) keeping 95 %% of the motors under 1 %% of T_max",
@@ -62,7 +69,11 @@ def run(args) -> int:
     bar = _Bar(sys.stderr)
     try:
         st = production_study(
-            args.motors, settings, search=DEFAULT_SEARCH if args.search else (), progress=bar
+            args.motors,
+            settings,
+            search=DEFAULT_SEARCH if args.search else (),
+            workers=args.workers,
+            progress=bar,
         )
     finally:
         bar.close()

@@ -26,11 +26,13 @@ final testing of each motor. This module builds that line on the simulated rig:
    beside it.
 
 Every motor ``k`` carries its own seeds: its spread comes from
-``numpy.random.default_rng([seed, k])`` and its bench runs' noise from a seed made of
+``numpy.random.default_rng([seed, k])`` and its bench runs' noise from seeds made of
 ``seed`` and ``k``, so a motor's result does not depend on the number of motors, their
-order, or where its runs were computed. The test program (the injection's random phases)
-is the line's, the same for every motor. All powered runs go through
-:func:`sim.rig.run_many`, one batch per step of a motor's test.
+order, or the process its runs were computed in (``workers``). The test program (the
+injection's random phases) is the line's, the same for every motor. A motor's powered runs
+go through :func:`sim.rig.run_many` in two batches per revolution count: the uncalibrated
+tables (injection, PTD test, before), then the calibrated ones (after); the open-circuit
+test through :func:`sim.rig.run_open_circuit`.
 """
 
 from __future__ import annotations

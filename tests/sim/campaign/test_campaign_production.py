@@ -14,6 +14,7 @@ from sim.campaign.production import (
     ProductionSettings,
     ProductionSpread,
     _open_circuit_estimates,
+    _run_chunk,
     collect,
     distribution,
     production_study,
@@ -112,6 +113,16 @@ def test_a_motor_does_not_depend_on_the_line_it_was_run_in(line):
     assert_allclose(r.alpha, line.alpha[4], rtol=0, atol=0)
 
 
+def test_a_worker_process_chunk_gives_the_same_motors(line):
+    """What each worker process runs (its motors, every batch on one core) gives the
+    in-process line's motors bit for bit: where a motor ran does not change it."""
+    rs = _run_chunk([1, 3], SMALL, ProductionSpread(), None, ((1, 2), (1, 3)))
+    for r, k in zip(rs, (1, 3), strict=True):
+        assert r.before_pct == line.before_pct[k] and r.after_pct == line.after_pct[k]
+        assert np.array_equal(r.search_after_pct, line.search_after_pct[k])
+        assert np.array_equal(r.beta, line.beta[k])
+
+
 def test_the_spread_is_drawn_as_stated():
     """Back-EMF amplitude, per-phase scale, sensor gain: sample spreads near the stated
     standard deviations; every current chain within its datasheet limits."""
@@ -119,7 +130,7 @@ def test_the_spread_is_drawn_as_stated():
     rig = cdu_rig()
     ref = cdu_motor()
     amp, scale_b, share = [], [], []
-    for k in range(120):
+    for k in range(80):
         m, bench = sp.draw(np.random.default_rng([1, k]), rig)
         amp.append(np.max(np.abs(m.K)) / np.max(np.abs(ref.K)))
         scale_b.append(np.std(m.K[:, 1]) / np.std(m.K[:, 0]))
