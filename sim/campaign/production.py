@@ -578,7 +578,9 @@ class ProductionStudy:
     torque_gain : ndarray (n,)
         The bench's true measured/true gain (§7.5.1).
     alpha, beta : ndarray (n, 3)
-        The PTD's current scaling (1) and offset (A) of each motor (eq. 5.15).
+        The PTD's current scaling (1) and offset (A) of each motor as decoupled (eq.
+        5.15), referred to the bench's sensor: alpha's torque-weighted mean is epsilon
+        (eq. 5.27).
     search : tuple of (R, S)
         The PTD tests of the shortest-test search.
     search_after_pct : ndarray (n, n_search)
