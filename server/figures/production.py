@@ -28,16 +28,23 @@ def _arr(arrays: Mapping[str, Any], name: str) -> np.ndarray:
     return np.asarray(arrays[name], dtype=float)
 
 
-def _histogram(values: np.ndarray, name: str, colour: str, unit: str) -> dict[str, Any]:
-    return {
+def _histogram(
+    values: np.ndarray, name: str, colour: str, unit: str, **bins: Any
+) -> dict[str, Any]:
+    tr = {
         "type": "histogram",
         "x": lean(values),
         "name": name,
-        "opacity": 0.65,
+        "opacity": 0.7,
         "marker": {"color": colour},
         "hovertemplate": f"<b>{name}</b><br>pulsating torque: %{{x}} {unit}<br>"
         "motors: %{y}<extra></extra>",
     }
+    if "nbins" in bins:
+        tr["nbinsx"] = int(bins["nbins"])
+    if "xbins" in bins:
+        tr["xbins"] = bins["xbins"]
+    return tr
 
 
 def _limit_lines(fig) -> None:
@@ -91,36 +98,38 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
     n = before.size
     unit = "% of T_max = 5 Nm"
     fs = FigureSet()
-    fig = figure(
-        [
-            _histogram(before, "before: uncalibrated", BEFORE_COLOUR, unit),
-            _histogram(after, "after: PTD-calibrated", AFTER_COLOUR, unit),
-        ],
-        title=f"Pulsating torque of {n} motors off the line, before and after calibration "
-        "from a brief test run (true torque, §8.2.2)",
-        x=axis_title("RMS pulsating torque (eq. 2.45)", unit),
-        y=axis_title("motors", "count"),
-        barmode="overlay",
-        height=420,
-    )
-    _limit_lines(fig)
-    fs.add("production_histogram", REF, fig)
+    for key, values, name, colour, stage in (
+        ("production_before", before, "before: uncalibrated", BEFORE_COLOUR, "before"),
+        ("production_after", after, "after: PTD-calibrated", AFTER_COLOUR, "after"),
+    ):
+        fig = figure(
+            [_histogram(values, name, colour, unit, nbins=30)],
+            title=f"Pulsating torque of {n} motors off the line {stage} calibration from a "
+            "brief test run (true torque, §8.2.2)",
+            x=axis_title("RMS pulsating torque (eq. 2.45)", unit),
+            y=axis_title("motors", "count"),
+            height=380,
+        )
+        _limit_lines(fig)
+        fs.add(key, REF, fig)
     if "before_meas_pct" in arrays and "after_meas_pct" in arrays:
         bm, am = _arr(arrays, "before_meas_pct"), _arr(arrays, "after_meas_pct")
+        hi = float(max(bm.max(), am.max(), LIMITS_PCT[0]))
+        bins = {"start": 0.0, "end": hi * 1.02, "size": hi / 60}  # shared: comparable bars
         fig = figure(
             [
-                _histogram(bm, "before: uncalibrated", BEFORE_COLOUR, unit),
-                _histogram(am, "after: PTD-calibrated", AFTER_COLOUR, unit),
+                _histogram(bm, "before: uncalibrated", BEFORE_COLOUR, unit, xbins=bins),
+                _histogram(am, "after: PTD-calibrated", AFTER_COLOUR, unit, xbins=bins),
             ],
-            title=f"The same as the bench's torque sensor reads it (datasheet scaling, "
-            f"eq. 7.23), {n} motors",
+            title=f"Before and after as the bench's torque sensor reads them (datasheet "
+            f"scaling, eq. 7.23), {n} motors",
             x=axis_title("RMS pulsating measured torque (eq. 2.45)", unit),
             y=axis_title("motors", "count"),
             barmode="overlay",
             height=380,
         )
         _limit_lines(fig)
-        fs.add("production_histogram_measured", "§8.2.2, eq. 7.23", fig)
+        fs.add("production_measured", "§8.2.2, eq. 7.23", fig)
     top = float(max(before.max(), after.max(), LIMITS_PCT[0])) * 1.05
     fig = figure(
         [

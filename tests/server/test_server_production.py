@@ -78,16 +78,18 @@ def _small():
 def test_histograms_before_and_after_carry_each_motor():
     summary, arrays = _small()
     d = check_figure_set(production_figures(summary, arrays))
-    h = figure_of(d, "production_histogram")["figure"]
+    h = figure_of(d, "production_after")["figure"]
     assert "% of T_max" in h["layout"]["xaxis"]["title"]["text"]
     assert "motors" in h["layout"]["yaxis"]["title"]["text"]
-    b = trace(d, "production_histogram", "before: uncalibrated")
-    a = trace(d, "production_histogram", "after: PTD-calibrated")
+    b = trace(d, "production_before", "before: uncalibrated")
+    a = trace(d, "production_after", "after: PTD-calibrated")
     assert b["type"] == a["type"] == "histogram"
     assert_allclose(values(b["x"]), arrays["before_pct"], **F32)
     assert_allclose(values(a["x"]), arrays["after_pct"], **F32)
-    m = trace(d, "production_histogram_measured", "after: PTD-calibrated")
+    m = trace(d, "production_measured", "after: PTD-calibrated")
     assert_allclose(values(m["x"]), arrays["after_meas_pct"], **F32)
+    mb = trace(d, "production_measured", "before: uncalibrated")
+    assert m["xbins"] == mb["xbins"]  # one set of bins: the bars compare
     sc = trace(d, "production_before_after", "motor")
     assert_allclose(values(sc["x"]), arrays["before_pct"], **F32)
     assert_allclose(values(sc["y"]), arrays["after_pct"], **F32)
@@ -135,7 +137,7 @@ def test_the_figures_api_draws_a_stored_production_job(client):  # noqa: F811
     summary, arrays = _small()
     jid = stored_job(client, "production", summary=summary, arrays=arrays)
     d = checked(client.get(f"{FIG}/jobs/{jid}"))
-    a = trace(d, "production_histogram", "after: PTD-calibrated")
+    a = trace(d, "production_after", "after: PTD-calibrated")
     assert_allclose(values(a["x"]), arrays["after_pct"], **F32)
     broken = stored_job(
         client, "production", summary=summary, arrays={"after_pct": arrays["after_pct"]}
