@@ -214,6 +214,13 @@ def test_bad_spread_and_line_are_refused():
         production_study(1, search=((1, 1),))
 
 
+def test_production_cli_plot(tmp_path):
+    out = tmp_path / "line.html"
+    assert main(["production", "--motors", "1", "--setpoints", "2", "--plot", str(out)]) == 0
+    text = out.read_text()
+    assert "before calibration from a brief test run" in text and "after calibration" in text
+
+
 def test_production_cli(capsys):
     rc = main(["production", "--motors", "2", "--setpoints", "2", "--json"])
     assert rc == 0
