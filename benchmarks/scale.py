@@ -10,8 +10,9 @@ In one run, after a warm-up that compiles (or loads) the rig kernel in every pro
   runs it), then one Dask task per draw on the same cluster; with ``--baseline`` also in
   one process with the points of each draw spread over the cores;
 - the rig kernel's compiled versions in each Dask worker (numba keeps one per process);
-- the production study, when ``sim.production`` is there (:data:`PRODUCTION`): its
-  wall time on ``--motors`` motors is the last line, ``production_s: X``.
+- the production study (:func:`sim.campaign.production.production_study`) over one
+  process per core: its wall time on ``--motors`` motors is the last line,
+  ``production_s: X``.
 
 Every split result is checked equal to the in-process one (bit for bit) before its time
 is printed.
@@ -22,7 +23,6 @@ is printed.
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 import time
@@ -34,8 +34,6 @@ import numpy as np
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
-PRODUCTION = ("sim.production", "production_study")
-"""Module and function of the production study, called as ``fn(n_motors, seed=...)``."""
 
 
 _PIDS: list[int] = []
@@ -171,13 +169,13 @@ def main() -> None:
     # what the cores would take free of other work: the study's CPU time over the cores
     print(f"tolerance_cpu_per_core_s: {CPU['tol'] / cores:.2f}")
 
-    try:
-        mod = importlib.import_module(PRODUCTION[0])
-    except ImportError:
-        print(f"  ({PRODUCTION[0]} not present: no production study)")
-        return
-    fn = getattr(mod, PRODUCTION[1])
-    _, t_prod = _timed(lambda: fn(args.motors, seed=1))
+    # the production line of docs/production.md over one process per core (its own
+    # benchmark, benchmarks/production.py, profiles it)
+    from sim.campaign.production import ProductionSettings, production_study
+
+    _, t_prod = _timed(
+        lambda: production_study(args.motors, ProductionSettings(seed=1), workers=cores)
+    )
     print(f"production_s: {t_prod:.2f}")
 
 
