@@ -123,6 +123,28 @@ def test_a_worker_process_chunk_gives_the_same_motors(line):
         assert np.array_equal(r.beta, line.beta[k])
 
 
+def test_the_line_split_into_tasks_equals_the_line_in_one_process(line):
+    """Under a distributed mapper (as on Dask) the motors go out as chunks, one task each;
+    the study put back together is the in-process line's, motor for motor."""
+    from sim.dispatch import LOCAL, LocalMapper, use_mapper
+
+    class Recording(LocalMapper):
+        distributed = True
+        pieces = 0
+
+        def map(self, fn, items, *, on_done=None):
+            self.pieces += len(items)
+            with use_mapper(LOCAL):  # inside a task the mapper is local again
+                return super().map(fn, items, on_done=on_done)
+
+    mapper = Recording()
+    with use_mapper(mapper):
+        split = production_study(6, SMALL, search=((1, 2), (1, 3)))
+    assert mapper.pieces == 6  # 6 motors over the 8 workers a cluster is assumed: 1 each
+    for name in ("before_pct", "after_pct", "alpha", "beta", "search_after_pct"):
+        assert np.array_equal(getattr(split, name), getattr(line, name)), name
+
+
 def test_the_spread_is_drawn_as_stated():
     """Back-EMF amplitude, per-phase scale, sensor gain: sample spreads near the stated
     standard deviations; every current chain within its datasheet limits."""
