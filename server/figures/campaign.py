@@ -246,6 +246,9 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                 ),
             )
 
+    if "currents_phase_a" in arrays:
+        fs.extend(currents_figures(_arr(arrays, "currents_phase_a"), cfgs, torques))
+
     inc = summary.get("current_increase_pct") or {}
     if inc:
         thesis_inc = (summary.get("thesis") or {}).get("current_increase_pct") or {}
@@ -333,6 +336,45 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                 ["source", "quantity", "phase a", "phase b", "phase c"],
                 rows,
             )
+    return fs
+
+
+def currents_figures(currents: np.ndarray, cfgs: list[str], torques: np.ndarray) -> FigureSet:
+    """Fig. 7.26: the phase-a reference current of every configuration against the rotor
+    position, one chart per torque set-point (``currents`` (n_cfg, n_t, n_enc), A: the
+    calibrated tables of eqs 5.12–5.15)."""
+    cur = np.asarray(currents, dtype=float)
+    if cur.ndim != 3 or cur.shape[:2] != (len(cfgs), torques.size):
+        raise ValueError(
+            f"currents_phase_a has shape {cur.shape}, expected ({len(cfgs)}, {torques.size}, "
+            "n_enc) for the summary's configurations and torques"
+        )
+    theta = np.arange(cur.shape[2]) * (360.0 / cur.shape[2])
+    fs = FigureSet()
+    for j, t in enumerate(torques):
+        fs.add(
+            f"currents_{t:g}_Nm",
+            "fig. 7.26",
+            figure(
+                [
+                    line(
+                        theta,
+                        cur[k, j],
+                        c,
+                        x_label="mechanical angle",
+                        x_unit="deg",
+                        y_label="i_a",
+                        y_unit="A",
+                        colour=METHOD_COLOURS.get(c),
+                    )
+                    for k, c in enumerate(cfgs)
+                ],
+                title=f"Phase a reference current of each configuration at {t:g} Nm, "
+                "calibrated (fig. 7.26)",
+                x=axis_title("mechanical angle", "deg"),
+                y=axis_title("phase a reference current", "A"),
+            ),
+        )
     return fs
 
 

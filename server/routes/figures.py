@@ -24,7 +24,8 @@ Endpoints:
 - ``GET /figures/jobs/{job_id}`` — a succeeded job's figures by kind: ``rig``,
   ``campaign``, ``tolerance``, ``sensitivity``, ``study``, ``calibration``.
 - ``GET /figures/calibrations/{calibration_id}`` — alpha, beta, epsilon and the cogging
-  estimate; per set-point cogging (figs 7.21, 7.22) for a campaign's calibration.
+  estimate; the cogging per set-point (figs 7.21, 7.22), the decoupled torque (figs 7.19,
+  7.20) and, where epsilon was estimated, H1 and its coherence (figs 7.17, 7.18).
 - ``GET /figures/compare?jobs=1,2[,...]&calibrations=3[,...]`` — at least two results
   overlaid, their metrics side by side.
 
@@ -76,6 +77,22 @@ router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 40
 MAX_OVERLAY = 8
 MAX_COMPARE = 12
 JOB_KINDS = ("rig", "campaign", "tolerance", "sensitivity", "study", "calibration")
+REPLAY_PREFIX = "replay_"
+"""A campaign's runs kept for the 3D replay (``server.jobs.kinds.campaign``): not figures."""
+CALIBRATION_ARRAYS = (
+    "gain_order",
+    "gain_H_real",
+    "gain_H_imag",
+    "gain_coherence",
+    "gain_kept",
+    "gain_powered",
+    "tau_meas",
+    "z",
+    "rest",
+    "offset",
+)
+"""The H1 estimate (figs 7.17, 7.18) and the decoupled torque (figs 7.19, 7.20) a
+calibration or campaign job stores: drawn on the Calibration page."""
 
 
 # ----------------------------------------------------------------------------------------
@@ -333,8 +350,9 @@ def _summary(settings, files: dict[str, Any], job_id: int) -> dict[str, Any]:
         raise _conflict(f"job {job_id}: the stored summary cannot be read") from None
 
 
-def _all_arrays(settings, files, job_id) -> dict[str, Any]:
-    names = [n[:-4] for n in files if n.endswith(".npy")]
+def _all_arrays(settings, files, job_id, *, skip: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Every stored array of a job but those whose names start with one of ``skip``."""
+    names = [n[:-4] for n in files if n.endswith(".npy") and not n.startswith(skip)]
     return _load(settings, files, job_id, names)
 
 
@@ -371,7 +389,10 @@ def _job_set(job, files, session, settings, motors) -> FigureSet:
             arrays, metrics, pole_pairs=P, title=f"job {jid}, {run_label(job.params)}"
         )
     if job.kind == "campaign":
-        return campaign_figures(_summary(settings, files, jid), _all_arrays(settings, files, jid))
+        return campaign_figures(
+            _summary(settings, files, jid),
+            _all_arrays(settings, files, jid, skip=(REPLAY_PREFIX, *CALIBRATION_ARRAYS)),
+        )
     if job.kind == "tolerance":
         return tolerance_figures(_summary(settings, files, jid), _all_arrays(settings, files, jid))
     if job.kind == "sensitivity":
@@ -384,7 +405,9 @@ def _job_set(job, files, session, settings, motors) -> FigureSet:
         return study_figures(doc)
     if job.kind == "calibration":
         s = _summary(settings, files, jid)
-        arrays = _load(settings, files, jid, ("tau_cog",), required=("tau_cog",))
+        arrays = _load(
+            settings, files, jid, ("tau_cog",) + CALIBRATION_ARRAYS, required=("tau_cog",)
+        )
         return calibration_figures(
             {
                 "alpha": s.get("alpha"),
@@ -394,6 +417,7 @@ def _job_set(job, files, session, settings, motors) -> FigureSet:
             },
             arrays,
             pole_pairs=s.get("P"),
+            run_labels=[str(r) for r in s.get("runs") or []],
             name=str(job.params.get("name") or f"job {jid}"),
         )
     raise unprocessable(
@@ -434,23 +458,28 @@ def _calibration_parts(session, settings, c: Calibration) -> dict[str, Any]:
     metrics = dict(c.metrics or {})
     labels: list[str] = []
     pole_pairs = metrics.get("P")
-    if c.source == "campaign" and c.job_id is not None:
+    if c.job_id is not None:
         files, _ = crud.list_artifacts(session=session, job_id=c.job_id, limit=10_000)
         byname = {a.name: a for a in files}
-        extra = _load(settings, byname, c.job_id, ("cogging_runs", "speeds_hz", "torques"))
-        if "cogging_runs" in extra:
-            arrays["cogging_runs"] = extra["cogging_runs"]
-            if "speeds_hz" in extra and "torques" in extra:
-                labels = [
-                    f"{t:g} Nm, {f:g} Hz" for f in extra["speeds_hz"] for t in extra["torques"]
-                ]
-        if "summary.json" in byname:
+        extra = _load(
+            settings,
+            byname,
+            c.job_id,
+            ("cogging_runs", "speeds_hz", "torques") + CALIBRATION_ARRAYS,
+        )
+        arrays.update({k: v for k, v in extra.items() if k not in ("speeds_hz", "torques")})
+        if "speeds_hz" in extra and "torques" in extra:  # a campaign's set-points
+            labels = [f"{t:g} Nm, {f:g} Hz" for f in extra["speeds_hz"] for t in extra["torques"]]
+        elif isinstance(metrics.get("runs"), list):  # an uploaded log's runs
+            labels = [str(r) for r in metrics["runs"]]
+        if c.source == "campaign" and "summary.json" in byname:
             try:
                 s = artifacts.load_json(settings.artifacts_dir, byname["summary.json"].path)
             except (OSError, ValueError, PermissionError):
                 s = {}
             metrics.update(s.get("decoupling") or {})
             metrics.update({f"gain_{k}": v for k, v in (s.get("gain") or {}).items()})
+            pole_pairs = pole_pairs or s.get("P")
     return {
         "calibration": {"alpha": c.alpha, "beta": c.beta, "epsilon": c.epsilon, "metrics": metrics},
         "arrays": arrays,
@@ -463,8 +492,9 @@ def _calibration_parts(session, settings, c: Calibration) -> dict[str, Any]:
 def calibration_figure_set(
     calibration_id: IdPath, session: SessionDep, settings: SettingsDep
 ) -> Response:
-    """alpha, beta, epsilon and the cogging estimate of a calibration; a campaign's
-    calibration adds the cogging of every set-point (figs 7.21, 7.22)."""
+    """alpha, beta, epsilon and the cogging estimate of a calibration, with what its job
+    stored: the cogging of every set-point (figs 7.21, 7.22), the decoupled torque (figs
+    7.19, 7.20), H1 and its coherence (figs 7.17, 7.18)."""
     c = session.get(Calibration, calibration_id)
     if c is None:
         raise not_found("calibration", calibration_id)

@@ -42,6 +42,8 @@ from ..methods import reference_current
 from ..motor import Motor, cdu_motor
 from ..plain import plain as _plain
 from ..ptd import compensate, decouple, injection_tables, system_gain
+from ..ptd.decouple import Decoupling
+from ..ptd.gain import SystemGain
 from ..rig import OperatingPoint, Rig, cdu_rig, open_circuit_tests, run_many
 from .setup import (
     CONFIGURATIONS,
@@ -332,6 +334,14 @@ class CampaignResult:
         Wall time of each step (s).
     wall_s : float
         Wall time of the whole campaign (s).
+    h1 : SystemGain or None
+        The H1 estimate behind epsilon: magnitude, phase and coherence at every
+        mechanical order (eqs 5.29, 5.30, figs 7.17, 7.18).
+    decoupled : Decoupling or None
+        The decoupling of the uncalibrated series: residual ``z``, ``rest`` and offset
+        per set-point (eq. 5.11, figs 7.19, 7.20).
+    replay : dict of str to ndarray
+        Compact logs of the runs at one speed for the 3D replay (:func:`replay_logs`).
     """
 
     settings: CampaignSettings
@@ -362,6 +372,9 @@ class CampaignResult:
     timings: dict
     wall_s: float
     P: int = 8
+    h1: SystemGain | None = field(default=None, repr=False)
+    decoupled: Decoupling | None = field(default=None, repr=False)
+    replay: dict = field(default_factory=dict, repr=False)
 
     # -- views --------------------------------------------------------------------------
 
@@ -540,6 +553,68 @@ class _Meter:
     def say(self, message: str) -> None:
         if self.cb is not None:
             self.cb(min(self.done / self.total, 1.0), message)
+
+
+REPLAY_F_HZ = 1.0
+"""Speed whose runs the campaign keeps for the 3D replay: the top of the thesis's
+operating range (0.5–1 Hz, §7.4); the campaign's speed nearest it."""
+REPLAY_LOGS = ("t", "omega", "tau_meas", "i_ref", "i_true")
+
+
+def replay_logs(
+    stage_runs: Sequence[Sequence[Sequence]],
+    configurations: Sequence[str],
+    ops: Sequence[OperatingPoint],
+    *,
+    f_hz: float = REPLAY_F_HZ,
+) -> dict[str, np.ndarray]:
+    """The last logged revolution of every run at one speed, as float32 (§6.5.1 logs).
+
+    Parameters
+    ----------
+    stage_runs : sequence
+        ``[stage][configuration][operating point]`` of ``RigRun``.
+    configurations : sequence of str
+    ops : sequence of OperatingPoint
+        The operating points of each series, in run order.
+    f_hz : float
+        The speed kept: the operating points at the campaign's speed nearest it.
+
+    Returns
+    -------
+    dict
+        ``t`` (edge times from the revolution's first edge, s), ``omega`` (rad/s),
+        ``tau_meas`` (Nm), each ``(n_runs, 1, n_enc)``; ``i_ref``, ``i_true`` (A)
+        ``(n_runs, 1, n_enc, 3)``; and the run index: ``stage`` (0 uncalibrated, 1
+        calibrated), ``configuration`` (index into ``configurations``), ``tau_ref``
+        (Nm) and ``f_hz`` (Hz), each ``(n_runs,)``.
+    """
+    if not ops or not configurations:
+        return {}
+    speeds = np.array(sorted({float(op.f_hz) for op in ops}))
+    keep_f = float(speeds[np.argmin(np.abs(speeds - f_hz))])
+    keep = [j for j, op in enumerate(ops) if float(op.f_hz) == keep_f]
+    logs: dict[str, list] = {k: [] for k in REPLAY_LOGS}
+    index: dict[str, list] = {"stage": [], "configuration": [], "tau_ref": [], "f_hz": []}
+    for si, runs_s in enumerate(stage_runs):
+        for k, runs in enumerate(runs_s):
+            for j in keep:
+                r = runs[j]
+                for name in REPLAY_LOGS:
+                    x = np.asarray(getattr(r, name), dtype=float)[-1:]
+                    if name == "t":
+                        x = x - x[0, 0]
+                    logs[name].append(x.astype(np.float32))
+                index["stage"].append(si)
+                index["configuration"].append(k)
+                index["tau_ref"].append(float(ops[j].tau_ref))
+                index["f_hz"].append(keep_f)
+    out = {name: np.stack(v) for name, v in logs.items()}
+    out["stage"] = np.asarray(index["stage"], dtype=np.int32)
+    out["configuration"] = np.asarray(index["configuration"], dtype=np.int32)
+    out["tau_ref"] = np.asarray(index["tau_ref"])
+    out["f_hz"] = np.asarray(index["f_hz"])
+    return out
 
 
 def _ops(settings: CampaignSettings) -> list[OperatingPoint]:
@@ -765,4 +840,7 @@ def run_campaign(
         timings=timings,
         wall_s=wall,
         P=int(P),
+        h1=g,
+        decoupled=d,
+        replay=replay_logs((runs_u, runs_c), [c.name for c in cfgs], ops),
     )

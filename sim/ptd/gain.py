@@ -52,6 +52,8 @@ class SystemGain:
         ``real`` (least-squares real gain) or ``magnitude``.
     n_segments : int
         Revolutions averaged.
+    powered : ndarray of bool or None
+        Which of ``order_all`` carry commanded torque (the orders fig. 7.17 draws).
     """
 
     order: np.ndarray
@@ -64,6 +66,7 @@ class SystemGain:
     excluded: np.ndarray
     fit: str
     n_segments: int
+    powered: np.ndarray | None = None
 
     @property
     def magnitude(self) -> np.ndarray:
@@ -221,4 +224,5 @@ def system_gain(
         excluded=excluded,
         fit=fit,
         n_segments=A.size // n_enc,
+        powered=powered,
     )

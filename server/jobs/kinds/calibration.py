@@ -13,6 +13,7 @@ from sim.ptd import calibrate_log, read_emf, read_log
 from sim.ptd.export import calibration_to_dict
 
 from ..base import JobKind, JobOutput, Params, Progress, RecordContext
+from .common import decoupled_arrays, gain_arrays
 
 MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
 MAX_ENCODER_STATES = 65536
@@ -69,9 +70,22 @@ def run_calibration(params: dict[str, Any], progress: Progress) -> JobOutput:
     for p, phase in enumerate("abc"):
         metrics[f"alpha_{phase}"] = float(cal.alpha[p])
         metrics[f"beta_{phase}"] = float(cal.beta[p])
+    if res.gain is not None:
+        summary.update({f"gain_{k}": v for k, v in res.gain.summary().items()})
+    summary["runs"] = list(log.runs)  # labels of the set-points, as the log names them
+    # the figures' arrays: per set-point cogging (figs 7.21, 7.22), the decoupled torque
+    # (figs 7.19, 7.20) and, for an estimated epsilon, H1 (figs 7.17, 7.18)
+    arrays = {
+        "tau_cog": cal.tau_cog,
+        "I_ref": cal.I_ref,
+        "K": cal.K,
+        "cogging_runs": res.decoupling.tau_cog_runs,
+        **decoupled_arrays(log.tau_meas, res.decoupling),
+        **(gain_arrays(res.gain) if res.gain is not None else {}),
+    }
     return JobOutput(
         metrics=metrics,
-        arrays={"tau_cog": cal.tau_cog, "I_ref": cal.I_ref, "K": cal.K},
+        arrays=arrays,
         files={"calibration.json": json.dumps(calibration_to_dict(cal), allow_nan=False)},
         summary=summary,
     )

@@ -6,16 +6,19 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
+from sim.campaign.campaign import STAGES, stage_tables
+from sim.campaign.setup import Configuration
 from sim.ptd import build_calibration
 from sim.ptd.export import calibration_to_dict
 from sim.rig import F_HZ_MAX, cdu_rig
 from sim.thesis import SPEEDS_HZ, TORQUES_NM
 
 from ..base import JobKind, JobOutput, Params, Progress, RecordContext
-from .common import no_repeats
+from .common import decoupled_arrays, gain_arrays, no_repeats
 
 ConfigurationName = Literal[tuple(c.name for c in CONFIGURATIONS)]  # type: ignore[valid-type]
 
@@ -102,12 +105,61 @@ def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
         "beta": cal.beta.tolist(),
         "units": cal.units,
     }
+    arrays = {**res.arrays(), "tau_cog": cal.tau_cog, **figure_arrays(res, settings)}
+    summary["replay"] = replay_index(res)
+    summary["P"] = int(res.P)
     return JobOutput(
         metrics=metrics,
-        arrays={**res.arrays(), "tau_cog": cal.tau_cog},
+        arrays=arrays,
         files={"calibration.json": json.dumps(calibration_to_dict(cal), allow_nan=False)},
         summary=summary,
     )
+
+
+REPLAY_PREFIX = "replay_"
+"""Artifact names of the runs kept for the 3D replay: ``replay_t.npy``, ..."""
+
+
+def figure_arrays(res: Any, settings: CampaignSettings) -> dict[str, Any]:
+    """What the Calibration and Campaign pages draw beyond ``CampaignResult.arrays()``:
+    H1 and its coherence (figs 7.17, 7.18), the decoupled torque per set-point (figs
+    7.19, 7.20), the calibrated reference currents of every configuration at every
+    set-point (fig. 7.26, phase a, A) and the runs the 3D replay shows."""
+    out: dict[str, Any] = {}
+    if res.h1 is not None:
+        out.update(gain_arrays(res.h1))
+    if res.decoupled is not None:
+        out.update(decoupled_arrays(res.decouple_tau, res.decoupled))
+    cur = []
+    for c in res.configurations:
+        tabs = stage_tables(
+            res.calibrated, Configuration.parse(c), settings.torques, P=res.P, L=settings.L
+        )
+        cur.append(np.stack([np.asarray(t)[:, 0] for t in tabs]))
+    out["currents_phase_a"] = np.stack(cur).astype(np.float32)  # (n_cfg, n_t, n_enc)
+    out.update({REPLAY_PREFIX + k: v for k, v in res.replay.items()})
+    return out
+
+
+def replay_index(res: Any) -> dict[str, Any]:
+    """The stored replay runs: what each is and how many bytes they take."""
+    r = res.replay
+    if not r:
+        return {"runs": [], "bytes": 0}
+    runs = [
+        {
+            "stage": STAGES[int(s)],
+            "configuration": res.configurations[int(k)],
+            "tau_ref": float(t),
+            "f_hz": float(f),
+        }
+        for s, k, t, f in zip(r["stage"], r["configuration"], r["tau_ref"], r["f_hz"], strict=True)
+    ]
+    return {
+        "runs": runs,
+        "revs": int(r["t"].shape[1]),
+        "bytes": int(sum(v.nbytes for v in r.values())),
+    }
 
 
 def record_campaign_calibration(ctx: RecordContext) -> None:

@@ -7,5 +7,9 @@ jobPage({
   page: "campaign",
   kinds: ["campaign", "tolerance"],
   newKind: "campaign",
-  groups: { surface_: "Surface: stage and configuration", harmonics_: "Configuration" },
+  groups: {
+    surface_: "Surface: stage and configuration",
+    harmonics_: "Configuration",
+    currents_: "Set-point",
+  },
 });
