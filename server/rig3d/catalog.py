@@ -1,19 +1,29 @@
-"""The runs the 3D rig can replay: succeeded ``rig`` jobs and their stored logs."""
+"""The runs the 3D rig can replay: succeeded ``rig`` jobs and the runs a ``campaign`` job
+keeps (``server.jobs.kinds.campaign``: the last revolution of every run at one speed).
+
+A run's key is the rig job's id (``12``) or ``"J-K"``, run ``K`` of campaign job ``J``
+(``"7-3"``); the viewer's URL carries it (``?run=7-3``).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 from sqlalchemy.engine import Engine
 from sqlmodel import select
 
 from .. import artifacts
 from ..db import read_session
 from ..models import Artifact, Job, JobState
-from .replay import REQUIRED, Replay
+from .replay import REQUIRED, Replay, RunKey, parse_key
 
 MAX_LISTED = 200
 """Newest runs offered in the viewer's list."""
+MAX_CAMPAIGNS = 10
+"""Newest campaigns whose runs are offered."""
+REPLAY_PREFIX = "replay_"
+"""Artifact names of a campaign's replay runs (``replay_t.npy``, ...)."""
 
 
 def run_label(params: dict) -> str:
@@ -30,35 +40,104 @@ def run_label(params: dict) -> str:
     return " ".join(parts)
 
 
+def campaign_run_label(run: dict) -> str:
+    """A campaign run's label: stage, configuration, set-point and speed, with units."""
+    tau, f = float(run.get("tau_ref", "nan")), float(run.get("f_hz", "nan"))
+    return f"campaign {run.get('stage', '?')} {run.get('configuration', '?')} {tau:g} Nm {f:g} Hz"
+
+
 class DbRunCatalog:
-    """Rig jobs in the server's database; their arrays from the artifact store."""
+    """Rig and campaign jobs in the server's database; their arrays from the artifact store."""
 
     def __init__(self, engine: Engine, root: Path) -> None:
         self.engine = engine
         self.root = Path(root)
 
-    def runs(self) -> list[tuple[int, str]]:
-        with read_session(self.engine) as s:
-            jobs = s.exec(
+    def _succeeded(self, s, kind: str, limit: int) -> list[Job]:
+        return list(
+            s.exec(
                 select(Job)
-                .where(Job.kind == "rig", Job.state == JobState.succeeded)
+                .where(Job.kind == kind, Job.state == JobState.succeeded)
                 .order_by(Job.id.desc())  # type: ignore[union-attr]
-                .limit(MAX_LISTED)
+                .limit(limit)
             ).all()
-            return [(int(j.id), run_label(j.params or {})) for j in jobs]
+        )
 
-    def load(self, job_id: int) -> Replay:
+    def _campaign_runs(self, s, job_id: int) -> list[dict]:
+        row = s.exec(
+            select(Artifact).where(Artifact.job_id == job_id, Artifact.name == "summary.json")
+        ).first()
+        if row is None:
+            return []
+        try:
+            summary = artifacts.load_json(self.root, row.path)
+        except (OSError, ValueError, PermissionError):
+            return []
+        return list(((summary or {}).get("replay") or {}).get("runs") or [])
+
+    def runs(self) -> list[tuple[RunKey, str]]:
+        """(key, label) of every replayable run, newest job first."""
+        with read_session(self.engine) as s:
+            out: list[tuple[RunKey, str]] = [
+                (int(j.id), run_label(j.params or {}))
+                for j in self._succeeded(s, "rig", MAX_LISTED)
+            ]
+            for j in self._succeeded(s, "campaign", MAX_CAMPAIGNS):
+                for k, r in enumerate(self._campaign_runs(s, int(j.id))):
+                    out.append((f"{j.id}-{k}", campaign_run_label(r)))
+        return out[:MAX_LISTED]
+
+    def load(self, key: RunKey) -> Replay:
+        """The replay of a run by its key (KeyError naming why it cannot be replayed)."""
+        k = parse_key(key)
+        if k is None:
+            raise KeyError(f"{key!r} is not a run: give a rig job's id or campaign-run 'J-K'")
+        if isinstance(k, str):
+            job_id, run = (int(x) for x in k.split("-"))
+            return self._load_campaign_run(job_id, run)
+        return self._load_rig(k)
+
+    def _arrays(self, s, job_id: int) -> dict[str, str]:
+        rows = s.exec(select(Artifact).where(Artifact.job_id == job_id)).all()
+        return {r.name.removesuffix(".npy"): r.path for r in rows if r.name.endswith(".npy")}
+
+    def _load_rig(self, job_id: int) -> Replay:
         with read_session(self.engine) as s:
             job = s.get(Job, job_id)
             if job is None or job.kind != "rig":
                 raise KeyError(f"job {job_id} is not a rig run")
             if job.state != JobState.succeeded:
                 raise KeyError(f"rig job {job_id} has not succeeded ({job.state})")
-            rows = s.exec(select(Artifact).where(Artifact.job_id == job_id)).all()
-            paths = {r.name.removesuffix(".npy"): r.path for r in rows if r.name.endswith(".npy")}
+            paths = self._arrays(s, job_id)
             label = run_label(job.params or {})
         missing = [k for k in REQUIRED if k not in paths]
         if missing:
             raise KeyError(f"rig job {job_id} has no stored {', '.join(missing)}")
         arrays = {k: artifacts.load_array(self.root, paths[k]) for k in REQUIRED}
         return Replay(arrays, label=f"#{job_id} {label}")
+
+    def _load_campaign_run(self, job_id: int, run: int) -> Replay:
+        with read_session(self.engine) as s:
+            job = s.get(Job, job_id)
+            if job is None or job.kind != "campaign":
+                raise KeyError(f"job {job_id} is not a campaign")
+            if job.state != JobState.succeeded:
+                raise KeyError(f"campaign job {job_id} has not succeeded ({job.state})")
+            runs = self._campaign_runs(s, job_id)
+            paths = self._arrays(s, job_id)
+        if not 0 <= run < len(runs):
+            raise KeyError(f"campaign job {job_id} keeps {len(runs)} runs; there is no run {run}")
+        missing = [k for k in REQUIRED if REPLAY_PREFIX + k not in paths]
+        if missing:
+            raise KeyError(f"campaign job {job_id} has no stored replay {', '.join(missing)}")
+        arrays = {}
+        for k in REQUIRED:  # memory-mapped: only this run's rows are read
+            a = np.load(
+                artifacts.resolve(self.root, paths[REPLAY_PREFIX + k]),
+                mmap_mode="r",
+                allow_pickle=False,
+            )
+            if a.shape[0] != len(runs):
+                raise KeyError(f"campaign job {job_id}: replay_{k} does not match its run list")
+            arrays[k] = np.array(a[run], dtype=float)
+        return Replay(arrays, label=f"#{job_id}-{run} {campaign_run_label(runs[run])}")

@@ -10,12 +10,29 @@ state the rotor is in.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 REQUIRED = ("t", "omega", "tau_meas", "i_ref", "i_true")
+
+RunKey = int | str
+"""A rig job's id, or ``"J-K"`` for run K of campaign job J."""
+_KEY = re.compile(r"^(\d{1,18})(?:-(\d{1,6}))?$")
+
+
+def parse_key(key: RunKey | None) -> RunKey | None:
+    """A run key from text: ``"12"`` gives 12, ``"7-3"`` stays ``"7-3"``; None if neither."""
+    if key is None:
+        return None
+    if isinstance(key, int):
+        return key if key > 0 else None
+    m = _KEY.match(str(key).strip())
+    if m is None:
+        return None
+    return int(m.group(1)) if m.group(2) is None else f"{int(m.group(1))}-{int(m.group(2))}"
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -24,7 +24,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .geometry import RigGeometry, build_rig, force_colour, quat_x
-from .replay import Frame, Replay
+from .replay import Frame, Replay, RunKey, parse_key
 
 log = logging.getLogger("ripplelab.rig3d")
 
@@ -54,12 +54,12 @@ ARROW_M_PER_NM = 0.25
 
 
 class RunCatalog(Protocol):
-    """Where the viewer finds runs: stored rig jobs in the server."""
+    """Where the viewer finds runs: stored rig jobs and campaigns' runs in the server."""
 
-    def runs(self) -> list[tuple[int, str]]:
-        """(job id, label) of the runs that can be replayed, newest first."""
+    def runs(self) -> list[tuple[RunKey, str]]:
+        """(key, label) of the runs that can be replayed, newest first."""
 
-    def load(self, job_id: int) -> Replay:
+    def load(self, key: RunKey) -> Replay:
         """The replay of one run (raises KeyError for an unknown one)."""
 
 
@@ -87,21 +87,24 @@ class Session:
     last_gui_t: float = -1e9
 
 
-def parse_selection(path: str) -> tuple[int | None, int | None]:
-    """Run and comparison run named in a websocket request path (``/?run=12&compare=13``)."""
+def parse_selection(path: str) -> tuple[RunKey | None, RunKey | None]:
+    """Run and comparison run named in a websocket request path (``/?run=12&compare=13``;
+    a campaign's run as ``run=7-3``)."""
     query = urllib.parse.urlsplit(path or "").query
     qs = urllib.parse.parse_qs(query)
 
-    def one(name: str) -> int | None:
+    def one(name: str) -> RunKey | None:
         try:
-            return int(qs[name][0])
-        except (KeyError, ValueError, IndexError):
+            return parse_key(qs[name][0])
+        except (KeyError, IndexError):
             return None
 
     return one("run"), one("compare")
 
 
-def embed_url(host: str, port: int, run: int | None = None, compare: int | None = None) -> str:
+def embed_url(
+    host: str, port: int, run: RunKey | None = None, compare: RunKey | None = None
+) -> str:
     """The URL of the viewer's page that opens ``run`` (and ``compare`` beside it)."""
     q = {k: v for k, v in (("run", run), ("compare", compare)) if v is not None}
     ws = f"ws://{host}:{port}/" + (("?" + urllib.parse.urlencode(q)) if q else "")

@@ -406,7 +406,11 @@ def _job_set(job, files, session, settings, motors) -> FigureSet:
     if job.kind == "calibration":
         s = _summary(settings, files, jid)
         arrays = _load(
-            settings, files, jid, ("tau_cog",) + CALIBRATION_ARRAYS, required=("tau_cog",)
+            settings,
+            files,
+            jid,
+            ("tau_cog", "cogging_runs", *CALIBRATION_ARRAYS),
+            required=("tau_cog",),
         )
         return calibration_figures(
             {
