@@ -98,7 +98,7 @@ def main() -> None:
                     page.evaluate(TIMED_CHANGE, list(change))
                 times = [page.evaluate(TIMED_CHANGE, list(c)) for c in CHANGES]
                 states = page.evaluate(
-                    "() => document.querySelector('#fig-current-chart')._fullData[0].x.length"
+                    "() => document.querySelector('#fig-current-chart')._fullData[0].y.length"
                 )
                 times.sort()
                 p50 = statistics.median(times)

@@ -130,6 +130,21 @@ def axis_title(label: str, unit: str) -> str:
     return f"{label} ({unit})"
 
 
+LOG_DECADES = 5.0
+"""A log-scale amplitude axis spans this many decades below the largest value: the
+numerical noise of a spectrum (1e-18 of an exactly sinusoidal table) is not drawn."""
+
+
+def log_axis(*arrays: Any, decades: float = LOG_DECADES) -> dict[str, Any]:
+    """A log y axis from ``decades`` below the largest positive value of ``arrays`` to a
+    little above it (plotly's log ranges are in decades)."""
+    peak = max((float(np.nanmax(np.abs(a))) for a in arrays if np.size(a)), default=0.0)
+    if not np.isfinite(peak) or peak <= 0.0:
+        return {"type": "log"}
+    top = np.log10(peak) + 0.15
+    return {"type": "log", "range": [float(top - 0.15 - decades), float(top)]}
+
+
 def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for k, v in extra.items():

@@ -106,6 +106,11 @@ def waveform_figures(
         )
         m = w.get("metrics") or {}
         rows.append([lab] + [m.get(k) for k, _ in METRIC_COLUMNS])
+    # the angles are uniform: sent as x0, dx (plotly's own form of an evenly spaced x) and
+    # not as an array, which halves the payload and plotly's work on the hot path
+    for tr in (*cur, *tor):
+        del tr["x"]
+        tr["x0"], tr["dx"] = 0.0, 360.0 / n
     labels = ", ".join(r[0] for r in rows)
     xt = axis_title("mechanical angle", "deg")
     electrical = {"tickmode": "linear", "tick0": 0, "dtick": 360.0 / pole_pairs}

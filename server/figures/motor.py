@@ -21,6 +21,7 @@ from ._common import (
     bars,
     figure,
     line,
+    log_axis,
 )
 
 SPECTRUM_ORDERS = 50
@@ -173,7 +174,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Back-EMF harmonics in electrical orders, {name} (cf. fig. 7.10)",
             x=axis_title("electrical harmonic order", "× electrical frequency"),
             y=axis_title("peak amplitude", "V·s/rad"),
-            yaxis_type="log",
+            yaxis=log_axis(amp_k[ke]),
             barmode="group",
         ),
     )
@@ -197,7 +198,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Back-EMF harmonics in mechanical orders, {name} (cf. fig. 7.10)",
             x=axis_title("mechanical harmonic order", "× mechanical frequency"),
             y=axis_title("peak amplitude", "V·s/rad"),
-            yaxis_type="log",
+            yaxis=log_axis(amp_km[km]),
             barmode="group",
         ),
     )

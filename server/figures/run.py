@@ -145,7 +145,7 @@ def run_figures(
             title=f"Current tracking error in % of the reference's peak ({peak:.3g} A), "
             f"{title} (fig. 7.9)",
             x=xt,
-            y=axis_title("feedback − reference current", "% of the reference's peak"),
+            y=axis_title("tracking error", "% of i_ref peak"),
         ),
     )
     avg_meas, avg_true = tau_meas.mean(axis=0), tau_true.mean(axis=0)

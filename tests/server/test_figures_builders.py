@@ -99,8 +99,8 @@ def test_tdm_torque_is_flat_on_the_cdu_motor_and_sin_is_not():
     w = waveform(m, "tdm", 3.0)
     for p, ph in enumerate("abc"):
         assert_allclose(values(trace(d, "current", f"TDM i_{ph}")["y"]), w.I_ref[:, p], **F32)
-    x = values(trace(d, "current", "TDM i_a")["x"])
-    assert_allclose(x, np.arange(4096) * 360 / 4096, **F32)
+    tr = trace(d, "current", "TDM i_a")  # an evenly spaced x: plotly's x0, dx
+    assert "x" not in tr and tr["x0"] == 0.0 and tr["dx"] == pytest.approx(360 / 4096)
     t = table_of(d, "metrics")
     assert [r[0] for r in t["rows"]] == ["TDM", "SIN"]
     col = t["columns"].index("pulsating torque (% of full scale)")

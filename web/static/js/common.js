@@ -322,6 +322,12 @@ export function figureCsv(figure) {
     const ya = t.yaxis || "y";
     for (const [key, ref] of [["x", xa], ["y", ya], ["z", "z"]]) {
       let v = decode(t[key]);
+      if ((v === undefined || v === null) && key !== "z" && t[`${key}0`] !== undefined) {
+        // an evenly spaced coordinate (plotly's x0, dx): its values beside the other one's
+        const other = decode(t[key === "x" ? "y" : "x"]) || [];
+        const d = t[`d${key}`] ?? 1;
+        v = Array.from({ length: other.length || 0 }, (_, i) => t[`${key}0`] + i * d);
+      }
       if (v === undefined || v === null) continue;
       if (!Array.isArray(v)) v = [v];
       cols.push({ head: `${name}: ${axisTitle(layout, ref, key)}`, v });
@@ -414,7 +420,7 @@ export class Board {
         this.data.set(id, f);
         card.querySelector("h3").textContent = f.title;
         chart.setAttribute("aria-label", f.title);
-        Plotly.react(chart, f.figure.data || [], chartLayout(f), PLOT_CONFIG);
+        Plotly.react(chart, f.figure.data || [], chartLayout(f, chart.clientWidth), PLOT_CONFIG);
       });
     }
     sel._members = item.members;
@@ -475,7 +481,8 @@ export class Board {
       }
       if (item.group) this._chooser(card, id, item, chart);
       chart.setAttribute("aria-label", f.title);
-      const layout = chartLayout(f);
+      const wide = Boolean(f.wide) || window.innerWidth < 900;
+      const layout = chartLayout(f, (this.root.clientWidth || 1000) / (wide ? 1 : 2));
       chart.style.height = `${layout.height}px`;
       draws.push([chart, f.figure.data || [], layout]);
       return card;
@@ -508,7 +515,7 @@ export class Board {
 
 /** A figure's layout for its card: the card's heading carries the title, the width follows
  * the card. */
-function chartLayout(f) {
+function chartLayout(f, width = 0) {
   const layout = { ...(f.figure.layout || {}), title: undefined, autosize: true };
   delete layout.width;
   if (!layout.height) layout.height = 380;
@@ -516,7 +523,33 @@ function chartLayout(f) {
   margin.t = Math.min(margin.t === undefined ? 40 : margin.t, 36);
   if (window.innerWidth < 560) Object.assign(margin, { l: Math.min(margin.l ?? 60, 56), r: 12 });
   layout.margin = margin;
+  legendBelow(layout, f.figure.data || [], width || 520);
   return layout;
+}
+
+/** A horizontal legend below the chart sits at the bottom of the figure, under the x
+ * axis's title, with the bottom margin grown to hold its rows (estimated from the
+ * legend's entries and the chart's width), so it never covers the axis title. */
+function legendBelow(layout, data, width) {
+  const lg = layout.legend || {};
+  if (lg.orientation !== "h" || !(lg.y < 0) || layout.showlegend === false) return;
+  const names = data.filter((t) => t.showlegend !== false && t.name).map((t) => String(t.name));
+  if (!names.length) return;
+  const usable = Math.max(width - 40, 160);
+  let rows = 1;
+  let used = 0;
+  for (const n of names) {
+    const w = 46 + 6.4 * n.length; // symbol and gap, 12 px font
+    if (used && used + w > usable) {
+      rows += 1;
+      used = 0;
+    }
+    used += w;
+  }
+  const m = layout.margin;
+  m.b = Math.max(m.b ?? 60, 64 + 20 * rows);
+  layout.legend = { ...lg, yref: "container", y: 0, yanchor: "bottom", x: 0, xanchor: "left" };
+  layout.height += Math.max(0, 20 * (rows - 1));
 }
 
 /** A FigureSet table as an HTML table. */
