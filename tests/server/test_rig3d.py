@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import socket
 from contextlib import contextmanager
+from urllib.parse import parse_qs, urlsplit
 
 import numpy as np
 import pytest
@@ -43,7 +44,7 @@ class Catalog:
         self._runs = runs
 
     def runs(self):
-        return [(j, f"run {j}") for j in sorted(self._runs, reverse=True)]
+        return [(j, f"run {j}") for j in sorted(self._runs, key=str, reverse=True)]
 
     def load(self, job_id):
         if job_id not in self._runs:
@@ -250,3 +251,22 @@ def test_viewer_reports_the_port_it_got():
             assert v.port != port and v.port > 0
         finally:
             v.stop()
+
+
+def test_a_campaigns_runs_replay_by_their_keys():
+    """A campaign's run is chosen as "J-K" (run K of campaign job J) in the URL, in the
+    run list and side by side with another."""
+    a, b = synthetic_run(revs=1, f_hz=1.0), synthetic_run(revs=1, f_hz=0.5)
+    with viewer({"7-0": a, "7-1": b, 3: synthetic_run()}) as v:
+        path = urlsplit(embed_url("127.0.0.1", v.port, "7-0", "7-1"))
+        ws = parse_qs(path.query)["websocket"][0]
+        run, compare = parse_selection(urlsplit(ws).path + "?" + urlsplit(ws).query)
+        assert (run, compare) == ("7-0", "7-1")
+        v._setup(FakeClient(v.server), run, compare)
+        s = v.sessions()[1]
+        assert s.gui["run"].value == "#7-0 run 7-0" and s.gui["compare"].value == "#7-1 run 7-1"
+        s.playing = True
+        v.step(s, 0.25)
+        qa, qb = s.rigs[0].nodes.shaft.wxyz, s.rigs[1].nodes.shaft.wxyz
+        assert_allclose(2 * np.arctan2(qa[1], qa[0]), 2 * np.pi * 1.0 * 0.25, atol=1e-9)
+        assert_allclose(2 * np.arctan2(qb[1], qb[0]), 2 * np.pi * 0.5 * 0.25, atol=1e-9)
