@@ -105,9 +105,19 @@ def test_canvas_renders_plays_and_tabs_are_independent(browser, viewer):
     other.close()
 
 
+CAMPAIGN = {
+    "speeds_hz": [0.5, 1.0],
+    "torques": [1.0, 3.0],
+    "configurations": ["SIN", "TDM"],
+    "revs": 1,
+    "induced": False,
+}
+
+
 def test_run_and_compare_pages_embed_the_view_on_their_runs(browser, tmp_path):
     """The Run page's iframe opens the viewer on the run the page shows, and follows the
-    page's choice; the Compare page puts its first two rig runs side by side."""
+    page's choice; the Compare page puts its first two rig runs side by side; the Campaign
+    page replays the campaign's runs."""
     from urllib.parse import parse_qs, unquote, urlsplit
 
     import httpx
@@ -124,7 +134,9 @@ def test_run_and_compare_pages_embed_the_view_on_their_runs(browser, tmp_path):
                 params = {"method": method, "tau_ref": 2.0, "f_hz": 1.0, "revs": 1}
                 r = c.post("/jobs", json={"kind": "rig", "params": params, "seed": 5})
                 ids.append(r.json()["id"])
-            for jid in ids:
+            r = c.post("/jobs", json={"kind": "campaign", "params": CAMPAIGN, "seed": 5})
+            campaign = r.json()["id"]
+            for jid in [*ids, campaign]:
                 wait_for(
                     lambda jid=jid: c.get(f"/jobs/{jid}").json()["state"] == "succeeded",
                     what=f"rig job {jid}",
@@ -148,6 +160,21 @@ def test_run_and_compare_pages_embed_the_view_on_their_runs(browser, tmp_path):
         page.locator("#rig3d iframe").wait_for(state="attached", timeout=120_000)
         sel = selection(page)
         assert {sel["run"][0], sel["compare"][0]} == {str(i) for i in ids}
+        # the Campaign page replays its runs: uncalibrated SIN beside calibrated TDM at the
+        # largest set-point kept, then the run chosen in its list
+        runs = httpx.get(f"{srv.url}{API}/results/{campaign}").json()["summary"]["replay"]["runs"]
+        key = {(r["stage"], r["configuration"], r["tau_ref"]): k for k, r in enumerate(runs)}
+        sin, tdm = key[("uncalibrated", "SIN", 3.0)], key[("calibrated", "TDM", 3.0)]
+        page.goto(f"{srv.url}/campaign?job={campaign}")
+        page.locator("#rig3d iframe").wait_for(state="attached", timeout=120_000)
+        assert selection(page) == {"run": [f"{campaign}-{sin}"], "compare": [f"{campaign}-{tdm}"]}
+        page.select_option("#replay-run", f"{campaign}-{key[('calibrated', 'SIN', 1.0)]}")
+        want = {
+            "run": [f"{campaign}-{key[('calibrated', 'SIN', 1.0)]}"],
+            "compare": [f"{campaign}-{tdm}"],
+        }
+        wait_for(lambda: selection(page) == want, what="the campaign's iframe to follow")
+        assert f"replay={campaign}-" in page.url
         page.close()
     finally:
         srv.stop()
