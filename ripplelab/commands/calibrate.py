@@ -162,28 +162,18 @@ def run(args) -> int:
 
 
 def _figures(res, log):
-    """The calibration page's figures, with what only a local run has: H1 at every order
-    (figs 7.17, 7.18), the cogging per set-point (7.21, 7.22), the decoupled torque (7.19,
-    7.20)."""
-    import numpy as np
-
+    """The calibration page's figures from the arrays a calibration job stores: H1 at every
+    order (figs 7.17, 7.18), the cogging per set-point (7.21, 7.22), the decoupled torque
+    (7.19, 7.20)."""
     from server.figures.calibration import calibration_figures
+    from server.jobs.kinds.common import decoupled_arrays, gain_arrays
 
     d, cal = res.decoupling, res.calibration
-    arrays = {"tau_cog": cal.tau_cog}
+    arrays = {"tau_cog": cal.tau_cog, **decoupled_arrays(log.tau_meas, d)}
     if d.tau_cog_runs.shape[0] > 1:
         arrays["cogging_runs"] = d.tau_cog_runs
-    arrays.update(tau_meas=log.tau_meas, z=d.z, rest=d.rest, offset=d.offset)
-    g = res.gain
-    if g is not None:
-        arrays.update(
-            gain_order=g.order_all,
-            gain_H_real=g.H_all.real,
-            gain_H_imag=g.H_all.imag,
-            gain_coherence=g.coherence_all,
-            gain_kept=np.isin(g.order_all, g.order),
-            gain_powered=np.isin(g.order_all, np.concatenate([g.order, g.excluded])),
-        )
+    if res.gain is not None:
+        arrays.update(gain_arrays(res.gain))
     summary = res.summary()
     summary.pop("tau_cog", None)
     return calibration_figures(
