@@ -145,6 +145,20 @@ def log_axis(*arrays: Any, decades: float = LOG_DECADES) -> dict[str, Any]:
     return {"type": "log", "range": [float(top - 0.15 - decades), float(top)]}
 
 
+def orders_axis(orders: Any, amplitude: Any, *, floor: float = 10**-LOG_DECADES) -> dict:
+    """An x axis over the harmonic orders that carry something: up to two orders past the
+    highest whose amplitude reaches ``floor`` of the largest (the rest would be an empty
+    stretch of the chart)."""
+    o = np.asarray(orders, dtype=float)
+    a = np.abs(np.asarray(amplitude, dtype=float))
+    a = a.reshape(a.shape[0], -1).max(axis=1) if a.ndim > 1 else a
+    if not o.size or not np.any(a > 0):
+        return {}
+    last = float(o[np.nonzero(a >= floor * a.max())[0][-1]])
+    step = float(np.min(np.diff(o))) if o.size > 1 else 1.0
+    return {"range": [float(o[0]) - step, last + 2 * step]}
+
+
 def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for k, v in extra.items():

@@ -142,8 +142,18 @@ def calibration_figures(
         coh = np.asarray(arrays["gain_coherence"], dtype=float)
         kept = np.asarray(arrays.get("gain_kept", np.ones(order.size, bool)), dtype=bool)
         powered = np.asarray(arrays.get("gain_powered", np.isfinite(H)), dtype=bool)
+        # fig. 7.17 spans the injected range: the orders that carry commanded torque up to
+        # the highest one that gave epsilon (above it the coherence of eq. 5.30 says the
+        # measured torque there is not the commanded one's response)
+        top = int(order[kept].max()) if np.any(kept) else int(order.max())
+        upto = order <= top + int(pole_pairs or 1)
         for key, sel, ref, what in (
-            ("h1_all", powered & np.isfinite(H), "fig. 7.17", "every injected order"),
+            (
+                "h1_all",
+                powered & np.isfinite(H) & upto,
+                "fig. 7.17",
+                f"every order with commanded torque up to {top + int(pole_pairs or 1)}",
+            ),
             ("h1_kept", kept, "fig. 7.18", "orders kept (no multiple of the pole pairs)"),
         ):
             fs.add(

@@ -193,7 +193,11 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                         "z": lean(z),
                         "name": f"{c} {stage}",
                         "colorscale": "Viridis",
-                        "colorbar": {"title": {"text": "% of T_max"}},
+                        "colorbar": {
+                            "title": {"text": "% of T_max"},
+                            "thickness": 12,
+                            "len": 0.75,
+                        },
                         "hovertemplate": f"<b>{c} {stage}</b><br>torque set-point: %{{x:.3g}} Nm"
                         "<br>speed: %{y:.3g} Hz<br>pulsating torque: %{z:.3f} % of T_max"
                         "<extra></extra>",
@@ -206,7 +210,8 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                 margin={"l": 10, "r": 10, "t": 60, "b": 10},
                 scene={
                     # zoomed out from plotly's default eye so no axis title is clipped
-                    "camera": {"eye": {"x": 1.75, "y": -1.75, "z": 1.05}},
+                    "camera": {"eye": {"x": 2.0, "y": -2.0, "z": 1.25}},
+                    "domain": {"x": [0.0, 0.9], "y": [0.0, 1.0]},
                     "aspectmode": "cube",
                     "xaxis": {"title": {"text": axis_title("torque set-point", "Nm")}},
                     "yaxis": {"title": {"text": axis_title("speed", "Hz")}},
@@ -456,6 +461,18 @@ def cogging_runs_figures(
     return fs
 
 
+def _bins(v: np.ndarray) -> dict[str, Any]:
+    """Explicit histogram bins over the values' range, about 2 sqrt(n) of them (plotly's
+    automatic bins put a handful of draws into one or two bins spanning far more)."""
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size < 2 or np.ptp(v) == 0.0:
+        return {}
+    nb = max(4, int(np.ceil(2.0 * np.sqrt(v.size))))
+    size = float(np.ptp(v)) / nb
+    return {"xbins": {"start": float(v.min()), "end": float(v.max()) + 0.5 * size, "size": size}}
+
+
 def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> FigureSet:
     """Distributions over the drawn rigs: the ripple per configuration uncalibrated and
     calibrated with the thesis's bands (fig. 7.23's bands, §7.4.1), epsilon (§7.5.1) and
@@ -539,6 +556,7 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
                     {
                         "type": "histogram",
                         "x": lean(v),
+                        **_bins(v),
                         "name": what,
                         "marker": {"color": "#1f77b4"},
                         "hovertemplate": f"{what}: %{{x}} {unit}<br>rigs: %{{y}}<extra></extra>",

@@ -22,6 +22,7 @@ from ._common import (
     figure,
     line,
     log_axis,
+    orders_axis,
 )
 
 SPECTRUM_ORDERS = 50
@@ -175,6 +176,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             x=axis_title("electrical harmonic order", "× electrical frequency"),
             y=axis_title("peak amplitude", "V·s/rad"),
             yaxis=log_axis(amp_k[ke]),
+            xaxis=orders_axis(order_e[ke], amp_k[ke]),
             barmode="group",
         ),
     )
@@ -199,6 +201,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             x=axis_title("mechanical harmonic order", "× mechanical frequency"),
             y=axis_title("peak amplitude", "V·s/rad"),
             yaxis=log_axis(amp_km[km]),
+            xaxis=orders_axis(order_m[km], amp_km[km]),
             barmode="group",
         ),
     )
@@ -221,6 +224,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Cogging harmonics in electrical orders, {name} (cf. fig. 7.16)",
             x=axis_title("electrical harmonic order", "× electrical frequency"),
             y=axis_title("peak amplitude", "Nm"),
+            xaxis=orders_axis(order_e[ke], amp_ce[ke], floor=1e-3),
         ),
     )
     fs.add(
@@ -242,6 +246,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Cogging harmonics in mechanical orders, {name} (cf. fig. 7.16)",
             x=axis_title("mechanical harmonic order", "× mechanical frequency"),
             y=axis_title("peak amplitude", "Nm"),
+            xaxis=orders_axis(order_m[km], amp_cm[km], floor=1e-3),
         ),
     )
     fs.table(

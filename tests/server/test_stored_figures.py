@@ -82,8 +82,12 @@ def test_campaign_calibration_draws_h1_and_the_decoupled_torque(served):
     assert np.all(coh >= 0.9)
     phase = values(trace(d, "h1_kept_phase", "phase of H1")["y"])
     assert np.max(np.abs(phase)) < 20.0  # "the phase lag is close to zero" (§7.5.1)
-    # fig. 7.17 draws every injected order, the kept ones among them
-    assert values(trace(d, "h1_all_magnitude", "|H1|")["x"]).size >= mag.size
+    # fig. 7.17 draws every order with commanded torque over the injected range, the
+    # multiples of the pole pairs among them; fig. 7.18 leaves those out
+    x_all = values(trace(d, "h1_all_magnitude", "|H1|")["x"])
+    x_kept = values(trace(d, "h1_kept_magnitude", "|H1|")["x"])
+    assert set(x_kept) <= set(x_all) and 8 in x_all and 8 not in x_kept
+    assert x_all.max() <= x_kept.max() + 8
     # fig. 7.19: the parts add up to the measured torque (eq. 5.11) ...
     fig = figure_of(d, "decoupled")["figure"]
     part = {t["name"]: values(t["y"]) for t in fig["data"]}

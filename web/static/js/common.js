@@ -420,7 +420,9 @@ export class Board {
         this.data.set(id, f);
         card.querySelector("h3").textContent = f.title;
         chart.setAttribute("aria-label", f.title);
-        Plotly.react(chart, f.figure.data || [], chartLayout(f, chart.clientWidth), PLOT_CONFIG);
+        const lay = chartLayout(f, chart.clientWidth);
+        chart.style.height = `${lay.height}px`;
+        Plotly.react(chart, f.figure.data || [], lay, PLOT_CONFIG).then(() => fitLegend(chart, lay));
       });
     }
     sel._members = item.members;
@@ -506,6 +508,7 @@ export class Board {
     if (!order.length) this.root.append(h("div", { class: "empty wide" }, "Nothing to show for this selection."));
     // drawn once in the document, so that each chart takes its card's width
     await Promise.all(draws.map(([chart, data, layout]) => Plotly.react(chart, data, layout, PLOT_CONFIG)));
+    await Promise.all(draws.map(([chart, , layout]) => fitLegend(chart, layout)));
     if (seq === this.seq) {
       document.body.dataset.rendered = String(Number(document.body.dataset.rendered || 0) + 1);
       document.dispatchEvent(new CustomEvent("rl:rendered", { detail: { figures: figs.length, tag } }));
@@ -525,6 +528,22 @@ function chartLayout(f, width = 0) {
   layout.margin = margin;
   legendBelow(layout, f.figure.data || [], width || 520);
   return layout;
+}
+
+/** After drawing: when the legend below the chart came out taller than the margin made
+ * for it (plotly wraps the entries its own way), grow the margin and the chart by the
+ * difference, so the legend stays under the x axis's title. */
+function fitLegend(chart, layout) {
+  if (!layout.legend || layout.legend.yref !== "container") return null;
+  const lg = chart.querySelector(".legend");
+  if (!lg || !lg.getBBox) return null;
+  const need = Math.ceil(lg.getBBox().height) + 64;
+  const extra = need - layout.margin.b;
+  if (extra <= 2) return null;
+  layout.margin = { ...layout.margin, b: need };
+  layout.height += extra;
+  chart.style.height = `${layout.height}px`;
+  return Plotly.relayout(chart, { "margin.b": need, height: layout.height });
 }
 
 /** A horizontal legend below the chart sits at the bottom of the figure, under the x
