@@ -422,7 +422,8 @@ export class Board {
         chart.setAttribute("aria-label", f.title);
         const lay = chartLayout(f, chart.clientWidth, chart._legendFit);
         chart.style.height = `${lay.height}px`;
-        Plotly.react(chart, f.figure.data || [], lay, PLOT_CONFIG).then(() => fitLegend(chart, lay));
+        const data = f.figure.data || [];
+        Plotly.react(chart, data, lay, PLOT_CONFIG).then(() => fitLegend(chart, data, lay));
       });
     }
     sel._members = item.members;
@@ -508,7 +509,7 @@ export class Board {
     if (!order.length) this.root.append(h("div", { class: "empty wide" }, "Nothing to show for this selection."));
     // drawn once in the document, so that each chart takes its card's width
     await Promise.all(draws.map(([chart, data, layout]) => Plotly.react(chart, data, layout, PLOT_CONFIG)));
-    await Promise.all(draws.map(([chart, , layout]) => fitLegend(chart, layout)));
+    await Promise.all(draws.map(([chart, data, layout]) => fitLegend(chart, data, layout)));
     if (seq === this.seq) {
       document.body.dataset.rendered = String(Number(document.body.dataset.rendered || 0) + 1);
       document.dispatchEvent(new CustomEvent("rl:rendered", { detail: { figures: figs.length, tag } }));
@@ -537,7 +538,7 @@ const legendSigs = new WeakMap(); // layout -> its legend entries, for fitLegend
  * by the difference, so the legend stays under the x axis's title. The measured margin is
  * kept on the chart and used by the next draw with the same legend entries, which then
  * needs no second pass. */
-function fitLegend(chart, layout) {
+function fitLegend(chart, data, layout) {
   if (!layout.legend || layout.legend.yref !== "container") return null;
   const lg = chart.querySelector(".legend");
   if (!lg || !lg.getBBox) return null;
@@ -548,7 +549,9 @@ function fitLegend(chart, layout) {
   layout.margin = { ...layout.margin, b: need };
   layout.height += extra;
   chart.style.height = `${layout.height}px`;
-  return Plotly.relayout(chart, { "margin.b": need, height: layout.height });
+  // react, not relayout: a relayout of the height would end the chart's autosize (its
+  // width following the card)
+  return Plotly.react(chart, data, layout, PLOT_CONFIG);
 }
 
 /** A horizontal legend below the chart sits at the bottom of the figure, under the x
