@@ -193,7 +193,11 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                         "z": lean(z),
                         "name": f"{c} {stage}",
                         "colorscale": "Viridis",
-                        "colorbar": {"title": {"text": "% of T_max"}},
+                        "colorbar": {
+                            "title": {"text": "% of T_max"},
+                            "thickness": 12,
+                            "len": 0.75,
+                        },
                         "hovertemplate": f"<b>{c} {stage}</b><br>torque set-point: %{{x:.3g}} Nm"
                         "<br>speed: %{y:.3g} Hz<br>pulsating torque: %{z:.3f} % of T_max"
                         "<extra></extra>",
@@ -206,7 +210,8 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                 margin={"l": 10, "r": 10, "t": 60, "b": 10},
                 scene={
                     # zoomed out from plotly's default eye so no axis title is clipped
-                    "camera": {"eye": {"x": 1.75, "y": -1.75, "z": 1.05}},
+                    "camera": {"eye": {"x": 2.0, "y": -2.0, "z": 1.25}},
+                    "domain": {"x": [0.0, 0.9], "y": [0.0, 1.0]},
                     "aspectmode": "cube",
                     "xaxis": {"title": {"text": axis_title("torque set-point", "Nm")}},
                     "yaxis": {"title": {"text": axis_title("speed", "Hz")}},
@@ -245,6 +250,9 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                     barmode="group",
                 ),
             )
+
+    if "currents_phase_a" in arrays:
+        fs.extend(currents_figures(_arr(arrays, "currents_phase_a"), cfgs, torques))
 
     inc = summary.get("current_increase_pct") or {}
     if inc:
@@ -336,6 +344,45 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
     return fs
 
 
+def currents_figures(currents: np.ndarray, cfgs: list[str], torques: np.ndarray) -> FigureSet:
+    """Fig. 7.26: the phase-a reference current of every configuration against the rotor
+    position, one chart per torque set-point (``currents`` (n_cfg, n_t, n_enc), A: the
+    calibrated tables of eqs 5.12–5.15)."""
+    cur = np.asarray(currents, dtype=float)
+    if cur.ndim != 3 or cur.shape[:2] != (len(cfgs), torques.size):
+        raise ValueError(
+            f"currents_phase_a has shape {cur.shape}, expected ({len(cfgs)}, {torques.size}, "
+            "n_enc) for the summary's configurations and torques"
+        )
+    theta = np.arange(cur.shape[2]) * (360.0 / cur.shape[2])
+    fs = FigureSet()
+    for j, t in enumerate(torques):
+        fs.add(
+            f"currents_{t:g}_Nm",
+            "fig. 7.26",
+            figure(
+                [
+                    line(
+                        theta,
+                        cur[k, j],
+                        c,
+                        x_label="mechanical angle",
+                        x_unit="deg",
+                        y_label="i_a",
+                        y_unit="A",
+                        colour=METHOD_COLOURS.get(c),
+                    )
+                    for k, c in enumerate(cfgs)
+                ],
+                title=f"Phase a reference current of each configuration at {t:g} Nm, "
+                "calibrated (fig. 7.26)",
+                x=axis_title("mechanical angle", "deg"),
+                y=axis_title("phase a reference current", "A"),
+            ),
+        )
+    return fs
+
+
 def cogging_runs_figures(
     runs: np.ndarray, *, labels: list[str] | None = None, estimate: np.ndarray | None = None
 ) -> FigureSet:
@@ -412,6 +459,18 @@ def cogging_runs_figures(
         ),
     )
     return fs
+
+
+def _bins(v: np.ndarray) -> dict[str, Any]:
+    """Explicit histogram bins over the values' range, about 2 sqrt(n) of them (plotly's
+    automatic bins put a handful of draws into one or two bins spanning far more)."""
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size < 2 or np.ptp(v) == 0.0:
+        return {}
+    nb = max(4, int(np.ceil(2.0 * np.sqrt(v.size))))
+    size = float(np.ptp(v)) / nb
+    return {"xbins": {"start": float(v.min()), "end": float(v.max()) + 0.5 * size, "size": size}}
 
 
 def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> FigureSet:
@@ -497,6 +556,7 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
                     {
                         "type": "histogram",
                         "x": lean(v),
+                        **_bins(v),
                         "name": what,
                         "marker": {"color": "#1f77b4"},
                         "hovertemplate": f"{what}: %{{x}} {unit}<br>rigs: %{{y}}<extra></extra>",

@@ -21,6 +21,8 @@ from ._common import (
     bars,
     figure,
     line,
+    log_axis,
+    orders_axis,
 )
 
 SPECTRUM_ORDERS = 50
@@ -173,7 +175,8 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Back-EMF harmonics in electrical orders, {name} (cf. fig. 7.10)",
             x=axis_title("electrical harmonic order", "× electrical frequency"),
             y=axis_title("peak amplitude", "V·s/rad"),
-            yaxis_type="log",
+            yaxis=log_axis(amp_k[ke]),
+            xaxis=orders_axis(order_e[ke], amp_k[ke]),
             barmode="group",
         ),
     )
@@ -197,7 +200,8 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Back-EMF harmonics in mechanical orders, {name} (cf. fig. 7.10)",
             x=axis_title("mechanical harmonic order", "× mechanical frequency"),
             y=axis_title("peak amplitude", "V·s/rad"),
-            yaxis_type="log",
+            yaxis=log_axis(amp_km[km]),
+            xaxis=orders_axis(order_m[km], amp_km[km]),
             barmode="group",
         ),
     )
@@ -220,6 +224,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Cogging harmonics in electrical orders, {name} (cf. fig. 7.16)",
             x=axis_title("electrical harmonic order", "× electrical frequency"),
             y=axis_title("peak amplitude", "Nm"),
+            xaxis=orders_axis(order_e[ke], amp_ce[ke], floor=1e-3),
         ),
     )
     fs.add(
@@ -241,6 +246,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             title=f"Cogging harmonics in mechanical orders, {name} (cf. fig. 7.16)",
             x=axis_title("mechanical harmonic order", "× mechanical frequency"),
             y=axis_title("peak amplitude", "Nm"),
+            xaxis=orders_axis(order_m[km], amp_cm[km], floor=1e-3),
         ),
     )
     fs.table(
