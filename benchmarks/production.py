@@ -39,9 +39,9 @@ def main() -> None:
     kernel = {"s": 0.0, "samples": 0, "calls": 0}
     simulate = rig_run.simulate
 
-    def timed(batch, parallel=False):
+    def timed(batch, *args, **kwargs):
         t0 = time.perf_counter()
-        out = simulate(batch, parallel)
+        out = simulate(batch, *args, **kwargs)
         kernel["s"] += time.perf_counter() - t0
         kernel["samples"] += int(out[2]["n_samples"].sum())
         kernel["calls"] += 1
