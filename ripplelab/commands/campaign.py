@@ -120,7 +120,7 @@ def run(args) -> int:
             floor = ripple_floor(motor, rig, settings=settings, progress=stage(k, "floor"))
     finally:
         bar.close()
-    cal = _calibration(res, settings) if args.out else None
+    cal = res.calibration() if args.out else None
     if cal is not None:
         from sim.ptd.export import save_calibration
 
@@ -181,25 +181,6 @@ def _check(motor, rig, settings) -> None:
         rig=rig,
         K=motor.K,
         names={"speed": "--speeds", "torque": "--torques", "motor": "--motor"},
-    )
-
-
-def _calibration(res, settings):
-    """The campaign's PTD calibration as a file hands it on (``sim.ptd``): TDM tables at
-    the set-points, alpha, beta and the cogging divided by epsilon (true units)."""
-    from sim.ptd import build_calibration
-
-    stage = res.calibrated  # referred to the torque sensor (eqs 5.1-5.2)
-    return build_calibration(
-        K=stage.K,
-        P=res.P,
-        alpha=stage.alpha,
-        beta=stage.beta,
-        tau_cog=stage.tau_cog,
-        method="tdm",
-        tau_ref=settings.torques,
-        sensor="dynamic",
-        epsilon=res.epsilon,
     )
 
 

@@ -256,19 +256,9 @@ class JobManager:
             jobs = session.exec(query).all()
             ids, changes = [], {}
             for job in jobs:
-                if job.cancel_requested:
-                    job.state = JobState.cancelled
-                    job.finished_at = utcnow()
-                    job.message = "cancelled"
-                else:
-                    job.attempt += 1
-                    job.state = JobState.queued
-                    job.progress = 0.0
-                    job.started_at = None
-                    job.message = "requeued after a server restart"
+                if _requeue(job, "requeued after a server restart"):
                     job.owner = self.server_id
                     ids.append(job.id)
-                job.updated_at = utcnow()
                 session.add(job)
                 changes[job.id] = _row_fields(job)
         self.touch(changes)
@@ -558,18 +548,8 @@ class JobManager:
             ).all()
             changes = {}
             for job in jobs:
-                if job.cancel_requested:
-                    job.state = JobState.cancelled
-                    job.finished_at = utcnow()
-                    job.message = "cancelled"
-                else:
-                    job.attempt += 1
-                    job.state = JobState.queued
-                    job.progress = 0.0
-                    job.started_at = None
-                    job.message = "requeued: the server running it stopped"
+                _requeue(job, "requeued: the server running it stopped")
                 job.owner = None
-                job.updated_at = utcnow()
                 session.add(job)
                 changes[job.id] = _row_fields(job)
         if jobs:
@@ -837,6 +817,23 @@ class JobManager:
         """Delete every attempt's partial files of a job about to run again."""
         shutil.rmtree(self.settings.artifacts_dir / "jobs" / str(job_id), ignore_errors=True)
         shutil.rmtree(self.settings.jobs_dir / str(job_id), ignore_errors=True)
+
+
+def _requeue(job: Job, message: str) -> bool:
+    """A job its server left active: cancelled if a cancel was asked for, else queued for
+    a new attempt with ``message``. True when it was queued."""
+    job.updated_at = utcnow()
+    if job.cancel_requested:
+        job.state = JobState.cancelled
+        job.finished_at = utcnow()
+        job.message = "cancelled"
+        return False
+    job.attempt += 1
+    job.state = JobState.queued
+    job.progress = 0.0
+    job.started_at = None
+    job.message = message
+    return True
 
 
 def _row_fields(job: Job) -> dict:

@@ -462,6 +462,26 @@ class CampaignResult:
         out["epsilon"] = {"value": self.epsilon, "thesis": THESIS["epsilon"]}
         return out
 
+    def calibration(self):
+        """The campaign's PTD calibration as a file hands it on (:class:`sim.ptd.Calibration`):
+        TDM tables at the set-points from the calibrated stage's alpha, beta and cogging
+        (referred to the torque sensor, eqs 5.1-5.3), divided by epsilon into true units
+        (dynamic sensor, eq. 5.24)."""
+        from ..ptd import build_calibration
+
+        stage = self.calibrated
+        return build_calibration(
+            K=stage.K,
+            P=self.P,
+            alpha=stage.alpha,
+            beta=stage.beta,
+            tau_cog=stage.tau_cog,
+            method="tdm",
+            tau_ref=self.settings.torques,
+            sensor="dynamic",
+            epsilon=self.epsilon,
+        )
+
     def table(self) -> list[dict]:
         """One row per configuration: mean and spread, uncalibrated and calibrated,
         measured and true (the fig. 7.23 summary)."""

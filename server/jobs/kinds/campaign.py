@@ -12,7 +12,6 @@ from pydantic import Field, model_validator
 from sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
 from sim.campaign.campaign import STAGES, stage_tables
 from sim.campaign.setup import Configuration
-from sim.ptd import build_calibration
 from sim.ptd.export import calibration_to_dict
 from sim.rig import F_HZ_MAX, rig_for
 from sim.thesis import SPEEDS_HZ, TORQUES_NM
@@ -94,17 +93,7 @@ def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     )
     progress(0.96, "building the calibration")
     stage = res.calibrated  # referred to the torque sensor (eqs 5.1-5.3)
-    cal = build_calibration(  # true units: divided by epsilon (dynamic sensor)
-        K=stage.K,
-        P=res.P,
-        alpha=stage.alpha,
-        beta=stage.beta,
-        tau_cog=stage.tau_cog,
-        method="tdm",
-        tau_ref=settings.torques,
-        sensor="dynamic",
-        epsilon=res.epsilon,
-    )
+    cal = res.calibration()  # true units: divided by epsilon (dynamic sensor)
     metrics: dict[str, float] = {"epsilon": float(res.epsilon), "wall_s": float(res.wall_s)}
     for row in res.table():
         cfg = row["configuration"]
