@@ -26,6 +26,11 @@ GIL and writes its sample and log counters every
 :data:`~sim.rig.records.PROGRESS_STRIDE` samples, so another thread can report a long
 run's progress.
 
+Up to :data:`LANES` operating points run side by side on one core (:func:`_run_lanes`):
+each stage of the step is a loop over the lanes on one state array per type (a row per
+quantity, a column per lane), which the compiler vectorises; a point's numbers are the
+same in any lane and beside any other points.
+
 Inputs and outputs are the structured records of :mod:`sim.rig.records`, one per
 operating point; :mod:`sim.rig.startup` builds them from the dataclasses.
 """
@@ -65,7 +70,7 @@ def _seed(seed):
     return z
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _next(s):
     """One xorshift64 step."""
     s ^= s >> np.uint64(12)
@@ -74,7 +79,7 @@ def _next(s):
     return s
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _normal(s):
     """Unit-variance noise from one xorshift64* output: Irwin–Hall sum of four uniforms."""
     r = s * np.uint64(2685821657736338717)
@@ -99,10 +104,8 @@ def _adc(i, G, o, noise, n_max, z):
     """ADC reading of current ``i`` through the true chain ``G i + o`` with noise ``z``,
     rounded and clipped to the converter's range (eqs 7.12–7.16, §6.4.3)."""
     cc = np.floor(o + G * i + noise * _normal(z) + 0.5)
-    if cc < 0.0:
-        cc = 0.0
-    elif cc > n_max:
-        cc = n_max
+    cc = 0.0 if cc < 0.0 else cc
+    cc = n_max if cc > n_max else cc
     return np.int64(cc)
 
 
@@ -164,12 +167,13 @@ def _injected(inj, k, p, duty_max):
 
 
 @njit(inline="always")
-def _delayed_duty(buf, p, k, D, w1, w2):
-    """Duty seen by the winding in sample ``k``: the transport delay of ``D`` whole
-    samples and a fraction behind the PWM hold (eq. 7.2), the step split over the two
-    held duties ``D + 1`` and ``D`` samples back with weights ``w1`` and ``w2``. The ring
-    ``buf`` must hold ``D + 2`` duties (:data:`~sim.rig.records.DELAY_MAX`)."""
-    return w1 * buf[p, (k - D - 1) & _RING_MASK] + w2 * buf[p, (k - D) & _RING_MASK]
+def _delayed_duty(buf, p, l, g, D, w1, w2):
+    """Duty seen by lane ``l``'s phase ``p`` winding in sample ``g`` (the ring's clock):
+    the transport delay of ``D`` whole samples and a fraction behind the PWM hold (eq.
+    7.2), the step split over the two held duties ``D + 1`` and ``D`` samples back with
+    weights ``w1`` and ``w2``. The ring ``buf[p, :, l]`` must hold ``D + 2`` duties
+    (:data:`~sim.rig.records.DELAY_MAX`)."""
+    return w1 * buf[p, (g - D - 1) & _RING_MASK, l] + w2 * buf[p, (g - D) & _RING_MASK, l]
 
 
 @njit(inline="always")
@@ -243,24 +247,24 @@ def _decode(s, gray):
 
 
 @njit(inline="always")
-def _close_state(log, j, n_log, tsum, nsum, dsum, vsum, powered):
-    """Averages over the encoder state just left go to its log row ``j - 1`` (§6.5.1);
-    the per-phase sums restart."""
+def _close_state(log, j, n_log, tsum, nsum, dsum, vsum, l, powered):
+    """Averages over the encoder state lane ``l`` just left go to its log row ``j - 1``
+    (§6.5.1); the lane's per-phase sums restart."""
     if j >= 1 and j <= n_log:
         row = log[j - 1]
         row["tau_true"] = tsum / nsum
         if powered:
             for p in range(3):
-                row["duty"][p] = dsum[p] / nsum
-                row["v"][p] = vsum[p] / nsum
+                row["duty"][p] = dsum[p, l] / nsum
+                row["v"][p] = vsum[p, l] / nsum
     for p in range(3):
-        dsum[p] = 0.0
-        vsum[p] = 0.0
+        dsum[p, l] = 0.0
+        vsum[p, l] = 0.0
 
 
 @njit(inline="always")
-def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, powered):
-    """Log row of the encoder state just entered, at its edge (§6.5.1): time, speed, the
+def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, l, powered):
+    """Log row of the encoder state lane ``l`` just entered, at its edge (§6.5.1): time, speed, the
     torque the DAQ measures through the datasheet gain (eq. 7.24), the controller's
     reference and feedback (eq. 7.18), the true currents, and in open circuit the
     measured back EMF (§7.1.1). Returns the noise stream's state."""
@@ -271,9 +275,9 @@ def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, powered):
     row["tau_meas"] = prm["u_star"] * vm  # eq. 7.24
     o_star, w_star = prm["o_star"], prm["w_star"]
     for p in range(3):
-        row["i_ref"][p] = (r[p] - o_star) * w_star
-        row["i_fb"][p] = (c[p] - o_star) * w_star
-        row["i_true"][p] = i[p]
+        row["i_ref"][p] = (r[p, l] - o_star) * w_star
+        row["i_fb"][p] = (c[p, l] - o_star) * w_star
+        row["i_true"][p] = i[p, l]
         if not powered:
             rng = _next(rng)
             ke = K[s, p] + fr * dK[s, p]
@@ -281,206 +285,51 @@ def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, powered):
     return rng
 
 
-# ---- one operating point ----------------------------------------------------------------
+# ---- operating points in lanes ----------------------------------------------------------
+#
+# One operating point's sample is a chain of dependent steps (winding -> torque -> shaft
+# -> position -> back EMF), so a single run keeps the core waiting on latencies. The
+# kernel therefore runs up to ``n_lanes`` operating points side by side, each stage of the
+# step as a loop over the lanes: the lanes' chains are independent and overlap in the
+# core. Each lane computes exactly what a run alone computes (the same operations in the
+# same order), so a point's results do not depend on its lane or its neighbours. A lane
+# whose run ends takes the next operating point; when none is left, the last lane moves
+# into its place, so that the loops always cover the running lanes only.
 
 
-@njit(cache=True, nogil=True)
-def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
-    """Run one operating point; see the module docstring. Writes log, trace and stats.
+LANES = 8
+"""Lanes of one compiled call: operating points one core runs side by side."""
 
-    Parameters
-    ----------
-    prm : PARAMS record
-    init : INIT record
-    ref_c : ndarray (n_enc, 3) of int64
-        Reference table in ADC counts (§6.4.3).
-    K, dK : ndarray (n_enc, 3)
-        Back EMF table and its step to the next state (linear interpolation in a state).
-    cog, dcog : ndarray (n_enc,)
-        Cogging table and its step.
-    inj : ndarray (n_inj, 3)
-        Injected duty (open loop), may be empty.
-    log : LOG array (n_log,)
-    trace : TRACE array (n_trace,), may be empty
-    stats : STATS array (1,)
-    """
-    n = K.shape[0]
-    ts = prm["ts"]
-    a_o = prm["a_o"]
-    bk = (1.0 - a_o) * prm["Ko"]
-    D = prm["D"]
-    w1 = prm["w1"]
-    w2 = 1.0 - w1
-    kcog = prm["kappa_cog"]
-    vbus = prm["V_bus"]
-    vinv = 1.0 / vbus
-    d_dead = prm["d_dead"]
-    idz_inv = 1.0 / prm["i_dz"]
-    dmax = prm["duty_max"]
-    fixed = prm["fixed_point"]
-    Kp, Ki_ts = prm["Kp"], prm["Ki_ts"]
-    Kp_dsp, Ki_dsp, q_shift = prm["Kp_dsp"], prm["Ki_dsp"], prm["q_shift"]
-    pwm_m, pwm_s = prm["pwm_m"], prm["pwm_s"]
-    bias_inv = 1.0 / prm["pwm_bias"]
-    up_max = np.int64(np.floor(dmax * prm["pwm_bias"]))
-    w_star, o_star = prm["w_star"], prm["o_star"]
-    n_max = np.float64(prm["n_max"])
-    noise_adc = prm["noise_adc"]
-    G, O = prm["G"], prm["o"]
-    Phi, Gamma = prm["Phi"], prm["Gamma"]
-    res = (Phi[0, 0], Phi[0, 1], Phi[1, 0], Phi[1, 1], Gamma[0], Gamma[1])
-    J_inv, T_c, b, c_brake = prm["J_inv"], prm["T_c"], prm["b"], prm["c_brake"]
-    drive = (prm["J_d_inv"], prm["B_d"], prm["K_belt"], prm["C_belt"], prm["omega_set"])
-    a_hp, gain_V, u_star = prm["a_hp"], prm["gain_V"], prm["u_star"]
-    n_per_rad = prm["n_per_rad"]
-    gray = prm["gray"]
-    loop = prm["loop"]
-    mech = prm["mech"]
-    powered = loop != LOOP_OFF
-    s_log0 = init["s_log0"]
-    n_log = init["n_log"]
-    n_steps = init["n_steps"]
-    ntr = trace.shape[0]
+# rows of the lane state: one column per lane. Float rows:
+_X, _W, _Y, _YD, _HP, _PHI, _WD, _TSUM, _FR, _TCOG, _TEM, _VS, _DSEEN, _EEMF, _EMECH = range(15)
+_CB, _WS, _TAU, _FRIC = 15, 16, 17, 18
+_I, _ACC, _D, _KV, _DSUM, _VSUM, _DD = 19, 22, 25, 28, 31, 34, 37  # three rows each
+_KS, _DKS = 40, 43  # the back EMF table's row of the lane's state and its step (three each)
+_COGS, _DCOGS = 46, 47  # the cogging table's entry of the lane's state and its step
+_NF = 48
+# integer rows
+_OP, _K, _SABS, _S, _NSUM, _NSAT, _NLOG, _NSTEPS, _NLOGR, _SLOG0 = range(10)
+_ACCQ, _C, _R = 10, 13, 16  # three rows each
+_NI = 19
+# noise stream rows: the log's, then one per phase's ADC
+_RNG, _RNGS = 0, 1
+_NU = 4
 
-    i = np.empty(3)
-    acc = np.empty(3)
-    acc_q = np.empty(3, np.int64)
-    buf = np.empty((3, DELAY_RING))
-    c = np.empty(3, np.int64)
-    r = np.empty(3, np.int64)
-    d = np.empty(3)
-    kv = np.empty(3)
-    dsum = np.zeros(3)
-    vsum = np.zeros(3)
-    tsum = 0.0
-    nsum = 0
+
+@njit(inline="always")
+def _enter_state(F, l, s, K, dK, cog, dcog):
+    """Lane ``l`` enters encoder state ``s``: its rows of the back EMF and cogging tables
+    and their steps to the next state, which the interpolation within the state uses."""
     for p in range(3):
-        i[p] = init["i"][p]
-        acc[p] = init["acc"][p]
-        acc_q[p] = init["acc_q"][p]
-        d[p] = init["d"][p]
-        for q in range(DELAY_RING):
-            buf[p, q] = init["d"][p]
-        c[p] = np.int64(np.floor(O[p] + G[p] * i[p] + 0.5))
-    x = init["x"]
-    w = init["omega"]
-    y = init["y"]
-    yd = init["y_dot"]
-    hp = init["hp"]
-    phi = init["phi"]
-    wd = init["omega_d"]
-    s_abs = np.int64(np.floor(x))
-    s = s_abs % n  # floor(theta N / 2 pi) mod N
-    enc = _decode(s, gray)
-    for p in range(3):
-        r[p] = ref_c[enc, p]
-    seed = init["seed"]
-    rng = _seed(seed)
-    rngs = np.empty(3, np.uint64)
-    for p in range(3):
-        rngs[p] = _seed(seed * 4 + 1 + p)  # one ADC noise stream per phase
+        F[_KS + p, l] = K[s, p]
+        F[_DKS + p, l] = dK[s, p]
+    F[_COGS, l] = cog[s]
+    F[_DCOGS, l] = dcog[s]
 
-    duty_seen = 0.0
-    nsat = 0
-    e_emf = 0.0
-    e_mech = 0.0
-    nlogged = 0
-    done = False
-    st = stats[0]
-    k = np.int64(0)
-    while k < n_steps:
-        if (k & _PROGRESS_MASK) == 0:  # for a thread that follows the run
-            st["n_samples"] = k
-            st["n_logged"] = nlogged
-        fr = x - np.floor(x)
-        for p in range(3):
-            kv[p] = K[s, p] + fr * dK[s, p]
-        tcog = cog[s] + fr * dcog[s]
-        tau_em = 0.0
-        if powered:
-            for p in range(3):
-                rngs[p] = _next(rngs[p])
-                c[p] = _adc(i[p], G[p], O[p], noise_adc, n_max, rngs[p])
-                if loop == LOOP_CLOSED:
-                    e = r[p] - c[p]  # counts, §6.4.3
-                    if fixed:
-                        dp, acc_q[p], sat = _pi_fixed(
-                            e, acc_q[p], Kp_dsp, Ki_dsp, q_shift, pwm_m, pwm_s, up_max, bias_inv
-                        )
-                    else:
-                        dp, acc[p], sat = _pi_float(e, acc[p], w_star, Kp, Ki_ts, dmax)
-                    if sat:
-                        nsat += 1
-                else:
-                    dp = _injected(inj, k, p, dmax)
-                d[p] = dp
-                if abs(dp) > duty_seen:
-                    duty_seen = abs(dp)
-                buf[p, k & _RING_MASK] = dp
-                dd = _delayed_duty(buf, p, k, D, w1, w2)
-                inew, da, emf = _winding(i[p], dd, d_dead, idz_inv, kv[p], w, a_o, bk, vinv)
-                imid = 0.5 * (i[p] + inew)
-                e_emf += emf * imid * ts
-                tau_em += kv[p] * imid  # eq. 2.3
-                i[p] = inew
-                dsum[p] += dp
-                vsum[p] += da * vbus
-            tcog *= 1.0 + kcog * tau_em  # saturation under load (§3.2.5)
-        tau = tau_em + tcog
-        tsum += tau
-        nsum += 1
-        w, wd, phi, fric = _shaft(mech, tau, w, wd, phi, ts, J_inv, T_c, b, c_brake, drive)
-        e_mech += tau_em * w * ts
-        x_old = x
-        x += w * ts * n_per_rad
-        th = tau - fric  # reaction torque on the housing, eq. 3.3
-        y, yd, hp, vs = _housing(th, y, yd, hp, res, a_hp, gain_V)
-        if k < ntr:
-            row = trace[k]
-            for p in range(3):
-                row["i_true"][p] = i[p]
-                row["i_fb"][p] = (c[p] - o_star) * w_star
-                row["duty"][p] = d[p]
-            row["omega"] = w
-            row["tau_sens"] = u_star * vs
-            row["tau_h"] = th
-        k += 1
-        # encoder (§6.4.2) and position-based logging (§6.5.1)
-        s_new = np.int64(np.floor(x))
-        if s_new != s_abs:
-            edge = s_new if x > x_old else s_new + 1
-            frac = (edge - x_old) / (x - x_old)
-            s_abs = s_new
-            s = s_abs % n
-            enc = _decode(s, gray)
-            for p in range(3):
-                r[p] = ref_c[enc, p]
-            j = s_abs - s_log0
-            _close_state(log, j, n_log, tsum, nsum, dsum, vsum, powered)
-            tsum = 0.0
-            nsum = 0
-            if j == n_log:
-                done = True
-                break
-            if j >= 0 and j < n_log:
-                fr2 = x - np.floor(x)
-                rng = _open_row(
-                    log[j],
-                    (k - 1 + frac) * ts,
-                    w,
-                    vs,
-                    rng,
-                    prm,
-                    r,
-                    c,
-                    i,
-                    K,
-                    dK,
-                    s,
-                    fr2,
-                    powered,
-                )
-                nlogged += 1
+
+@njit(inline="always")
+def _finish(st, k, nlogged, duty_seen, nsat, e_emf, e_mech, done, n_log):
+    """The counters of a finished run (:data:`~sim.rig.records.STATS`)."""
     st["n_samples"] = k
     st["n_logged"] = nlogged
     st["duty_max"] = duty_seen
@@ -491,19 +340,332 @@ def simulate_one(prm, init, ref_c, K, dK, cog, dcog, inj, log, trace, stats):
 
 
 @njit(cache=True, nogil=True)
-def simulate_batch(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats):
-    """Run every operating point (rows of ``prm``, ``init``, ``refs``, ``logs``) on one
-    core."""
-    for o in range(prm.shape[0]):
-        simulate_one(
-            prm[o], init[o], refs[o], K, dK, cog, dcog, inj, logs[o], traces[o], stats[o : o + 1]
-        )
+def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, order, n_lanes):
+    """Run the operating points ``order`` (row indices of ``prm``, ``init``, ``refs``,
+    ``logs``, ``traces``, ``stats``) in up to ``n_lanes`` (at most :data:`LANES`) lanes;
+    see the module docstring.
+
+    The points share every :data:`~sim.rig.records.PARAMS` field but the brake's
+    ``c_brake`` and the drive's ``omega_set`` (:func:`~sim.rig.startup.simulate` groups
+    them so); the other fields are read from the first point.
+    """
+    n_ops = order.shape[0]
+    L = min(n_lanes, n_ops, LANES)
+    if L <= 0:
+        return
+    prm0 = prm[order[0]]
+    n = K.shape[0]
+    ts = prm0["ts"]
+    a_o = prm0["a_o"]
+    bk = (1.0 - a_o) * prm0["Ko"]
+    D = prm0["D"]
+    w1 = prm0["w1"]
+    w2 = 1.0 - w1
+    kcog = prm0["kappa_cog"]
+    vbus = prm0["V_bus"]
+    vinv = 1.0 / vbus
+    d_dead = prm0["d_dead"]
+    idz_inv = 1.0 / prm0["i_dz"]
+    dmax = prm0["duty_max"]
+    fixed = prm0["fixed_point"]
+    Kp, Ki_ts = prm0["Kp"], prm0["Ki_ts"]
+    Kp_dsp, Ki_dsp, q_shift = prm0["Kp_dsp"], prm0["Ki_dsp"], prm0["q_shift"]
+    pwm_m, pwm_s = prm0["pwm_m"], prm0["pwm_s"]
+    bias_inv = 1.0 / prm0["pwm_bias"]
+    up_max = np.int64(np.floor(dmax * prm0["pwm_bias"]))
+    w_star, o_star = prm0["w_star"], prm0["o_star"]
+    n_max = np.float64(prm0["n_max"])
+    noise_adc = prm0["noise_adc"]
+    G = prm0["G"].copy()
+    O = prm0["o"].copy()
+    Phi, Gamma = prm0["Phi"], prm0["Gamma"]
+    res = (Phi[0, 0], Phi[0, 1], Phi[1, 0], Phi[1, 1], Gamma[0], Gamma[1])
+    J_inv, T_c, b = prm0["J_inv"], prm0["T_c"], prm0["b"]
+    J_d_inv, B_d, K_belt, C_belt = prm0["J_d_inv"], prm0["B_d"], prm0["K_belt"], prm0["C_belt"]
+    a_hp, gain_V, u_star = prm0["a_hp"], prm0["gain_V"], prm0["u_star"]
+    n_per_rad = prm0["n_per_rad"]
+    gray = prm0["gray"]
+    loop = prm0["loop"]
+    mech = prm0["mech"]
+    powered = loop != LOOP_OFF
+    ntr = traces.shape[1]
+
+    F = np.zeros((_NF, LANES))
+    I = np.zeros((_NI, LANES), np.int64)
+    U = np.ones((_NU, LANES), np.uint64)
+    buf = np.zeros((3, DELAY_RING, LANES))
+    # views of the three-phase rows for the per-edge helpers
+    i_v = F[_I : _I + 3]
+    dsum_v = F[_DSUM : _DSUM + 3]
+    vsum_v = F[_VSUM : _VSUM + 3]
+    c_v = I[_C : _C + 3]
+    r_v = I[_R : _R + 3]
+
+    nxt = 0  # next point of ``order`` to start
+    active = 0  # lanes 0 .. active - 1 are running
+    g = np.int64(0)  # the delay ring's clock: samples since the call began
+    while True:
+        # start points in the free lanes (a point with no samples finishes at once)
+        while active < L and nxt < n_ops:
+            o = order[nxt]
+            nxt += 1
+            ini = init[o]
+            if ini["n_steps"] <= 0:
+                _finish(stats[o], 0, 0, 0.0, 0, 0.0, 0.0, False, ini["n_log"])
+                continue
+            l = active
+            active += 1
+            for q in range(_NF):
+                F[q, l] = 0.0
+            for q in range(_NI):
+                I[q, l] = 0
+            I[_OP, l] = o
+            F[_CB, l] = prm[o]["c_brake"]
+            F[_WS, l] = prm[o]["omega_set"]
+            I[_NSTEPS, l] = ini["n_steps"]
+            I[_NLOGR, l] = ini["n_log"]
+            I[_SLOG0, l] = ini["s_log0"]
+            for p in range(3):
+                F[_I + p, l] = ini["i"][p]
+                F[_ACC + p, l] = ini["acc"][p]
+                I[_ACCQ + p, l] = ini["acc_q"][p]
+                F[_D + p, l] = ini["d"][p]
+                for q in range(DELAY_RING):
+                    buf[p, q, l] = ini["d"][p]
+                I[_C + p, l] = np.int64(np.floor(O[p] + G[p] * F[_I + p, l] + 0.5))
+            F[_X, l] = ini["x"]
+            F[_W, l] = ini["omega"]
+            F[_Y, l] = ini["y"]
+            F[_YD, l] = ini["y_dot"]
+            F[_HP, l] = ini["hp"]
+            F[_PHI, l] = ini["phi"]
+            F[_WD, l] = ini["omega_d"]
+            sa = np.int64(np.floor(F[_X, l]))
+            I[_SABS, l] = sa
+            sl = sa % n  # floor(theta N / 2 pi) mod N
+            I[_S, l] = sl
+            _enter_state(F, l, sl, K, dK, cog, dcog)
+            enc = _decode(sl, gray)
+            for p in range(3):
+                I[_R + p, l] = refs[o, enc, p]
+            seed = ini["seed"]
+            U[_RNG, l] = _seed(seed)
+            for p in range(3):
+                U[_RNGS + p, l] = _seed(seed * 4 + 1 + p)  # one ADC noise stream per phase
+        if active == 0:
+            break
+
+        # back EMF and cogging within the state (linear interpolation)
+        for l in range(active):
+            fl = F[_X, l] - np.floor(F[_X, l])
+            F[_FR, l] = fl
+            F[_TCOG, l] = F[_COGS, l] + fl * F[_DCOGS, l]
+            F[_TEM, l] = 0.0
+            for p in range(3):
+                F[_KV + p, l] = F[_KS + p, l] + fl * F[_DKS + p, l]
+        if powered:
+            # the three phase loops: ADC (eqs 7.12-7.16) and controller (§6.4.3)
+            if loop == LOOP_CLOSED and fixed:
+                for p in range(3):
+                    Gp, Op = G[p], O[p]
+                    for l in range(active):
+                        z = _next(U[_RNGS + p, l])
+                        U[_RNGS + p, l] = z
+                        cc = _adc(F[_I + p, l], Gp, Op, noise_adc, n_max, z)
+                        I[_C + p, l] = cc
+                        dp, aq, sat = _pi_fixed(
+                            I[_R + p, l] - cc,
+                            I[_ACCQ + p, l],
+                            Kp_dsp,
+                            Ki_dsp,
+                            q_shift,
+                            pwm_m,
+                            pwm_s,
+                            up_max,
+                            bias_inv,
+                        )
+                        I[_ACCQ + p, l] = aq
+                        I[_NSAT, l] += np.int64(sat)
+                        F[_D + p, l] = dp
+                        ad = abs(dp)
+                        ds = F[_DSEEN, l]
+                        F[_DSEEN, l] = ad if ad > ds else ds
+            elif loop == LOOP_CLOSED:
+                for p in range(3):
+                    Gp, Op = G[p], O[p]
+                    for l in range(active):
+                        z = _next(U[_RNGS + p, l])
+                        U[_RNGS + p, l] = z
+                        cc = _adc(F[_I + p, l], Gp, Op, noise_adc, n_max, z)
+                        I[_C + p, l] = cc
+                        dp, a, sat = _pi_float(
+                            I[_R + p, l] - cc, F[_ACC + p, l], w_star, Kp, Ki_ts, dmax
+                        )
+                        F[_ACC + p, l] = a
+                        I[_NSAT, l] += np.int64(sat)
+                        F[_D + p, l] = dp
+                        ad = abs(dp)
+                        ds = F[_DSEEN, l]
+                        F[_DSEEN, l] = ad if ad > ds else ds
+            else:
+                for p in range(3):
+                    Gp, Op = G[p], O[p]
+                    for l in range(active):
+                        z = _next(U[_RNGS + p, l])
+                        U[_RNGS + p, l] = z
+                        cc = _adc(F[_I + p, l], Gp, Op, noise_adc, n_max, z)
+                        I[_C + p, l] = cc
+                        dp = _injected(inj, I[_K, l], p, dmax)
+                        F[_D + p, l] = dp
+                        ad = abs(dp)
+                        ds = F[_DSEEN, l]
+                        F[_DSEEN, l] = ad if ad > ds else ds
+            # the PWM hold and transport delay (eq. 7.2)
+            slot = g & _RING_MASK
+            for p in range(3):
+                for l in range(active):
+                    buf[p, slot, l] = F[_D + p, l]
+                    F[_DD + p, l] = _delayed_duty(buf, p, l, g, D, w1, w2)
+            # the windings (eqs 7.1, 7.3) and the electromagnetic torque (eq. 2.3)
+            for p in range(3):
+                for l in range(active):
+                    ip = F[_I + p, l]
+                    kvp = F[_KV + p, l]
+                    inew, da, emf = _winding(
+                        ip, F[_DD + p, l], d_dead, idz_inv, kvp, F[_W, l], a_o, bk, vinv
+                    )
+                    imid = 0.5 * (ip + inew)
+                    F[_EEMF, l] += emf * imid * ts
+                    F[_TEM, l] += kvp * imid  # eq. 2.3
+                    F[_I + p, l] = inew
+                    F[_DSUM + p, l] += F[_D + p, l]
+                    F[_VSUM + p, l] += da * vbus
+            for l in range(active):
+                F[_TCOG, l] *= 1.0 + kcog * F[_TEM, l]  # saturation under load (§3.2.5)
+        # shaft, position and housing
+        for l in range(active):
+            tau = F[_TEM, l] + F[_TCOG, l]
+            F[_TAU, l] = tau
+            F[_TSUM, l] += tau
+            drive = (J_d_inv, B_d, K_belt, C_belt, F[_WS, l])
+            wl, F[_WD, l], F[_PHI, l], fric = _shaft(
+                mech, tau, F[_W, l], F[_WD, l], F[_PHI, l], ts, J_inv, T_c, b, F[_CB, l], drive
+            )
+            F[_FRIC, l] = fric
+            F[_W, l] = wl
+            F[_EMECH, l] += F[_TEM, l] * wl * ts
+            th = tau - fric  # reaction torque on the housing, eq. 3.3
+            F[_Y, l], F[_YD, l], F[_HP, l], F[_VS, l] = _housing(
+                th, F[_Y, l], F[_YD, l], F[_HP, l], res, a_hp, gain_V
+            )
+        # trace, counters, encoder (§6.4.2) and position-based logs (§6.5.1)
+        for l in range(active):
+            o = I[_OP, l]
+            kl = I[_K, l]
+            wl = F[_W, l]
+            if kl < ntr:
+                row = traces[o, kl]
+                for p in range(3):
+                    row["i_true"][p] = F[_I + p, l]
+                    row["i_fb"][p] = (I[_C + p, l] - o_star) * w_star
+                    row["duty"][p] = F[_D + p, l]
+                row["omega"] = wl
+                row["tau_sens"] = u_star * F[_VS, l]
+                row["tau_h"] = F[_TAU, l] - F[_FRIC, l]
+            if (kl & _PROGRESS_MASK) == 0:  # for a thread that follows the run
+                stats[o]["n_samples"] = kl
+                stats[o]["n_logged"] = I[_NLOG, l]
+            I[_NSUM, l] += 1
+            kl += 1
+            I[_K, l] = kl
+            x_old = F[_X, l]
+            xl = x_old + wl * ts * n_per_rad
+            F[_X, l] = xl
+            s_new = np.int64(np.floor(xl))
+            if s_new != I[_SABS, l]:
+                edge = s_new if xl > x_old else s_new + 1
+                frac = (edge - x_old) / (xl - x_old)
+                I[_SABS, l] = s_new
+                sl = s_new % n
+                I[_S, l] = sl
+                _enter_state(F, l, sl, K, dK, cog, dcog)
+                enc = _decode(sl, gray)
+                for p in range(3):
+                    I[_R + p, l] = refs[o, enc, p]
+                j = s_new - I[_SLOG0, l]
+                nl = I[_NLOGR, l]
+                _close_state(logs[o], j, nl, F[_TSUM, l], I[_NSUM, l], dsum_v, vsum_v, l, powered)
+                F[_TSUM, l] = 0.0
+                I[_NSUM, l] = 0
+                if j == nl:
+                    I[_NSTEPS, l] = -1  # every row written: done
+                elif j >= 0 and j < nl:
+                    fr2 = xl - np.floor(xl)
+                    U[_RNG, l] = _open_row(
+                        logs[o, j],
+                        (kl - 1 + frac) * ts,
+                        wl,
+                        F[_VS, l],
+                        U[_RNG, l],
+                        prm0,
+                        r_v,
+                        c_v,
+                        i_v,
+                        K,
+                        dK,
+                        sl,
+                        fr2,
+                        l,
+                        powered,
+                    )
+                    I[_NLOG, l] += 1
+        g += 1
+        # finished runs leave their lanes; the last running lane moves into the gap
+        l = 0
+        while l < active:
+            if I[_K, l] >= I[_NSTEPS, l]:
+                _finish(
+                    stats[I[_OP, l]],
+                    I[_K, l],
+                    I[_NLOG, l],
+                    F[_DSEEN, l],
+                    I[_NSAT, l],
+                    F[_EEMF, l],
+                    F[_EMECH, l],
+                    I[_NSTEPS, l] == -1,
+                    I[_NLOGR, l],
+                )
+                active -= 1
+                if l != active:
+                    for q in range(_NF):
+                        F[q, l] = F[q, active]
+                    for q in range(_NI):
+                        I[q, l] = I[q, active]
+                    for q in range(_NU):
+                        U[q, l] = U[q, active]
+                    for p in range(3):
+                        for q in range(DELAY_RING):
+                            buf[p, q, l] = buf[p, q, active]
+                continue  # lane l holds another run now
+            l += 1
+
+
+@njit(cache=True, nogil=True)
+def simulate_batch(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, order, n_lanes):
+    """Run the operating points ``order`` (rows of ``prm``, ``init``, ``refs``, ``logs``)
+    on one core, up to ``n_lanes`` at a time (:func:`_run_lanes`)."""
+    _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, order, n_lanes)
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def simulate_batch_parallel(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats):
-    """As :func:`simulate_batch`, the operating points spread over the cores."""
-    for o in prange(prm.shape[0]):
-        simulate_one(
-            prm[o], init[o], refs[o], K, dK, cog, dcog, inj, logs[o], traces[o], stats[o : o + 1]
-        )
+def simulate_batch_parallel(
+    prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orders, n_lanes
+):
+    """As :func:`simulate_batch`, one row of ``orders`` (operating points, padded with -1)
+    per core."""
+    for q in prange(orders.shape[0]):
+        row = orders[q]
+        m = 0
+        while m < row.shape[0] and row[m] >= 0:
+            m += 1
+        _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, row[:m], n_lanes)

@@ -17,6 +17,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ..motor import Motor
@@ -412,14 +413,55 @@ def batch_fraction(init: np.ndarray, stats: np.ndarray) -> float:
     return float(np.mean(part))
 
 
+N_LANES = 8
+"""Operating points one core runs side by side (:mod:`~sim.rig.kernel`'s lanes)."""
+
+_PER_POINT = ("c_brake", "omega_set")
+"""The :data:`~sim.rig.records.PARAMS` fields that may differ between the points of one
+compiled call: each point's brake and drive set-point."""
+
+
+def lane_groups(prm: np.ndarray, init: np.ndarray, n_groups: int = 1) -> list[np.ndarray]:
+    """The points of a batch as the kernel runs them: the points that share every
+    :data:`~sim.rig.records.PARAMS` field but :data:`_PER_POINT` go into one group,
+    longest runs first (so that the lanes' tail is short); each group is dealt out to
+    ``n_groups`` cores, longest run to the least loaded. Returns ``orders``: for each
+    compiled call, an ``(n_groups, m)`` array of point indices padded with -1."""
+    key = prm.copy()
+    for f in _PER_POINT:
+        key[f] = 0
+    raw = [key[o].tobytes() for o in range(prm.shape[0])]
+    groups: dict[bytes, list[int]] = {}
+    for o, kb in enumerate(raw):
+        groups.setdefault(kb, []).append(o)
+    out = []
+    for members in groups.values():
+        steps = init["n_steps"][members]
+        ranked = [members[q] for q in np.argsort(-steps, kind="stable")]
+        cores: list[list[int]] = [[] for _ in range(max(1, min(n_groups, len(ranked))))]
+        load = [0] * len(cores)
+        for o in ranked:
+            q = load.index(min(load))
+            cores[q].append(o)
+            load[q] += int(init["n_steps"][o])
+        m = max(len(cq) for cq in cores)
+        orders = np.full((len(cores), m), -1, np.int64)
+        for q, cq in enumerate(cores):
+            orders[q, : len(cq)] = cq
+        out.append(orders)
+    return out
+
+
 def simulate(
     batch: Batch, parallel: bool = False, progress: Progress | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Run a batch in one compiled call; returns the ``(logs, traces, stats)`` records,
-    shaped ``(n_ops, n_log)``, ``(n_ops, n_trace)`` and ``(n_ops,)``.
+    """Run a batch in compiled calls (one per :func:`lane_groups` group, usually one);
+    returns the ``(logs, traces, stats)`` records, shaped ``(n_ops, n_log)``,
+    ``(n_ops, n_trace)`` and ``(n_ops,)``. With ``parallel``, the points are spread over
+    the cores (``numba.get_num_threads()``); the numbers simulated are the same.
 
-    With ``progress``, the compiled call (which releases the GIL) runs in a thread and
-    this one reports :func:`batch_fraction` of its counters every
+    With ``progress``, the compiled calls (which release the GIL) run in a thread and
+    this one reports :func:`batch_fraction` of their counters every
     :data:`PROGRESS_POLL_S` s; the numbers simulated are the same either way.
     """
     n_ops = batch.prm.shape[0]
@@ -427,16 +469,27 @@ def simulate(
     traces = np.zeros((n_ops, batch.n_trace), TRACE)
     stats = np.zeros(n_ops, STATS)
     K, dK, cog, dcog = batch.tables
-    fn = kn.simulate_batch_parallel if parallel else kn.simulate_batch
-    args = (batch.prm, batch.init, batch.refs, K, dK, cog, dcog, batch.inj, logs, traces, stats)
+    n_cores = numba.get_num_threads() if parallel else 1
+    data = (batch.prm, batch.init, batch.refs, K, dK, cog, dcog, batch.inj, logs, traces, stats)
+    calls = []
+    for orders in lane_groups(batch.prm, batch.init, n_cores):
+        if orders.shape[0] > 1:
+            calls.append((kn.simulate_batch_parallel, (*data, orders, N_LANES)))
+        else:
+            calls.append((kn.simulate_batch, (*data, orders[0], N_LANES)))
+
+    def run_all() -> None:
+        for fn, args in calls:
+            fn(*args)
+
     if progress is None:
-        fn(*args)
+        run_all()
         return logs, traces, stats
     failed: list[BaseException] = []
 
     def work() -> None:
         try:
-            fn(*args)
+            run_all()
         except BaseException as e:  # handed to the caller's thread
             failed.append(e)
 

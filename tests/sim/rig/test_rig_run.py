@@ -48,6 +48,40 @@ def test_batched_runs_equal_single_runs_serial_or_parallel(motor, rig, tdm3):
         assert_array_equal(par[k].i_true, single.i_true)
 
 
+def test_more_points_than_lanes_each_equal_its_run_alone(motor, rig, tdm3):
+    """The kernel runs up to LANES points side by side and hands a lane to the next point
+    when one ends: with more points than lanes and runs of different lengths (speeds),
+    every point's logs and counters equal the point run alone, bit for bit."""
+    n = kn.LANES + 3
+    speeds = np.linspace(1.0, 2.0, n)
+    ops = [OperatingPoint(tau_ref=2.0 + 0.1 * k, f_hz=float(f)) for k, f in enumerate(speeds)]
+    seeds = list(range(40, 40 + n))
+    batch = run_many(motor, [tdm3] * n, ops, rig, revs=1, seeds=seeds)
+    for k in (0, kn.LANES - 1, kn.LANES, n - 1):
+        single = run(motor, tdm3, ops[k], rig, revs=1, seed=seeds[k])
+        assert batch[k].n_samples == single.n_samples
+        assert_array_equal(batch[k].tau_meas, single.tau_meas)
+        assert_array_equal(batch[k].i_fb, single.i_fb)
+        assert_array_equal(batch[k].duty, single.duty)
+
+
+def test_lane_groups_split_by_parameters_and_balance_the_cores():
+    """Points that differ in more than their brake and drive set-point go to separate
+    compiled calls; within one, the longest runs go first, dealt to the least loaded core."""
+    from sim.rig.records import INIT, PARAMS
+    from sim.rig.startup import lane_groups
+
+    prm = np.zeros(5, PARAMS)
+    prm["c_brake"] = [0.1, 0.2, 0.3, 0.4, 0.5]
+    prm["Ko"] = [46.3, 46.3, 46.3, 46.3, 40.0]
+    init = np.zeros(5, INIT)
+    init["n_steps"] = [100, 400, 200, 300, 50]
+    orders = lane_groups(prm, init, n_groups=2)
+    assert len(orders) == 2
+    assert orders[0].tolist() == [[1, 0], [3, 2]]  # 400 | 300, then 200 -> core 1, 100 -> 0
+    assert orders[1].tolist() == [[4]]
+
+
 def test_trace_is_returned_only_when_asked(motor, rig, tdm3):
     op = OperatingPoint(tau_ref=3.0, f_hz=1.0)
     r = run(motor, tdm3, op, rig, revs=1, trace=True)
