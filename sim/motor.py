@@ -18,6 +18,7 @@ leads it: ``k_b(theta_e) = k_a(theta_e - 2π/3)``, ``k_c(theta_e) = k_a(theta_e 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -464,7 +465,15 @@ def cdu_motor(
     inside fig. 7.12's ±0.6 Nm axis as the 0.8 torque sensor measures it. ``cog_minor``
     scales the harmonics other than the 6th
     (:data:`CDU_COGGING_MINOR`). ``k_peak`` (V·s/rad) sets the back EMF's peak.
+
+    A Motor is immutable (read-only tables), so each process builds each preset once and
+    hands out the same object.
     """
+    return _cdu_motor(n_enc, k_peak, cog_rms, cog_minor)
+
+
+@functools.lru_cache(maxsize=8, typed=True)
+def _cdu_motor(n_enc: int, k_peak: float, cog_rms: float, cog_minor: float) -> Motor:
     P = 8
     fine = 8192  # peaks found on a fixed fine grid, so every resolution has the same motor
     raw = emf_from_harmonics(P=P, harmonics=CDU_EMF_HARMONICS, n_enc=fine)

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ..evaluate import T_MAX_RIG, pulsating_pct, spectrum
+from ..memo import Memo, content_key
 from ..methods import reference_current
 from ..motor import Motor, cdu_motor
 from ..plain import plain as _plain
@@ -642,6 +643,33 @@ def _ops(settings: CampaignSettings) -> list[OperatingPoint]:
     return [OperatingPoint(tau_ref=t, f_hz=f) for f in settings.speeds_hz for t in settings.torques]
 
 
+_TABLES: Memo[tuple[np.ndarray, ...]] = Memo("campaign uncalibrated tables", 12)
+_INJECTION: Memo[tuple[np.ndarray, np.ndarray]] = Memo("campaign injection tables", 4)
+
+
+def _read_only(arrays):
+    """The arrays as a tuple, each read-only (a cached result is shared)."""
+    out = tuple(np.asarray(a) for a in arrays)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def _recurring_tables(
+    est: StageEstimates, cfg: Configuration, torques: Sequence[float], *, P: int, L: int
+) -> list[np.ndarray]:
+    """:func:`stage_tables`, kept per process for the uncalibrated stage: its estimates
+    come from the open-circuit test alone, so every rig of a tolerance study has the same
+    ones (:func:`sim.rig.open_circuit_tests`) and the same tables. The calibrated
+    stage's differ from rig to rig and are computed each time."""
+    if est.stage != "uncalibrated":
+        return stage_tables(est, cfg, torques, P=P, L=L)
+    key = content_key(
+        est.K, est.tau_cog, est.alpha, est.beta, est.epsilon, est.fdm_N, cfg, tuple(torques), P, L
+    )
+    return list(_TABLES.get(key, lambda: _read_only(stage_tables(est, cfg, torques, P=P, L=L))))
+
+
 def _controller_errors(runs, K_est, K_true, alpha, beta) -> tuple[np.ndarray, np.ndarray]:
     fb, tr = [], []
     for r in runs:
@@ -727,7 +755,7 @@ def run_campaign(
     def series(est: StageEstimates, base_seed: int):
         out = []
         for k, cfg in enumerate(cfgs):
-            tabs = stage_tables(est, cfg, s.torques, P=P, L=s.L)
+            tabs = _recurring_tables(est, cfg, s.torques, P=P, L=s.L)
             I = [tabs[j % nt] for j in range(len(ops))]
             runs = run_many(
                 motor, I, ops, rig, revs=s.revs, seeds=base_seed + 1000 * k, parallel=s.parallel
@@ -744,12 +772,15 @@ def run_campaign(
     # 3a. system gain by harmonic injection (§5.4, §7.5.1)
     meter.say("system gain by harmonic injection (§7.5.1)")
     t0 = time.perf_counter()
-    I_inj, tau_em = injection_tables(
-        est_u0,
+    inj_args = dict(
         tau_ref=s.injection_tau,
         n_tables=s.injection_tables,
         amplitude=s.injection_amplitude,
         seed=seed,
+    )
+    I_inj, tau_em = _INJECTION.get(  # the same on every rig of a tolerance study
+        content_key(est_u0.P, est_u0.K, est_u0.tau_cog, sorted(inj_args.items())),
+        lambda: _read_only(injection_tables(est_u0, **inj_args)),
     )
     op_inj = OperatingPoint(tau_ref=s.injection_tau, f_hz=s.injection_f_hz)
     r_inj = run_many(

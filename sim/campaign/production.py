@@ -55,10 +55,10 @@ from ..motor import (
     Motor,
     cogging_from_harmonics,
     emf_from_harmonics,
-    encoder_angle,
 )
 from ..plain import plain as _plain
 from ..ptd import decouple, system_gain
+from ..ptd.gain import injection_pattern
 from ..rig import OperatingPoint, Rig, cdu_rig, run_many, run_open_circuit
 from ..rig.tolerance import PartTolerances, with_chain
 from .campaign import StageEstimates, stage_tables
@@ -419,22 +419,6 @@ def _open_circuit_estimates(motor: Motor, bench: Rig, s: ProductionSettings, see
     return K, tau
 
 
-@functools.lru_cache(maxsize=8)
-def _injection_pattern(n_enc: int, n_tables: int, amplitude: float, seed: int) -> np.ndarray:
-    """The injected torque of each table, ``sum_m a sin(m theta + phi_m)`` over mechanical
-    orders 1..140 with random phases (§5.4.2, fig. 7.17): the line's test program, drawn
-    as :func:`sim.ptd.injection_tables` draws it."""
-    orders = np.arange(1, min(141, n_enc // 2))
-    rng = np.random.default_rng(seed)
-    theta = encoder_angle(n_enc)
-    out = np.empty((n_tables, n_enc))
-    for j in range(n_tables):
-        ph = rng.uniform(0.0, 2.0 * np.pi, orders.size)
-        out[j] = amplitude * np.sin(orders[None, :] * theta[:, None] + ph[None, :]).sum(axis=1)
-    out.flags.writeable = False
-    return out
-
-
 def run_motor(
     k: int,
     settings: ProductionSettings | None = None,
@@ -489,7 +473,9 @@ def run_motor(
     # order, common to all tables, which a short injection cannot tell from the injected
     # orders by coherence (eq. 5.30).
     m_k = Motor(P=P, K=K_est)
-    inj = _injection_pattern(n, s.injection_tables, s.injection_amplitude, s.seed)
+    inj = injection_pattern(  # the line's test program (§5.4.2, fig. 7.17)
+        n, amplitude=s.injection_amplitude, n_tables=s.injection_tables, seed=s.seed
+    )
     I_inj = [
         reference_current(m_k, cfg.method, s.injection_tau, star=cfg.star, tau_cog=-x) for x in inj
     ]
@@ -765,9 +751,7 @@ def production_study(
                 f"motors: {done_chunks}/{total} chunks of {size} done",
             )
 
-    parts = mapper.map(
-        _chunk_task, [(c, s, sp, rig, grid) for c in chunks], on_done=chunk_done
-    )
+    parts = mapper.map(_chunk_task, [(c, s, sp, rig, grid) for c in chunks], on_done=chunk_done)
     res = [r for part in parts for r in part]
     return collect(res, s, sp, grid, time.perf_counter() - t0)
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..memo import Memo, content_key
 from ..methods import fdm_limits, reference_current
 from ..motor import Motor
 from ..thesis import CAMPAIGN as THESIS  # noqa: F401  (sim.campaign.THESIS)
@@ -101,7 +102,18 @@ def fdm_harmonic_limit(
     Returns
     -------
     int
+
+    A pure function of the estimate's tables and these arguments: a process finds each
+    limit once (a tolerance study's uncalibrated estimate is the same on every rig).
     """
+    key = content_key(estimate.P, estimate.K, estimate.tau_cog, L, tau_max, margin, n_max)
+    return _LIMITS.get(key, lambda: _fdm_harmonic_limit(estimate, L, tau_max, margin, n_max))
+
+
+_LIMITS: Memo[int] = Memo("fdm_harmonic_limit", 16)
+
+
+def _fdm_harmonic_limit(estimate: Motor, L: int, tau_max: float, margin: float, n_max: int) -> int:
     i_tdm = max(
         float(np.max(np.abs(reference_current(estimate, "tdm", tau_max, star=s))))
         for s in (False, True)

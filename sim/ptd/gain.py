@@ -20,6 +20,7 @@ measures what it should.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -126,19 +127,57 @@ def injection_tables(
         The commanded electromagnetic torque ``sum_p i_p k_p`` of each (Nm).
     """
     n = estimate.n_enc
+    base = estimate.tau_cog if cogging else np.zeros(n)
+    inj = injection_pattern(n, orders=orders, amplitude=amplitude, n_tables=n_tables, seed=seed)
+    tables = [
+        reference_current(estimate, method, tau_ref, star=star, tau_cog=base - x) for x in inj
+    ]
+    I = np.stack(tables)
+    return I, np.sum(I * estimate.K, axis=-1)
+
+
+def injection_pattern(
+    n_enc: int,
+    *,
+    orders: Sequence[int] | None = None,
+    amplitude: float = 0.05,
+    n_tables: int = 8,
+    seed: int = 0,
+) -> np.ndarray:
+    """The injected torque of each table of :func:`injection_tables`,
+    ``sum_m a sin(m θ + phi_m)`` with the phases of each table drawn in turn from
+    ``default_rng(seed)`` (§5.4.2).
+
+    The pattern is the test program, not the motor: it depends on these arguments alone,
+    so it is computed once per process for each of them (the same numbers every time) and
+    returned read-only.
+
+    Returns
+    -------
+    ndarray, shape (n_tables, n_enc)
+        Injected torque at each encoder state (Nm).
+    """
+    n = int(n_enc)
     orders = np.arange(1, min(141, n // 2)) if orders is None else np.asarray(orders, int)
     if orders.size == 0 or np.any(orders < 1) or np.any(orders >= n // 2):
         raise ValueError(f"orders must lie in 1 .. {n // 2 - 1}")
+    key = (n, tuple(int(m) for m in orders), float(amplitude), int(n_tables))
+    if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+        return _pattern(*key, int(seed))
+    return _pattern.__wrapped__(*key, seed)  # a generator or sequence: drawn afresh
+
+
+@functools.lru_cache(maxsize=8)
+def _pattern(n: int, orders: tuple, amplitude: float, n_tables: int, seed) -> np.ndarray:
+    orders_a = np.asarray(orders, int)
     rng = np.random.default_rng(seed)
     theta = encoder_angle(n)
-    base = estimate.tau_cog if cogging else np.zeros(n)
-    tables = []
-    for _ in range(int(n_tables)):
-        ph = rng.uniform(0.0, 2.0 * np.pi, orders.size)
-        inj = amplitude * np.sin(orders[None, :] * theta[:, None] + ph[None, :]).sum(axis=1)
-        tables.append(reference_current(estimate, method, tau_ref, star=star, tau_cog=base - inj))
-    I = np.stack(tables)
-    return I, np.sum(I * estimate.K, axis=-1)
+    out = np.empty((n_tables, n))
+    for j in range(n_tables):
+        ph = rng.uniform(0.0, 2.0 * np.pi, orders_a.size)
+        out[j] = amplitude * np.sin(orders_a[None, :] * theta[:, None] + ph[None, :]).sum(axis=1)
+    out.flags.writeable = False
+    return out
 
 
 def system_gain(

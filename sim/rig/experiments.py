@@ -14,12 +14,14 @@ result object (arrays for the figures, scalars for the comparison with the thesi
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..memo import Memo, content_key
 from ..methods import electrical_coefficients, reference_current, truncation_error
 from ..motor import Motor, cdu_motor
 from ..plain import plain as _plain
@@ -27,6 +29,7 @@ from ..thesis import RIG as THESIS  # the numbers the experiments are compared w
 from ..thesis import SPEEDS_HZ  # the back-EMF and cogging test speeds (§7.1.1, §7.4.3)
 from .params import CurrentController, Rig, cdu_rig, rig_for
 from .run import OperatingPoint, run_locked, run_many, run_open_circuit
+from .startup import check_rig_motor
 
 
 class _Result:
@@ -155,12 +158,50 @@ def open_circuit_tests(
     """Turn the unpowered motor at each speed and analyse back EMF and cogging.
 
     As on the rig (§7.4.3) both come from the same runs: the phase voltages give the
-    back EMF, the reaction torque sensor the cogging torque.
+    back EMF, the reaction torque sensor the cogging torque. With the bridge off the
+    current chain takes no part, so a process runs the test once per motor and rig apart
+    from the chain (:func:`_open_circuit_key`; a tolerance study's rigs share it) and
+    gives each call its own copy of the result.
     """
     motor, rig = _defaults(motor, rig)
     speeds = np.asarray(speeds_hz, dtype=float)
     if speeds.ndim != 1 or speeds.size < 2:
         raise ValueError("speeds_hz: at least two speeds are needed to compare them")
+    check_rig_motor(motor, rig)  # the chain's own check (its loops), cached or not
+    key = _open_circuit_key(motor, rig, speeds, revs, seed)
+    res = _OPEN_CIRCUIT.get(key, lambda: _open_circuit_analysis(motor, rig, speeds, revs, seed))
+    return copy.deepcopy(res)  # the caller's own arrays
+
+
+_OPEN_CIRCUIT: Memo[tuple[BackEmfResult, CoggingResult]] = Memo("open_circuit_tests", 4)
+_CHAIN_ERRORS = frozenset({"e_lem", "e_div", "e_adc", "V_os", "n_os"})
+
+
+def _open_circuit_key(motor: Motor, rig: Rig, speeds: np.ndarray, revs, seed) -> bytes:
+    """What an open-circuit test's result depends on, bit for bit.
+
+    The bridge is off, so no current flows (the kernel never advances the winding, the
+    ADCs or their noise streams without power): the current chain's part errors and the
+    winding's gain ``Ko`` leave the phase voltages, the speed and the reaction torque the
+    analysis reads untouched (only the unused ``i_fb`` log shows the chain's offset).
+    They are left out, so every rig of a tolerance study (:mod:`sim.campaign.tolerance`)
+    shares one test; everything else of the motor and the rig is in the key.
+    """
+    cs = rig.current_sensor
+    parts = tuple(
+        (f.name, getattr(rig, f.name))
+        for f in fields(rig)
+        if f.name not in ("plant", "current_sensor", "name")
+    )
+    plant = tuple((f.name, getattr(rig.plant, f.name)) for f in fields(rig.plant) if f.name != "Ko")
+    sensor = tuple((f.name, getattr(cs, f.name)) for f in fields(cs) if f.name not in _CHAIN_ERRORS)
+    return content_key(motor.P, motor.K, motor.tau_cog, parts, plant, sensor, speeds, revs, seed)
+
+
+def _open_circuit_analysis(
+    motor: Motor, rig: Rig, speeds: np.ndarray, revs: int, seed: int
+) -> tuple[BackEmfResult, CoggingResult]:
+    """The runs and the analysis of :func:`open_circuit_tests`."""
     runs = run_open_circuit(motor, speeds, rig, revs=revs, seed=seed)
     P = motor.P
     # back EMF: normalise by the instantaneous velocity (§7.1.1)

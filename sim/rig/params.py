@@ -13,6 +13,7 @@ chain they are the alpha and beta of §5.1.2 (eqs 5.1, 5.2).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -267,13 +268,17 @@ def loop_poles(rig: Rig) -> np.ndarray:
     ``z^-1`` the characteristic polynomial is
     ``(1 - a z^-1)(1 - z^-1) + z^-(D+1) (b1 + b2 z^-1) (Kp + Ki ts - Kp z^-1)``.
     """
-    pl, ctl = rig.plant, rig.controller
+    return _loop_poles(rig.plant, rig.controller, rig.current_sensor, rig.estimates)
+
+
+def _loop_poles(pl: Plant, ctl: CurrentController, cs: CurrentSensor, est: Estimates) -> np.ndarray:
+    """:func:`loop_poles` of the parts that make the loop."""
     a = math.exp(-ctl.ts / pl.nu_o)
     D, w1 = pl.transport(ctl.ts)
     kp, kits = ctl.gains
     den = np.convolve([1.0, -a], [1.0, -1.0])  # (np.polymul would drop leading zeros)
     out = []
-    for g in rig.current_sensor.G / rig.estimates.G_star:
+    for g in cs.G / est.G_star:
         b = pl.Ko * (1.0 - a) * g
         num = np.r_[np.zeros(D + 1), b * (1.0 - w1), b * w1]
         loop = np.convolve(num, [kp + kits, -kp])
@@ -284,9 +289,16 @@ def loop_poles(rig: Rig) -> np.ndarray:
     return np.array(out)
 
 
+@functools.lru_cache(maxsize=64)
+def _loop_radius(pl: Plant, ctl: CurrentController, cs: CurrentSensor, est: Estimates) -> float:
+    """Largest closed-loop pole radius of the loops these parts make: every powered batch
+    checks it, so the roots are found once per rig, not once per batch."""
+    return float(np.max(np.abs(_loop_poles(pl, ctl, cs, est))))
+
+
 def check_loop_stable(rig: Rig) -> float:
     """Raise ValueError if a current loop is unstable; return the largest pole radius."""
-    rad = float(np.max(np.abs(loop_poles(rig))))
+    rad = _loop_radius(rig.plant, rig.controller, rig.current_sensor, rig.estimates)
     if not rad < 1.0:
         kp, kits = rig.controller.gains
         raise ValueError(

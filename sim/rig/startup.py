@@ -12,6 +12,7 @@ here before anything is simulated.
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections.abc import Callable
@@ -123,19 +124,29 @@ def tables(motor: Motor) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 
 def _resonator(rig: Rig) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH discretisation of the housing mode (appendix B.2): ``(Phi, Gamma)``."""
+    """Exact ZOH discretisation of the housing mode (appendix B.2): ``(Phi, Gamma)``,
+    read-only (the same for every rig of the same sample time and mode)."""
+    tsn = rig.torque_sensor
+    return _resonator_of(rig.controller.ts, tsn.f_n, tsn.zeta)
+
+
+@functools.lru_cache(maxsize=16)
+def _resonator_of(ts: float, f_n: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_resonator` of the sample time ``ts`` (s) and the mode's ``f_n`` (Hz) and
+    ``zeta``: one matrix exponential per mode, not per batch."""
     from scipy.linalg import expm
 
-    ts = rig.controller.ts
-    tsn = rig.torque_sensor
-    wn = 2.0 * math.pi * tsn.f_n
+    wn = 2.0 * math.pi * f_n
     M = np.zeros((3, 3))
     M[0, 1] = 1.0
     M[1, 0] = -(wn**2)
-    M[1, 1] = -2.0 * tsn.zeta * wn
+    M[1, 1] = -2.0 * zeta * wn
     M[1, 2] = wn**2
     E = expm(M * ts)
-    return E[:2, :2], E[:2, 2]
+    Phi, Gamma = E[:2, :2].copy(), E[:2, 2].copy()
+    Phi.flags.writeable = False
+    Gamma.flags.writeable = False
+    return Phi, Gamma
 
 
 PWM_SHIFT = 24
