@@ -671,12 +671,21 @@ def _recurring_tables(
 
 
 def _controller_errors(runs, K_est, K_true, alpha, beta) -> tuple[np.ndarray, np.ndarray]:
+    """Pulsating torque of ``sum_p mean_rev(i_fb - i_ref)_p k*_p`` (fig. 8.1) and of
+    ``sum_p mean_rev(i_true - (alpha i_ref + beta))_p k_p`` for each run, % of T_max.
+
+    Phase by phase on the logs' columns (``(revs, n_enc)`` each; numpy is slow on a last
+    axis of three), summed over the phases in ``np.sum(axis=-1)``'s order ``(a + b) + c``:
+    the same numbers as the formula on ``(revs, n_enc, 3)`` arrays."""
     fb, tr = [], []
     for r in runs:
-        e_fb = np.sum((r.i_fb - r.i_ref).mean(axis=0) * K_est, axis=-1)  # fig. 8.1
-        e_tr = np.sum((r.i_true - (alpha * r.i_ref + beta)).mean(axis=0) * K_true, axis=-1)
-        fb.append(pulsating_pct(e_fb, T_MAX_RIG))
-        tr.append(pulsating_pct(e_tr, T_MAX_RIG))
+        e_fb = [(r.i_fb[..., p] - r.i_ref[..., p]).mean(axis=0) * K_est[:, p] for p in range(3)]
+        e_tr = [
+            (r.i_true[..., p] - (alpha[p] * r.i_ref[..., p] + beta[p])).mean(axis=0) * K_true[:, p]
+            for p in range(3)
+        ]
+        fb.append(pulsating_pct((e_fb[0] + e_fb[1]) + e_fb[2], T_MAX_RIG))
+        tr.append(pulsating_pct((e_tr[0] + e_tr[1]) + e_tr[2], T_MAX_RIG))
     return np.array(fb), np.array(tr)
 
 

@@ -187,8 +187,9 @@ class RigRun:
 
     @property
     def rms_current(self) -> float:
-        """Total RMS of the true phase currents (A)."""
-        return float(np.sqrt(np.mean(np.sum(self.i_true**2, axis=-1))))
+        """Total RMS of the true phase currents (A), ``sqrt(mean(sum_p i_p^2))``."""
+        sq = [self.i_true[..., p] ** 2 for p in range(3)]  # one log column each
+        return float(np.sqrt(np.mean((sq[0] + sq[1]) + sq[2])))  # np.sum(axis=-1)'s order
 
     @property
     def tracking_error_pct(self) -> float:
