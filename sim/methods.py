@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .memo import Memo, content_key
 from .motor import PHASE_SHIFT, Motor
 
 # ----------------------------------------------------------------------------------------
@@ -53,7 +54,15 @@ class Alignment:
 
 
 def alignment(motor: Motor) -> Alignment:
-    """Find the back EMF's positive-sequence fundamental (phase, order, amplitude)."""
+    """Find the back EMF's positive-sequence fundamental (phase, order, amplitude).
+
+    A pure function of the back-EMF table: a process finds it once per table (keyed by
+    its content, :mod:`sim.memo`) for every method and set-point that needs it.
+    """
+    return _ALIGNMENT.get(content_key(motor.P, motor.K), lambda: _alignment(motor))
+
+
+def _alignment(motor: Motor) -> Alignment:
     c = np.fft.rfft(motor.K, axis=0)[motor.P] / motor.n_enc  # electrical fundamental, (3,)
     best = None
     for seq in (1, -1):
@@ -65,6 +74,26 @@ def alignment(motor: Motor) -> Alignment:
     if abs(z) <= 1e-12 * max(1.0, float(np.max(np.abs(motor.K)))):
         raise ValueError("K: the back EMF has no electrical fundamental to align a current to")
     return Alignment(phi=float(-np.angle(z)), sequence=seq, amplitude=float(2.0 * abs(z)))
+
+
+_ALIGNMENT: Memo[Alignment] = Memo("methods.alignment", 16)
+_Q_FRAME: Memo[tuple[np.ndarray, np.ndarray]] = Memo("methods q axis and k_q", 16)
+
+
+def _q_frame(motor: Motor) -> tuple[np.ndarray, np.ndarray]:
+    """The unit q-axis currents (:func:`q_axis`) and the back EMF's q component ``k_q``
+    (:func:`park`, eq. 2.41) of the motor's own alignment, read-only and kept per
+    back-EMF table: SIN and PLM need both at every set-point (eqs 2.42–2.44)."""
+
+    def compute() -> tuple[np.ndarray, np.ndarray]:
+        al = alignment(motor)
+        u = q_axis(motor, al)
+        k_q = park(motor, motor.K, al)[:, 1]
+        u.flags.writeable = False
+        k_q.flags.writeable = False
+        return u, k_q
+
+    return _Q_FRAME.get(content_key(motor.P, motor.K), compute)
 
 
 def q_axis(motor: Motor, al: Alignment | None = None) -> np.ndarray:
@@ -119,9 +148,7 @@ def sin_current(
     constraint; it cannot cancel cogging.
     """
     del star  # a balanced sinusoid sums to zero at every state
-    al = alignment(motor)
-    u = q_axis(motor, al)
-    k_q = park(motor, motor.K, al)[:, 1]
+    u, k_q = _q_frame(motor)
     I = (2.0 / 3.0) * _mean_em_torque(tau_ref, tau_cog) / np.mean(k_q)
     return I * u
 
@@ -159,19 +186,27 @@ def tdm_current(
     """
     K = np.asarray(motor.K)
     ref = torque_reference(tau_ref, motor.n_enc, tau_cog)
-    s2 = np.sum(K * K, axis=1)
+    # phase by phase (numpy is slow on a last axis of three); the sums over the phases in
+    # np.sum(axis=1)'s order, (a + b) + c, so the same numbers as on (n_enc, 3) arrays
+    k = [K[:, p] for p in range(3)]
+    s2 = (k[0] * k[0] + k[1] * k[1]) + k[2] * k[2]
+    out = np.empty(K.shape)
     if star:
-        s1 = np.sum(K, axis=1)
+        s1 = (k[0] + k[1]) + k[2]
         den = 3.0 * s2 - s1 * s1  # eq. 2.37's denominator
         if np.min(den) <= 1e-12 * max(np.max(den), 1e-300):
             raise ValueError(
                 "K: under the star constraint eq. 2.39 needs back EMFs that are not all "
                 "equal at any state; they are (zero differential back EMF)"
             )
-        return ref[:, None] * (3.0 * K - s1[:, None]) / den[:, None]  # eq. 2.39
+        for p in range(3):
+            out[:, p] = ref * (3.0 * k[p] - s1) / den  # eq. 2.39
+        return out
     if np.min(s2) <= 1e-12 * max(np.max(s2), 1e-300):
         raise ValueError("K: eq. 2.27 needs a back EMF that is non-zero at every state")
-    return ref[:, None] * K / s2[:, None]  # eq. 2.27
+    for p in range(3):
+        out[:, p] = ref * k[p] / s2  # eq. 2.27
+    return out
 
 
 def plm_current(
@@ -185,8 +220,7 @@ def plm_current(
     ``i_0 = 0`` is the star constraint (§2.7.4), whatever ``star`` says.
     """
     del star
-    al = alignment(motor)
-    k_q = park(motor, motor.K, al)[:, 1]
+    u, k_q = _q_frame(motor)
     scale = np.max(np.abs(k_q))
     if np.min(k_q) <= 1e-3 * scale:
         i = int(np.argmin(k_q))
@@ -197,7 +231,7 @@ def plm_current(
         )
     ref = torque_reference(tau_ref, motor.n_enc, tau_cog)
     i_q = (2.0 / 3.0) * ref / k_q  # eq. 2.43
-    return i_q[:, None] * q_axis(motor, al)  # eq. 2.44 with i_d = i_0 = 0
+    return i_q[:, None] * u  # eq. 2.44 with i_d = i_0 = 0
 
 
 # ----------------------------------------------------------------------------------------

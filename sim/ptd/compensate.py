@@ -83,10 +83,14 @@ def compensate(
     I_tau = reference_current(estimate, method, tau_ref, star=star, cogging=False, **options)
     I_all = reference_current(estimate, method, tau_ref, star=star, cogging=True, **options)
     I_cog = I_tau - I_all  # eq. 5.12: I_cog • K = tau_cog* (eq. 5.14)
-    I_ref = (I_tau - I_cog - b) / a  # eq. 5.15
-    return CompensatedTable(
-        tau_ref=float(tau_ref), I_ref=I_ref, I_torque=(I_tau - b) / a, I_cog=I_cog / a
-    )
+    # per phase, the scalars a_p and b_p on whole columns (numpy is slow broadcasting
+    # three values along a last axis of three): the same numbers as on (n_enc, 3)
+    I_ref, I_torque, I_cog_a = np.empty_like(I_tau), np.empty_like(I_tau), np.empty_like(I_tau)
+    for p in range(3):
+        I_ref[:, p] = (I_tau[:, p] - I_cog[:, p] - b[p]) / a[p]  # eq. 5.15
+        I_torque[:, p] = (I_tau[:, p] - b[p]) / a[p]
+        I_cog_a[:, p] = I_cog[:, p] / a[p]
+    return CompensatedTable(tau_ref=float(tau_ref), I_ref=I_ref, I_torque=I_torque, I_cog=I_cog_a)
 
 
 def to_adc(

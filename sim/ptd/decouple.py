@@ -383,9 +383,8 @@ def decouple(
     A = A.reshape(n_runs * n, 6)
     b = b.reshape(n_runs * n)
 
-    distinct = np.ptp(X[..., :3].sum(axis=-1).mean(axis=-1)) > 1e-6 * np.max(
-        np.abs(X[..., :3].sum(axis=-1))
-    )
+    tau_cmd = (X[..., 0] + X[..., 1]) + X[..., 2]  # sum_p (I_ref • K)_p, np.sum's order
+    distinct = np.ptp(tau_cmd.mean(axis=-1)) > 1e-6 * np.max(np.abs(tau_cmd))
 
     def explain(null: np.ndarray) -> str:
         msg = "rank-deficient X: the data cannot separate " + _describe(null, PARAM_NAMES)
