@@ -70,6 +70,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 SENSORS = ("full", "dynamic")
 """``full``: the sensor measures the average torque too (eqs 5.5–5.11); ``dynamic``: it
@@ -260,8 +261,39 @@ def _orth(B: np.ndarray) -> np.ndarray:
 
 
 def _project(Q: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """Projection of the columns of A (..., n, k) onto span(Q), Q (n, q) orthonormal."""
+    """Projection of the columns of A (..., n, k) onto span(Q), Q (n, q) orthonormal.
+
+    ``Q (Q^T A)``: numpy's einsum adds the terms of both sums one after another from
+    zero; for ``k > 1`` :func:`_project_sequential` makes the same additions in the same
+    order in compiled code (the same numbers, a few times faster); a single column goes
+    through einsum, which sums it another way.
+    """
+    if A.ndim >= 2 and A.shape[-1] > 1 and A.size:
+        A3 = np.ascontiguousarray(A, dtype=float).reshape(-1, *A.shape[-2:])
+        return _project_sequential(np.ascontiguousarray(Q, dtype=float), A3).reshape(A.shape)
     return np.einsum("ni,...ik->...nk", Q, np.einsum("ni,...nk->...ik", Q, A))
+
+
+@njit(cache=True, nogil=True)
+def _project_sequential(Q, A):
+    """``einsum("ni,rik->rnk", Q, einsum("ni,rnk->rik", Q, A))`` summed term by term."""
+    n, q = Q.shape
+    r, _, k = A.shape
+    c = np.zeros((r, q, k))
+    for j in range(r):
+        for m in range(n):
+            for i in range(q):
+                qv = Q[m, i]
+                for h in range(k):
+                    c[j, i, h] += qv * A[j, m, h]
+    out = np.zeros((r, n, k))
+    for j in range(r):
+        for m in range(n):
+            for i in range(q):
+                qv = Q[m, i]
+                for h in range(k):
+                    out[j, m, h] += qv * c[j, i, h]
+    return out
 
 
 PARAM_NAMES = ("alpha_a", "alpha_b", "alpha_c", "beta_a", "beta_b", "beta_c")
