@@ -18,12 +18,13 @@ leads it: ``k_b(theta_e) = k_a(theta_e - 2π/3)``, ``k_c(theta_e) = k_a(theta_e 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .memo import Memo, content_key
 
 PHASE_SHIFT = np.array([0.0, 2.0 * np.pi / 3.0, -2.0 * np.pi / 3.0])
 """Electrical lag of phases a, b, c relative to phase a (rad), §2.5.2."""
@@ -469,10 +470,13 @@ def cdu_motor(
     A Motor is immutable (read-only tables), so each process builds each preset once and
     hands out the same object.
     """
-    return _cdu_motor(n_enc, k_peak, cog_rms, cog_minor)
+    key = content_key(n_enc, k_peak, cog_rms, cog_minor)
+    return _CDU.get(key, lambda: _cdu_motor(n_enc, k_peak, cog_rms, cog_minor))
 
 
-@functools.lru_cache(maxsize=8, typed=True)
+_CDU: Memo[Motor] = Memo("cdu_motor", 8)
+
+
 def _cdu_motor(n_enc: int, k_peak: float, cog_rms: float, cog_minor: float) -> Motor:
     P = 8
     fine = 8192  # peaks found on a fixed fine grid, so every resolution has the same motor

@@ -20,13 +20,13 @@ measures what it should.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
 
+from ..memo import Memo, content_key
 from ..methods import reference_current
 from ..motor import Motor, encoder_angle
 
@@ -161,15 +161,18 @@ def injection_pattern(
     orders = np.arange(1, min(141, n // 2)) if orders is None else np.asarray(orders, int)
     if orders.size == 0 or np.any(orders < 1) or np.any(orders >= n // 2):
         raise ValueError(f"orders must lie in 1 .. {n // 2 - 1}")
-    key = (n, tuple(int(m) for m in orders), float(amplitude), int(n_tables))
-    if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
-        return _pattern(*key, int(seed))
-    return _pattern.__wrapped__(*key, seed)  # a generator or sequence: drawn afresh
+    args = (n, orders, amplitude, int(n_tables), seed)
+    if not (isinstance(seed, int | np.integer) and not isinstance(seed, bool)):
+        return _pattern(*args)  # a generator or a seed sequence: drawn afresh
+    key = content_key(n, orders, float(amplitude), int(n_tables), int(seed))
+    return _PATTERNS.get(key, lambda: _pattern(*args))
 
 
-@functools.lru_cache(maxsize=8)
-def _pattern(n: int, orders: tuple, amplitude: float, n_tables: int, seed) -> np.ndarray:
-    orders_a = np.asarray(orders, int)
+_PATTERNS: Memo[np.ndarray] = Memo("injection_pattern", 8)
+
+
+def _pattern(n: int, orders: np.ndarray, amplitude: float, n_tables: int, seed) -> np.ndarray:
+    orders_a = orders
     rng = np.random.default_rng(seed)
     theta = encoder_angle(n)
     out = np.empty((n_tables, n))

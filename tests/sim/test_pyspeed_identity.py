@@ -40,13 +40,8 @@ params = importlib.import_module("sim.rig.params")
 
 def _clear_caches() -> None:
     memo.clear_all()
-    for f in (
-        startup._resonator_of,
-        params._loop_radius,
-        importlib.import_module("sim.ptd.gain")._pattern,
-        importlib.import_module("sim.motor")._cdu_motor,
-    ):
-        f.cache_clear()
+    startup._resonator_of.cache_clear()
+    params._loop_radius.cache_clear()
 
 
 def _same(a, b, path="") -> None:
