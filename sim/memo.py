@@ -6,12 +6,13 @@ every motor. Their results are pure functions of immutable inputs (frozen datacl
 read-only tables), so each process computes them once and hands the same numbers back.
 The key is the inputs' pickled bytes: arrays and floats compare bit for bit (``-0.0`` is
 not ``0.0``), so a hit returns exactly what the computation would have. Each cache keeps
-its ``maxsize`` most recently used results.
+its ``maxsize`` most recently used results and may be used from several threads.
 """
 
 from __future__ import annotations
 
 import pickle
+import threading
 from collections import OrderedDict
 from collections.abc import Callable
 from typing import Generic, TypeVar
@@ -45,27 +46,31 @@ class Memo(Generic[T]):
         self.hits = 0
         self.misses = 0
         self._store: OrderedDict[bytes, T] = OrderedDict()
+        self._lock = threading.Lock()
         _ALL.append(self)
 
     def get(self, key: bytes, compute: Callable[[], T]) -> T:
         """The result stored under ``key``, else ``compute()`` stored and returned (an
         exception is raised as it is and nothing is stored)."""
         store = self._store
-        if key in store:
-            store.move_to_end(key)
-            self.hits += 1
-            return store[key]
-        self.misses += 1
-        value = compute()
-        store[key] = value
-        while len(store) > self.maxsize:
-            store.popitem(last=False)
+        with self._lock:
+            if key in store:
+                store.move_to_end(key)
+                self.hits += 1
+                return store[key]
+            self.misses += 1
+        value = compute()  # outside the lock: another thread may compute it too
+        with self._lock:
+            store[key] = value
+            while len(store) > self.maxsize:
+                store.popitem(last=False)
         return value
 
     def clear(self) -> None:
         """Forget every result (and the counts)."""
-        self._store.clear()
-        self.hits = self.misses = 0
+        with self._lock:
+            self._store.clear()
+            self.hits = self.misses = 0
 
     def __len__(self) -> int:
         return len(self._store)
