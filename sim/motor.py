@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .memo import Memo, content_key
+
 PHASE_SHIFT = np.array([0.0, 2.0 * np.pi / 3.0, -2.0 * np.pi / 3.0])
 """Electrical lag of phases a, b, c relative to phase a (rad), §2.5.2."""
 
@@ -464,7 +466,18 @@ def cdu_motor(
     inside fig. 7.12's ±0.6 Nm axis as the 0.8 torque sensor measures it. ``cog_minor``
     scales the harmonics other than the 6th
     (:data:`CDU_COGGING_MINOR`). ``k_peak`` (V·s/rad) sets the back EMF's peak.
+
+    A Motor is immutable (read-only tables), so each process builds each preset once and
+    hands out the same object.
     """
+    key = content_key(n_enc, k_peak, cog_rms, cog_minor)
+    return _CDU.get(key, lambda: _cdu_motor(n_enc, k_peak, cog_rms, cog_minor))
+
+
+_CDU: Memo[Motor] = Memo("cdu_motor", 8)
+
+
+def _cdu_motor(n_enc: int, k_peak: float, cog_rms: float, cog_minor: float) -> Motor:
     P = 8
     fine = 8192  # peaks found on a fixed fine grid, so every resolution has the same motor
     raw = emf_from_harmonics(P=P, harmonics=CDU_EMF_HARMONICS, n_enc=fine)
