@@ -18,6 +18,7 @@ Every split result is checked equal to the in-process one (bit for bit) before i
 is printed.
 
     .venv/bin/python benchmarks/scale.py [--draws N] [--dask-workers W] [--baseline]
+        [--campaign-only]
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ import numpy as np
 # benchmarks/server.py would shadow the server package that this benchmark imports
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
-
 
 
 _PIDS: list[int] = []
@@ -85,6 +85,11 @@ def main() -> None:
     ap.add_argument("--dask-workers", type=int, default=2, help="Dask workers (one thread)")
     ap.add_argument("--motors", type=int, default=1000, help="motors of the production study")
     ap.add_argument("--baseline", action="store_true", help="also time the study in one process")
+    ap.add_argument(
+        "--campaign-only",
+        action="store_true",
+        help="time the campaign only (no tolerance, production)",
+    )
     args = ap.parse_args()
 
     from distributed import Client
@@ -133,6 +138,10 @@ def main() -> None:
                 f"  cpu {CPU['dcamp']:7.1f} s  (equal)"
             )
 
+            if args.campaign_only:
+                print(f"campaign_s: {t_camp:.2f}")
+                print(f"campaign_dask_s: {t_dcamp:.2f}")
+                return
             study = lambda: tolerance_study(args.draws, seed=STUDY_SEED)  # noqa: E731
             with use_mapper(ProcessMapper(cores)):
                 tol, t_tol = _timed(study, "tol")
