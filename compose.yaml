@@ -94,8 +94,12 @@ services:
       # Dask's advice for numpy work ("Memory not released back to the OS"): set before
       # the worker process starts (the nanny spawns it with this environment)
       MALLOC_TRIM_THRESHOLD_: "65536"
-      # one task per worker thread: the compiled rig kernel runs on one core per task
+      # one task per worker thread: the compiled rig kernel runs on one core per task,
+      # and so do numpy's BLAS/LAPACK calls (what a Dask nanny sets by default)
       NUMBA_NUM_THREADS: "1"
+      OMP_NUM_THREADS: "1"
+      OPENBLAS_NUM_THREADS: "1"
+      MKL_NUM_THREADS: "1"
     healthcheck:
       disable: true
     depends_on:

@@ -63,6 +63,11 @@ WORKER_ENV = {
     "MALLOC_TRIM_THRESHOLD_": "65536",
     # one task per worker thread: the compiled kernel runs on one core inside a task
     "NUMBA_NUM_THREADS": "1",
+    # and so do numpy's BLAS/LAPACK calls (as a Dask nanny sets for the workers it starts;
+    # a worker started without one has OpenBLAS's spinning threads take the kernel's core)
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
 }
 """Environment of every Dask worker process (:func:`local_cluster`, compose.yaml)."""
 
@@ -135,20 +140,29 @@ class DaskMapper:
         call, parts, shared = _shared_once(client, fn, items)
         futures = client.map(call, parts, pure=False, **shared)
         index = {f.key: k for k, f in enumerate(futures)}
+        pending = {f.key: f for f in futures}
         results: list[Any] = [None] * len(items)
         in_task = _in_task()
         if in_task:
             secede()  # free this worker's thread for the pieces
         try:
-            for n, fut in enumerate(as_completed(futures), start=1):
-                results[index[fut.key]] = fut.result()
-                self.tasks_done += 1
+            # results gathered as they come in, by the client's event loop, handed over
+            # in batches (no round trip per piece from this thread)
+            n = 0
+            done = as_completed(futures, with_results=True)
+            del futures  # each piece's result is released on the cluster once it is here
+            for batch in done.batches():
+                for fut, value in batch:
+                    results[index[fut.key]] = value
+                    del pending[fut.key]
+                    n += 1
+                    self.tasks_done += 1
+                    if on_done is not None:
+                        on_done(n, len(items))
                 if self.cancelled is not None and self.cancelled():
                     raise JobCancelled()
-                if on_done is not None:
-                    on_done(n, len(items))
         except BaseException:
-            client.cancel(futures)
+            client.cancel(list(pending.values()))
             raise
         finally:
             if in_task:

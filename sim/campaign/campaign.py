@@ -559,17 +559,44 @@ class CampaignResult:
 
 
 class _Meter:
-    """Progress in units of simulated revolutions."""
+    """Progress in finished rig runs over the whole campaign (``"rig run 123/374"``).
 
-    def __init__(self, total: float, progress: Progress | None):
-        self.total = max(float(total), 1.0)
+    The fraction is the runs finished over all the campaign's runs, never going back.
+    Inside one compiled batch (the local path) the kernel's counters give the share of
+    the batch simulated, counted in runs; on a distributed mapper every finished task is
+    one run.
+    """
+
+    def __init__(self, total_runs: int, progress: Progress | None):
+        self.total = max(int(total_runs), 1)
         self.done = 0.0
         self.cb = progress
 
-    def step(self, units: float, message: str) -> None:
-        self.done += units
+    def _report(self, label: str) -> None:
         if self.cb is not None:
-            self.cb(min(self.done / self.total, 1.0), message)
+            n = min(int(self.done + 1e-9), self.total)
+            self.cb(min(self.done / self.total, 1.0), f"{label}: rig run {n}/{self.total}")
+
+    def part(self, n_runs: int, label: str) -> Progress | None:
+        """A ``progress(fraction, message)`` for a step of ``n_runs`` runs (a
+        :func:`~sim.rig.run_many` call): its fraction moves the campaign's count.
+        None when nobody follows the campaign."""
+        if self.cb is None:
+            return None
+        base = self.done
+
+        def report(fraction: float, _message: str = "") -> None:
+            done = base + min(max(float(fraction), 0.0), 1.0) * n_runs
+            if done > self.done:
+                self.done = done
+                self._report(label)
+
+        return report
+
+    def finish(self, base: float, n_runs: int, label: str) -> None:
+        """A step of ``n_runs`` runs started at count ``base`` is done."""
+        self.done = max(self.done, base + n_runs)
+        self._report(label)
 
     def say(self, message: str) -> None:
         if self.cb is not None:
@@ -694,14 +721,14 @@ def run_campaign(
     cfgs = [Configuration.parse(c) for c in s.configurations]
     ops = _ops(s)
     nf, nt, nc = len(s.speeds_hz), len(s.torques), len(cfgs)
-    revs_per_series = sum(s.revs for _ in ops)
-    total = (
-        len(s.speeds_hz) * s.oc_revs
-        + s.injection_tables * s.injection_revs
-        + 2 * nc * revs_per_series
-        + (2 * revs_per_series if s.induced else 0)
+    n_ops = len(ops)
+    total_runs = (
+        len(s.speeds_hz)  # the open-circuit test: one run per speed
+        + s.injection_tables
+        + 2 * nc * n_ops
+        + (2 * n_ops if s.induced else 0)
     )
-    meter = _Meter(total, progress)
+    meter = _Meter(total_runs, progress)
     timings = {}
     seed = int(s.seed)
 
@@ -722,19 +749,31 @@ def run_campaign(
         fdm_N=N_u,
     )
     timings["open_circuit_s"] = time.perf_counter() - t0
-    meter.step(len(s.speeds_hz) * s.oc_revs, "open-circuit test done")
+    meter.finish(0, len(s.speeds_hz), "open-circuit test done")
 
     def series(est: StageEstimates, base_seed: int):
-        out = []
+        """Every configuration at every set-point of one stage, in one run_many call
+        (configuration k's point j has seed base_seed + 1000 k + j): one compiled batch
+        here, one task per run on a distributed mapper."""
+        I, seeds = [], []
         for k, cfg in enumerate(cfgs):
             tabs = stage_tables(est, cfg, s.torques, P=P, L=s.L)
-            I = [tabs[j % nt] for j in range(len(ops))]
-            runs = run_many(
-                motor, I, ops, rig, revs=s.revs, seeds=base_seed + 1000 * k, parallel=s.parallel
-            )
-            out.append(runs)
-            meter.step(revs_per_series, f"{est.stage} {cfg.name}: {len(ops)} set-points")
-        return out
+            I += [tabs[j % nt] for j in range(n_ops)]
+            seeds += [base_seed + 1000 * k + j for j in range(n_ops)]
+        base = meter.done
+        label = f"{est.stage} series"
+        runs = run_many(
+            motor,
+            I,
+            ops * nc,
+            rig,
+            revs=s.revs,
+            seeds=seeds,
+            parallel=s.parallel,
+            progress=meter.part(len(I), label),
+        )
+        meter.finish(base, len(I), f"{est.stage} series done")
+        return [runs[k * n_ops : (k + 1) * n_ops] for k in range(nc)]
 
     # 2. uncalibrated series (§7.4, §7.6.1)
     t0 = time.perf_counter()
@@ -752,6 +791,7 @@ def run_campaign(
         seed=seed,
     )
     op_inj = OperatingPoint(tau_ref=s.injection_tau, f_hz=s.injection_f_hz)
+    base = meter.done
     r_inj = run_many(
         motor,
         list(I_inj),
@@ -760,13 +800,14 @@ def run_campaign(
         revs=s.injection_revs,
         seeds=seed + 20_000,
         parallel=s.parallel,
+        progress=meter.part(len(I_inj), "harmonic injection (§7.5.1)"),
     )
     A = np.concatenate([np.repeat(t[None], s.injection_revs, axis=0) for t in tau_em])
     B = np.concatenate([r.tau_meas for r in r_inj])
     g = system_gain(A, B, n_enc=n, P=P, min_coherence=s.min_coherence)  # eqs 5.29-5.30
     eps = g.epsilon
     timings["injection_s"] = time.perf_counter() - t0
-    meter.step(s.injection_tables * s.injection_revs, f"epsilon = {eps:.4f}")
+    meter.finish(base, len(I_inj), f"epsilon = {eps:.4f}")
 
     # 3b. decoupling of the uncalibrated series over the operating range (§7.5.2)
     t0 = time.perf_counter()
@@ -801,6 +842,7 @@ def run_campaign(
         t0 = time.perf_counter()
         tabs = stage_tables(cal, Configuration(method="tdm"), s.torques, P=P, L=s.L)
         base = [tabs[j % nt] for j in range(len(ops))]
+        done = meter.done
         induced = induced_error_check(
             motor,
             rig,
@@ -812,9 +854,10 @@ def run_campaign(
             parallel=s.parallel,
             tables=base,
             intended=[(cal.alpha * I + cal.beta) / eps for I in base],  # eq. 5.15 inverted
+            progress=meter.part(2 * n_ops, "induced-error check (Table 7.1)"),
         )
         timings["induced_s"] = time.perf_counter() - t0
-        meter.step(2 * revs_per_series, "induced-error check done")
+        meter.finish(done, 2 * n_ops, "induced-error check done")
 
     # analysis
     shape = (2, nc, nf, nt)

@@ -39,7 +39,7 @@ over the check's own operating points.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -102,6 +102,11 @@ def _share_pct(error: np.ndarray, induced: np.ndarray) -> np.ndarray:
     return out
 
 
+def _half(progress: Callable[[float, str], None], k: int) -> Callable[[float, str], None]:
+    """Series ``k`` (0 or 1) of the check as the ``k``-th half of its progress."""
+    return lambda f, m="": progress((k + f) / 2.0, m)
+
+
 def induced_error_check(
     motor: Motor,
     rig: Rig,
@@ -117,6 +122,7 @@ def induced_error_check(
     method: str = "tdm",
     tables: Sequence[np.ndarray] | None = None,
     intended: Sequence[np.ndarray] | None = None,
+    progress: Callable[[float, str], None] | None = None,
 ):
     """Induce Table 7.1's errors on the rig and decouple them (§7.5.2).
 
@@ -138,6 +144,8 @@ def induced_error_check(
     intended : list of ndarray (n_enc, 3), optional
         The current those tables are meant to deliver, which the decoupling is given
         (default: the tables themselves).
+    progress : callable, optional
+        ``progress(fraction, message)`` over the check's two series of runs.
 
     Returns
     -------
@@ -161,7 +169,16 @@ def induced_error_check(
     for k, (name, cmd) in enumerate(
         (("alpha", [I * a_ind for I in I0]), ("beta", [I + b_ind for I in I0]))
     ):
-        runs = run_many(motor, cmd, ops, rig, revs=revs, seeds=seed + 1000 * k, parallel=parallel)
+        runs = run_many(
+            motor,
+            cmd,
+            ops,
+            rig,
+            revs=revs,
+            seeds=seed + 1000 * k,
+            parallel=parallel,
+            progress=None if progress is None else _half(progress, k),
+        )
         T = np.stack([r.tau_meas_avg for r in runs])
         d = decouple(np.stack(I_x), T, estimate.K, P=motor.P, sensor="dynamic", epsilon=epsilon)
         found[name] = d

@@ -11,6 +11,7 @@ is back. The tests share one cluster and run in order (the kill tests come last)
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -155,6 +156,23 @@ def dask_client(cluster, tmp_path_factory):
         yield c
 
 
+@pytest.fixture(scope="module")
+def dask_campaign(dask_client):
+    """The campaign on the cluster, with every progress report the API process received
+    from the job's task (``(percent, message)`` in order)."""
+    seen: list[tuple[float, str]] = []
+    write = jobs_dask.write_progress
+
+    def record(path, **fields):
+        seen.append((float(fields["progress"]), str(fields["message"])))
+        write(path, **fields)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(jobs_dask, "write_progress", record)
+        res = run(dask_client, "campaign", CAMPAIGN, seed=3)
+    return res, seen
+
+
 def run(client, kind: str, params: dict, *, seed: int, timeout: float = 240) -> dict:
     r = client.post(f"{API}/jobs", json={"kind": kind, "params": params, "seed": seed})
     assert r.status_code in (200, 201, 202), r.text
@@ -180,10 +198,10 @@ def same(a: dict, b: dict) -> None:
 
 
 def test_campaign_and_tolerance_on_dask_equal_the_local_pool_bit_for_bit(
-    local, dask_client, cluster
+    local, dask_client, dask_campaign, cluster
 ):
     assert dask_client.get(f"{API}/health").json()["executor"] == "dask"
-    same(run(dask_client, "campaign", CAMPAIGN, seed=3), local["campaign"])
+    same(dask_campaign[0], local["campaign"])
     same(run(dask_client, "tolerance", TOLERANCE, seed=12345), local["tolerance"])
     # the pieces spread over both workers, each compiled the rig kernel once for all its
     # tasks (numba keeps it per process), and each runs with Dask's malloc trim threshold
@@ -195,6 +213,24 @@ def test_campaign_and_tolerance_on_dask_equal_the_local_pool_bit_for_bit(
     for st in states.values():
         assert st["compiled"]["simulate_batch"] == 1, st
         assert st["env"]["MALLOC_TRIM_THRESHOLD_"] == "65536"
+
+
+def test_a_campaign_job_on_dask_counts_its_finished_rig_runs(dask_campaign):
+    """The campaign's progress counts finished rig runs over the whole campaign (2
+    open-circuit runs, 8 injection tables, 2 stages x 2 configurations x 4 set-points:
+    26), one task per run: the counts seen rise one task at a time, never go back, take
+    more distinct values than there are series (4), and the job ends at 100 %."""
+    res, seen = dask_campaign
+    assert res["job"]["state"] == "succeeded" and res["job"]["progress"] == 100.0
+    counts = [
+        (int(m[1]), int(m[2])) for _, msg in seen if (m := re.search(r"rig run (\d+)/(\d+)", msg))
+    ]
+    assert counts and {n for _, n in counts} == {26}, seen
+    ks = [k for k, _ in counts]
+    assert ks == sorted(ks) and ks[-1] > 18, ks  # into the calibrated series
+    assert len(set(ks)) > 4, ks
+    percents = [p for p, _ in seen]
+    assert percents == sorted(percents), percents
 
 
 def test_cancelling_a_job_cancels_its_tasks(dask_client, cluster):

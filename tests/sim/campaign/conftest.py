@@ -21,5 +21,18 @@ def rig():
 
 
 @pytest.fixture(scope="session")
-def campaign(motor, rig):
-    return run_campaign(motor, rig, REDUCED)
+def _campaign_run(motor, rig):
+    seen: list[tuple[float, str]] = []
+    res = run_campaign(motor, rig, REDUCED, progress=lambda f, m: seen.append((f, m)))
+    return res, seen
+
+
+@pytest.fixture(scope="session")
+def campaign(_campaign_run):
+    return _campaign_run[0]
+
+
+@pytest.fixture(scope="session")
+def campaign_progress(_campaign_run):
+    """The ``(fraction, message)`` reports of the reduced campaign, in order."""
+    return _campaign_run[1]
