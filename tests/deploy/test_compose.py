@@ -7,6 +7,7 @@ environment reach the server (pool size, API token), run a job, and bring them d
 
 from __future__ import annotations
 
+import json
 import secrets
 import time
 
@@ -182,3 +183,85 @@ def test_dask_profile_is_a_scheduler_and_workers_from_the_server_image():
     assert wk["environment"] == WORKER_ENV
     assert "RIPPLELAB_DASK_SCHEDULER=tcp://scheduler:8786" in COMPOSE.read_text()
     Settings(dask_scheduler="tcp://scheduler:8786")  # the address the docs give is valid
+
+
+# what the scheduler saw, asked from inside its container: its workers, their environment
+# and kernel, and the job attempts (task prefix "ripplelab-job") and rig runs ("with_shared",
+# one task per run) it ran
+_ASK_SCHEDULER = """
+import json
+from distributed import Client
+from server.jobs.dask import worker_state
+def prefixes(dask_scheduler):
+    return {k: dict(p.state_counts) for k, p in dask_scheduler.task_prefixes.items()}
+with Client("tcp://127.0.0.1:8786", timeout=10) as c:
+    print(json.dumps({
+        "workers": c.run(worker_state),
+        "prefixes": c.run_on_scheduler(prefixes),
+    }))
+"""
+
+DASK_CAMPAIGN = {
+    "speeds_hz": [1.0, 2.0],
+    "torques": [1.0, 3.0],
+    "configurations": ["SIN", "TDM"],
+    "revs": 1,
+    "induced": False,
+    "name": "compose dask",
+}
+"""A campaign of 26 one-revolution rig runs: 2 open-circuit, 8 injected, 16 in series."""
+
+
+def test_podman_compose_dask_profile_runs_a_campaign_on_two_workers_then_down(image):
+    """``--profile dask --scale worker=2`` with RIPPLELAB_DASK_SCHEDULER at the scheduler's
+    service name: the server reports the Dask executor, a small campaign succeeds, the
+    scheduler ran its attempt as one task and its rig runs as tasks of their own on the
+    two workers (each with Dask's malloc trim threshold, the kernel compiled once), and
+    ``down -v`` leaves no container, network or volume of the project."""
+    project = podkit.unique("rld").replace("-", "")
+    port = podkit.free_port()
+    env = podkit.podman_env(
+        RIPPLELAB_IMAGE=image.tag,
+        RIPPLELAB_HTTP_PORT=str(port),
+        RIPPLELAB_VISER_HTTP_PORT=str(podkit.free_port()),
+        RIPPLELAB_DASK_SCHEDULER="tcp://scheduler:8786",
+    )
+    cmd = [*podkit.compose_command(), "-p", project, "-f", str(COMPOSE), "--profile", "dask"]
+    api = podkit.Api(port)
+    name = f"{project}_server_1"
+    try:
+        podkit.run([*cmd, "up", "-d", "--no-build", "--scale", "worker=2"], env=env, timeout=300)
+        health = api.wait_healthy(logs=lambda: podkit.container_logs(name))
+        assert health["executor"] == "dask"
+        job = api.submit("campaign", DASK_CAMPAIGN)
+        done = api.wait_job(job["id"], timeout=300)
+        assert done["state"] == "succeeded", (done, podkit.container_logs(name))
+        assert "summary.json" in api.artifacts_of(job["id"])
+        seen = json.loads(
+            podkit.podman("exec", f"{project}_scheduler_1", "python", "-c", _ASK_SCHEDULER)
+            .stdout.strip()
+            .splitlines()[-1]
+        )
+        assert len(seen["workers"]) == 2
+        for st in seen["workers"].values():
+            assert st["env"]["MALLOC_TRIM_THRESHOLD_"] == "65536"
+            assert st["compiled"]["simulate_batch"] == 1  # each ran rig runs, compiled once
+        prefixes = seen["prefixes"]
+        # (the counts of tasks that reached each state) the attempt was one task, and every
+        # rig run the campaign split off one task (the 2 open-circuit runs are one batch)
+        assert prefixes["ripplelab-job"]["memory"] == 1
+        assert prefixes["with_shared"]["memory"] == 8 + 16, prefixes  # key_split drops the _
+    finally:
+        api.close()
+        down = podkit.run([*cmd, "down", "-v"], env=env, timeout=180, check=False)
+    left = podkit.podman(
+        "ps", "-a", "--filter", f"label=io.podman.compose.project={project}", "-q"
+    ).stdout.split()
+    assert left == [], down.stdout
+    volumes = podkit.podman("volume", "ls", "--format", "{{.Name}}").stdout.split()
+    assert not [v for v in volumes if v.startswith(f"{project}_")], volumes
+    networks = podkit.podman("network", "ls", "--format", "{{.Name}}").stdout.split()
+    left_nets = [n for n in networks if n.startswith(project)]
+    for n in left_nets:
+        podkit.podman("network", "rm", "-f", n, check=False)
+    assert left_nets == [], down.stdout
