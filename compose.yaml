@@ -25,6 +25,7 @@
 #   RIPPLELAB_PG_VISER_HTTP_PORT  ... of its viser 3D view       (8081)
 #   RIPPLELAB_POSTGRES_IMAGE   image of the postgres service      (postgres:15)
 #   RIPPLELAB_POSTGRES_PASSWORD  its password                     (ripplelab; set your own)
+#   RIPPLELAB_DASK_WORKERS     Dask workers of the `dask` profile (2)
 #
 # A further backend goes in as a profile, as `postgres` does: its service under `services:`
 # with `profiles: [<name>]`, and a server variant built from the `x-server` block below
@@ -72,12 +73,16 @@ services:
   #     docker compose --profile dask up --scale worker=N
   # A scheduler and N workers from the server's image; the server runs its jobs on them
   # when RIPPLELAB_DASK_SCHEDULER points at the scheduler. The workers need no volume:
-  # inputs travel with the tasks, outputs come back to the server, which stores them.
+  # inputs travel with the tasks, outputs come back to the server, which stores them
+  # (their /data is a tmpfs, so the image's VOLUME leaves no anonymous volume behind).
+  # RIPPLELAB_DASK_WORKERS sets the workers' count in this file (default 2): podman-compose
+  # removes, at `down`, the replicas the file names, so give it there rather than `--scale`.
   scheduler:
     image: ${RIPPLELAB_IMAGE:-ripplelab:latest}
     profiles: [dask]
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786",
               "--dashboard-address", ":8787"]
+    tmpfs: [/data]
     healthcheck:
       test: ["CMD", "python", "-c",
              "import socket; socket.create_connection(('127.0.0.1', 8786), 4)"]
@@ -90,6 +95,8 @@ services:
     image: ${RIPPLELAB_IMAGE:-ripplelab:latest}
     profiles: [dask]
     command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1"]
+    scale: ${RIPPLELAB_DASK_WORKERS:-2}
+    tmpfs: [/data]
     environment:
       # Dask's advice for numpy work ("Memory not released back to the OS"): set before
       # the worker process starts (the nanny spawns it with this environment)

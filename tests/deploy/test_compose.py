@@ -213,10 +213,11 @@ DASK_CAMPAIGN = {
 
 
 def test_podman_compose_dask_profile_runs_a_campaign_on_two_workers_then_down(image):
-    """``--profile dask --scale worker=2`` with RIPPLELAB_DASK_SCHEDULER at the scheduler's
-    service name: the server reports the Dask executor, a small campaign succeeds, the
-    scheduler ran its attempt as one task and its rig runs as tasks of their own on the
-    two workers (each with Dask's malloc trim threshold, the kernel compiled once), and
+    """``--profile dask`` with 2 workers (RIPPLELAB_DASK_WORKERS) and
+    RIPPLELAB_DASK_SCHEDULER at the scheduler's service name: the server reports the Dask
+    executor, a small campaign succeeds, the scheduler ran its attempt as one task and its
+    rig runs as tasks of their own on the two workers (each with Dask's malloc trim
+    threshold, the kernel compiled once), the scheduler and workers hold no volume, and
     ``down -v`` leaves no container, network or volume of the project."""
     project = podkit.unique("rld").replace("-", "")
     port = podkit.free_port()
@@ -225,12 +226,13 @@ def test_podman_compose_dask_profile_runs_a_campaign_on_two_workers_then_down(im
         RIPPLELAB_HTTP_PORT=str(port),
         RIPPLELAB_VISER_HTTP_PORT=str(podkit.free_port()),
         RIPPLELAB_DASK_SCHEDULER="tcp://scheduler:8786",
+        RIPPLELAB_DASK_WORKERS="2",
     )
     cmd = [*podkit.compose_command(), "-p", project, "-f", str(COMPOSE), "--profile", "dask"]
     api = podkit.Api(port)
     name = f"{project}_server_1"
     try:
-        podkit.run([*cmd, "up", "-d", "--no-build", "--scale", "worker=2"], env=env, timeout=300)
+        podkit.run([*cmd, "up", "-d", "--no-build"], env=env, timeout=300)
         health = api.wait_healthy(logs=lambda: podkit.container_logs(name))
         assert health["executor"] == "dask"
         job = api.submit("campaign", DASK_CAMPAIGN)
@@ -251,6 +253,9 @@ def test_podman_compose_dask_profile_runs_a_campaign_on_two_workers_then_down(im
         # rig run the campaign split off one task (the 2 open-circuit runs are one batch)
         assert prefixes["ripplelab-job"]["memory"] == 1
         assert prefixes["with_shared"]["memory"] == 8 + 16, prefixes  # key_split drops the _
+        for svc in ("scheduler_1", "worker_1", "worker_2"):
+            mounts = json.loads(podkit.podman("inspect", f"{project}_{svc}").stdout)[0]["Mounts"]
+            assert not [m for m in mounts if m.get("Type") == "volume"], (svc, mounts)
     finally:
         api.close()
         down = podkit.run([*cmd, "down", "-v"], env=env, timeout=180, check=False)
