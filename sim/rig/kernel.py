@@ -329,6 +329,26 @@ def _enter_state(F, l, s, K, dK, cog, dcog):
 
 
 @njit(inline="always")
+def _read_adc(F, I, U, p, l, G, o, noise, n_max):
+    """Lane ``l``'s phase ``p`` ADC reading (:func:`_adc`) on the next value of its noise
+    stream, kept as the controller's feedback; returns it."""
+    z = _next(U[_RNGS + p, l])
+    U[_RNGS + p, l] = z
+    cc = _adc(F[_I + p, l], G, o, noise, n_max, z)
+    I[_C + p, l] = cc
+    return cc
+
+
+@njit(inline="always")
+def _hold_duty(F, p, l, dp):
+    """Lane ``l``'s phase ``p`` duty command for this sample, and the largest seen."""
+    F[_D + p, l] = dp
+    ad = abs(dp)
+    ds = F[_DSEEN, l]
+    F[_DSEEN, l] = ad if ad > ds else ds
+
+
+@njit(inline="always")
 def _finish(st, k, nlogged, duty_seen, nsat, e_emf, e_mech, done, n_log):
     """The counters of a finished run (:data:`~sim.rig.records.STATS`)."""
     st["n_samples"] = k
@@ -470,10 +490,7 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
                 for p in range(3):
                     Gp, Op = G[p], O[p]
                     for l in range(active):
-                        z = _next(U[_RNGS + p, l])
-                        U[_RNGS + p, l] = z
-                        cc = _adc(F[_I + p, l], Gp, Op, noise_adc, n_max, z)
-                        I[_C + p, l] = cc
+                        cc = _read_adc(F, I, U, p, l, Gp, Op, noise_adc, n_max)
                         dp, aq, sat = _pi_fixed(
                             I[_R + p, l] - cc,
                             I[_ACCQ + p, l],
@@ -487,40 +504,25 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
                         )
                         I[_ACCQ + p, l] = aq
                         I[_NSAT, l] += np.int64(sat)
-                        F[_D + p, l] = dp
-                        ad = abs(dp)
-                        ds = F[_DSEEN, l]
-                        F[_DSEEN, l] = ad if ad > ds else ds
+                        _hold_duty(F, p, l, dp)
             elif loop == LOOP_CLOSED:
                 for p in range(3):
                     Gp, Op = G[p], O[p]
                     for l in range(active):
-                        z = _next(U[_RNGS + p, l])
-                        U[_RNGS + p, l] = z
-                        cc = _adc(F[_I + p, l], Gp, Op, noise_adc, n_max, z)
-                        I[_C + p, l] = cc
+                        cc = _read_adc(F, I, U, p, l, Gp, Op, noise_adc, n_max)
                         dp, a, sat = _pi_float(
                             I[_R + p, l] - cc, F[_ACC + p, l], w_star, Kp, Ki_ts, dmax
                         )
                         F[_ACC + p, l] = a
                         I[_NSAT, l] += np.int64(sat)
-                        F[_D + p, l] = dp
-                        ad = abs(dp)
-                        ds = F[_DSEEN, l]
-                        F[_DSEEN, l] = ad if ad > ds else ds
+                        _hold_duty(F, p, l, dp)
             else:
                 for p in range(3):
                     Gp, Op = G[p], O[p]
                     for l in range(active):
-                        z = _next(U[_RNGS + p, l])
-                        U[_RNGS + p, l] = z
-                        cc = _adc(F[_I + p, l], Gp, Op, noise_adc, n_max, z)
-                        I[_C + p, l] = cc
+                        cc = _read_adc(F, I, U, p, l, Gp, Op, noise_adc, n_max)
                         dp = _injected(inj, I[_K, l], p, dmax)
-                        F[_D + p, l] = dp
-                        ad = abs(dp)
-                        ds = F[_DSEEN, l]
-                        F[_DSEEN, l] = ad if ad > ds else ds
+                        _hold_duty(F, p, l, dp)
             # the PWM hold and transport delay (eq. 7.2)
             slot = g & _RING_MASK
             for p in range(3):
