@@ -29,7 +29,8 @@ run's progress.
 Up to :data:`LANES` operating points run side by side on one core (:func:`_run_lanes`):
 each stage of the step is a loop over the lanes on one state array per type (a row per
 quantity, a column per lane), which the compiler vectorises; a point's numbers are the
-same in any lane and beside any other points.
+same in any lane and beside any other points. The DSP's fixed-point integers are held in
+float64, exactly (:func:`_pi_fixed`).
 
 Inputs and outputs are the structured records of :mod:`sim.rig.records`, one per
 operating point; :mod:`sim.rig.startup` builds them from the dataclasses.
@@ -102,33 +103,38 @@ def _quantise(v, lsb):
 @njit(inline="always")
 def _adc(i, G, o, noise, n_max, z):
     """ADC reading of current ``i`` through the true chain ``G i + o`` with noise ``z``,
-    rounded and clipped to the converter's range (eqs 7.12–7.16, §6.4.3)."""
+    rounded and clipped to the converter's range (eqs 7.12–7.16, §6.4.3); a whole number
+    of counts held in floating point."""
     cc = np.floor(o + G * i + noise * _normal(z) + 0.5)
     cc = 0.0 if cc < 0.0 else cc
     cc = n_max if cc > n_max else cc
-    return np.int64(cc)
+    return cc
 
 
 @njit(inline="always")
-def _pi_fixed(e, acc_q, Kp_dsp, Ki_dsp, q_shift, pwm_m, pwm_s, up_max, bias_inv):
+def _pi_fixed(e, acc_q, Kp_q, Ki_dsp, pwm_k, up_max, bias_inv):
     """The DSP's fixed-point PI on the count error ``e`` (fig. 6.5, eqs 7.8–7.11).
 
     The integral ``sum Ki_dsp e`` is held in Q(i_shift), the proportional path
-    ``Kp_dsp e`` in Q(p_shift) is shifted up to it; the sum in current-equivalent counts
-    is scaled to PWM compare counts and limited, the integral held back while limited
-    (anti-windup). Returns ``(duty, integrator, saturated)``."""
-    acc_q += Ki_dsp * e
-    uq = ((Kp_dsp * e) << q_shift) + acc_q
-    up = (uq * pwm_m) >> pwm_s
-    sat = False
-    if up > up_max:
-        up = up_max
-        acc_q -= Ki_dsp * e
-        sat = True
-    elif up < -up_max:
-        up = -up_max
-        acc_q -= Ki_dsp * e
-        sat = True
+    ``Kp_dsp e`` in Q(p_shift) is shifted up to it (``Kp_q = Kp_dsp 2^(i_shift -
+    p_shift)``); the sum in current-equivalent counts is scaled to PWM compare counts
+    (``pwm_k = pwm_m 2^-pwm_s``, the right shift rounding down) and limited, the
+    integral held back while limited (anti-windup). Returns ``(duty, integrator,
+    saturated)``.
+
+    The DSP's integers are held in floating point: every value is a whole number under
+    2^53 (:func:`~sim.rig.startup.check_pi_exact`) and the scalings are powers of two,
+    so each product, sum and floor is exact and equals the integer arithmetic."""
+    ki_e = Ki_dsp * e
+    acc_q += ki_e
+    uq = Kp_q * e + acc_q
+    up = np.floor(uq * pwm_k)
+    hi = up > up_max
+    lo = up < -up_max
+    sat = hi or lo
+    up = up_max if hi else up
+    up = -up_max if lo else up
+    acc_q = acc_q - ki_e if sat else acc_q
     return up * bias_inv, acc_q, sat
 
 
@@ -167,13 +173,20 @@ def _injected(inj, k, p, duty_max):
 
 
 @njit(inline="always")
-def _delayed_duty(buf, p, l, g, D, w1, w2):
-    """Duty seen by lane ``l``'s phase ``p`` winding in sample ``g`` (the ring's clock):
-    the transport delay of ``D`` whole samples and a fraction behind the PWM hold (eq.
-    7.2), the step split over the two held duties ``D + 1`` and ``D`` samples back with
-    weights ``w1`` and ``w2``. The ring ``buf[p, :, l]`` must hold ``D + 2`` duties
-    (:data:`~sim.rig.records.DELAY_MAX`)."""
-    return w1 * buf[p, (g - D - 1) & _RING_MASK, l] + w2 * buf[p, (g - D) & _RING_MASK, l]
+def _delayed_duty(buf, p, l, ia, ib, w1, w2):
+    """Duty seen by lane ``l``'s phase ``p`` winding: the transport delay of ``D`` whole
+    samples and a fraction behind the PWM hold (eq. 7.2), the step split over the two
+    held duties ``D + 1`` and ``D`` samples back with weights ``w1`` and ``w2``, at ring
+    slots ``ia`` and ``ib`` (:func:`_ring_slots`). The ring ``buf[p, :, l]`` must hold
+    ``D + 2`` duties (:data:`~sim.rig.records.DELAY_MAX`)."""
+    return w1 * buf[p, ia, l] + w2 * buf[p, ib, l]
+
+
+@njit(inline="always")
+def _ring_slots(g, D):
+    """Slots of the delay ring in sample ``g`` (the ring's clock): this sample's duty, and
+    the duties ``D + 1`` and ``D`` samples back (:func:`_delayed_duty`)."""
+    return g & _RING_MASK, (g - D - 1) & _RING_MASK, (g - D) & _RING_MASK
 
 
 @njit(inline="always")
@@ -291,15 +304,30 @@ def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, l, powered):
 # -> position -> back EMF). The kernel runs up to ``n_lanes`` operating points side by
 # side, each stage of the step as a loop over the lanes: the lanes are independent, so the
 # compiler turns the stage loops into vector instructions (4 lanes at a time) and the
-# core overlaps the lanes' chains; on the rig benchmark this takes 0.074 against 0.098 µs
-# a sample. Each lane computes exactly what a run alone computes (the same operations in
-# the same order), so a point's results do not depend on its lane or its neighbours. A lane
-# whose run ends takes the next operating point; when none is left, the last lane moves
-# into its place, so that the loops always cover the running lanes only.
+# core overlaps the lanes' chains. Each lane computes exactly what a run alone computes
+# (the same operations in the same order), so a point's results do not depend on its lane
+# or its neighbours. A lane whose run ends takes the next operating point; when none is
+# left, the last lane moves into its place.
+#
+# What makes the loops fast (each checked on a tolerance draw's batches, same sha256):
+# - the stage loops run over whole vectors of lanes (``nv``, a multiple of 4): a lane past
+#   the running ones holds a finished run's state, which it advances to no effect, so no
+#   lane is left to a scalar remainder loop (12 % of the time before);
+# - the three phases' ADC and PI share one loop, and so do the three windings: three
+#   independent chains in each vector iteration;
+# - the fixed-point PI's integers are held in float64 (exact, see _pi_fixed): float
+#   multiplies instead of 64-bit integer ones (vpmullq, 15 cycles' latency on Skylake,
+#   absent from AVX2);
+# - the per-lane scalar work (trace, encoder edge, logs, end of run) runs only in the
+#   samples where some lane has any: a vector loop advances the positions and counts them.
+# A loop that holds the whole step for the three phases is not vectorised by LLVM (too
+# many runtime alias checks), nor one with the phases as an inner loop.
 
-
-LANES = 8
+LANES = 16
 """Lanes of one compiled call: operating points one core runs side by side."""
+_VEC = 4
+"""Lanes per vector instruction (256-bit vectors of float64): the stage loops run over
+whole vectors."""
 
 # rows of the lane state: one column per lane. Float rows:
 _X, _W, _Y, _YD, _HP, _PHI, _WD, _TSUM, _FR, _TCOG, _TEM, _VS, _DSEEN, _EEMF, _EMECH = range(15)
@@ -307,11 +335,12 @@ _CB, _WS, _TAU, _FRIC = 15, 16, 17, 18
 _I, _ACC, _D, _KV, _DSUM, _VSUM, _DD = 19, 22, 25, 28, 31, 34, 37  # three rows each
 _KS, _DKS = 40, 43  # the back EMF table's row of the lane's state and its step (three each)
 _COGS, _DCOGS = 46, 47  # the cogging table's entry of the lane's state and its step
-_NF = 48
+_ACCQ, _C, _R = 48, 51, 54  # fixed-point integral, ADC reading, reference (whole counts)
+_XOLD = 57  # the position before this sample's step
+_NF = 58
 # integer rows
 _OP, _K, _SABS, _S, _NSUM, _NSAT, _NLOG, _NSTEPS, _NLOGR, _SLOG0 = range(10)
-_ACCQ, _C, _R = 10, 13, 16  # three rows each
-_NI = 19
+_NI = 10
 # noise stream rows: the log's, then one per phase's ADC
 _RNG, _RNGS = 0, 1
 _NU = 4
@@ -329,14 +358,49 @@ def _enter_state(F, l, s, K, dK, cog, dcog):
 
 
 @njit(inline="always")
-def _read_adc(F, I, U, p, l, G, o, noise, n_max):
+def _read_adc(F, U, p, l, G, o, noise, n_max):
     """Lane ``l``'s phase ``p`` ADC reading (:func:`_adc`) on the next value of its noise
     stream, kept as the controller's feedback; returns it."""
     z = _next(U[_RNGS + p, l])
     U[_RNGS + p, l] = z
     cc = _adc(F[_I + p, l], G, o, noise, n_max, z)
-    I[_C + p, l] = cc
+    F[_C + p, l] = cc
     return cc
+
+
+@njit(inline="always")
+def _adc_pi_fixed(F, U, p, l, Gp, Op, noise_adc, n_max, pic):
+    """Lane ``l``'s phase ``p`` in the fixed-point closed loop: ADC reading
+    (:func:`_read_adc`), PI (:func:`_pi_fixed`, ``pic`` its constants) and duty held
+    (:func:`_hold_duty`); returns 1 if the duty was limited, else 0."""
+    Kp_q, Ki_dsp, pwm_k, up_max, bias_inv = pic
+    cc = _read_adc(F, U, p, l, Gp, Op, noise_adc, n_max)
+    dp, aq, sat = _pi_fixed(
+        F[_R + p, l] - cc, F[_ACCQ + p, l], Kp_q, Ki_dsp, pwm_k, up_max, bias_inv
+    )
+    F[_ACCQ + p, l] = aq
+    _hold_duty(F, p, l, dp)
+    return np.int64(sat)
+
+
+@njit(inline="always")
+def _phase_winding(F, p, l, wc, eemf, tem):
+    """Lane ``l``'s phase ``p`` winding (:func:`_winding`) on its delayed duty, with ``wc``
+    the winding's constants; returns the sums over the phases so far of the back EMF's
+    energy (J) and of the electromagnetic torque (Nm, eq. 2.3) with this phase's added."""
+    d_dead, idz_inv, a_o, bk, vinv, ts, vbus = wc
+    d = F[_D + p, l]
+    dd = F[_DD + p, l]
+    ip = F[_I + p, l]
+    kvp = F[_KV + p, l]
+    inew, da, emf = _winding(ip, dd, d_dead, idz_inv, kvp, F[_W, l], a_o, bk, vinv)
+    imid = 0.5 * (ip + inew)
+    eemf += emf * imid * ts
+    tem += kvp * imid  # eq. 2.3
+    F[_I + p, l] = inew
+    F[_DSUM + p, l] += d
+    F[_VSUM + p, l] += da * vbus
+    return eemf, tem
 
 
 @njit(inline="always")
@@ -390,10 +454,12 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
     dmax = prm0["duty_max"]
     fixed = prm0["fixed_point"]
     Kp, Ki_ts = prm0["Kp"], prm0["Ki_ts"]
-    Kp_dsp, Ki_dsp, q_shift = prm0["Kp_dsp"], prm0["Ki_dsp"], prm0["q_shift"]
-    pwm_m, pwm_s = prm0["pwm_m"], prm0["pwm_s"]
+    # the fixed-point PI's constants (its integers held exactly in floating point)
+    Kp_q = np.float64(prm0["Kp_dsp"]) * 2.0 ** np.float64(prm0["q_shift"])
+    Ki_dsp = np.float64(prm0["Ki_dsp"])
+    pwm_k = np.float64(prm0["pwm_m"]) * 2.0 ** -np.float64(prm0["pwm_s"])
     bias_inv = 1.0 / prm0["pwm_bias"]
-    up_max = np.int64(np.floor(dmax * prm0["pwm_bias"]))
+    up_max = np.floor(dmax * prm0["pwm_bias"])
     w_star, o_star = prm0["w_star"], prm0["o_star"]
     n_max = np.float64(prm0["n_max"])
     noise_adc = prm0["noise_adc"]
@@ -410,6 +476,9 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
     mech = prm0["mech"]
     powered = loop != LOOP_OFF
     ntr = traces.shape[1]
+    G0, G1, G2 = G[0], G[1], G[2]
+    O0, O1, O2 = O[0], O[1], O[2]
+    wc = (d_dead, idz_inv, a_o, bk, vinv, ts, vbus)
 
     F = np.zeros((_NF, LANES))
     I = np.zeros((_NI, LANES), np.int64)
@@ -419,8 +488,8 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
     i_v = F[_I : _I + 3]
     dsum_v = F[_DSUM : _DSUM + 3]
     vsum_v = F[_VSUM : _VSUM + 3]
-    c_v = I[_C : _C + 3]
-    r_v = I[_R : _R + 3]
+    c_v = F[_C : _C + 3]
+    r_v = F[_R : _R + 3]
 
     nxt = 0  # next point of ``order`` to start
     active = 0  # lanes 0 .. active - 1 are running
@@ -449,11 +518,11 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             for p in range(3):
                 F[_I + p, l] = ini["i"][p]
                 F[_ACC + p, l] = ini["acc"][p]
-                I[_ACCQ + p, l] = ini["acc_q"][p]
+                F[_ACCQ + p, l] = np.float64(ini["acc_q"][p])
                 F[_D + p, l] = ini["d"][p]
                 for q in range(DELAY_RING):
                     buf[p, q, l] = ini["d"][p]
-                I[_C + p, l] = np.int64(np.floor(O[p] + G[p] * F[_I + p, l] + 0.5))
+                F[_C + p, l] = np.floor(O[p] + G[p] * F[_I + p, l] + 0.5)
             F[_X, l] = ini["x"]
             F[_W, l] = ini["omega"]
             F[_Y, l] = ini["y"]
@@ -468,16 +537,19 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             _enter_state(F, l, sl, K, dK, cog, dcog)
             enc = _decode(sl, gray)
             for p in range(3):
-                I[_R + p, l] = refs[o, enc, p]
+                F[_R + p, l] = np.float64(refs[o, enc, p])
             seed = ini["seed"]
             U[_RNG, l] = _seed(seed)
             for p in range(3):
                 U[_RNGS + p, l] = _seed(seed * 4 + 1 + p)  # one ADC noise stream per phase
         if active == 0:
             break
+        # the stage loops run over whole vectors of lanes: the lanes past ``active`` hold
+        # a finished run's state (or none), which they advance to no effect
+        nv = min((active + _VEC - 1) // _VEC * _VEC, LANES)
 
         # back EMF and cogging within the state (linear interpolation)
-        for l in range(active):
+        for l in range(nv):
             fl = F[_X, l] - np.floor(F[_X, l])
             F[_FR, l] = fl
             F[_TCOG, l] = F[_COGS, l] + fl * F[_DCOGS, l]
@@ -487,31 +559,19 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
         if powered:
             # the three phase loops: ADC (eqs 7.12-7.16) and controller (§6.4.3)
             if loop == LOOP_CLOSED and fixed:
-                for p in range(3):
-                    Gp, Op = G[p], O[p]
-                    for l in range(active):
-                        cc = _read_adc(F, I, U, p, l, Gp, Op, noise_adc, n_max)
-                        dp, aq, sat = _pi_fixed(
-                            I[_R + p, l] - cc,
-                            I[_ACCQ + p, l],
-                            Kp_dsp,
-                            Ki_dsp,
-                            q_shift,
-                            pwm_m,
-                            pwm_s,
-                            up_max,
-                            bias_inv,
-                        )
-                        I[_ACCQ + p, l] = aq
-                        I[_NSAT, l] += np.int64(sat)
-                        _hold_duty(F, p, l, dp)
+                pic = (Kp_q, Ki_dsp, pwm_k, up_max, bias_inv)
+                for l in range(nv):
+                    n0 = _adc_pi_fixed(F, U, 0, l, G0, O0, noise_adc, n_max, pic)
+                    n1 = _adc_pi_fixed(F, U, 1, l, G1, O1, noise_adc, n_max, pic)
+                    n2 = _adc_pi_fixed(F, U, 2, l, G2, O2, noise_adc, n_max, pic)
+                    I[_NSAT, l] += n0 + n1 + n2
             elif loop == LOOP_CLOSED:
                 for p in range(3):
                     Gp, Op = G[p], O[p]
-                    for l in range(active):
-                        cc = _read_adc(F, I, U, p, l, Gp, Op, noise_adc, n_max)
+                    for l in range(nv):
+                        cc = _read_adc(F, U, p, l, Gp, Op, noise_adc, n_max)
                         dp, a, sat = _pi_float(
-                            I[_R + p, l] - cc, F[_ACC + p, l], w_star, Kp, Ki_ts, dmax
+                            F[_R + p, l] - cc, F[_ACC + p, l], w_star, Kp, Ki_ts, dmax
                         )
                         F[_ACC + p, l] = a
                         I[_NSAT, l] += np.int64(sat)
@@ -519,34 +579,26 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             else:
                 for p in range(3):
                     Gp, Op = G[p], O[p]
-                    for l in range(active):
-                        cc = _read_adc(F, I, U, p, l, Gp, Op, noise_adc, n_max)
+                    for l in range(nv):
+                        cc = _read_adc(F, U, p, l, Gp, Op, noise_adc, n_max)
                         dp = _injected(inj, I[_K, l], p, dmax)
                         _hold_duty(F, p, l, dp)
-            # the PWM hold and transport delay (eq. 7.2)
-            slot = g & _RING_MASK
+            # the PWM hold and transport delay (eq. 7.2), the windings (eqs 7.1, 7.3) and
+            # the electromagnetic torque (eq. 2.3)
+            slot, ia, ib = _ring_slots(g, D)
             for p in range(3):
-                for l in range(active):
+                for l in range(nv):
                     buf[p, slot, l] = F[_D + p, l]
-                    F[_DD + p, l] = _delayed_duty(buf, p, l, g, D, w1, w2)
-            # the windings (eqs 7.1, 7.3) and the electromagnetic torque (eq. 2.3)
-            for p in range(3):
-                for l in range(active):
-                    ip = F[_I + p, l]
-                    kvp = F[_KV + p, l]
-                    inew, da, emf = _winding(
-                        ip, F[_DD + p, l], d_dead, idz_inv, kvp, F[_W, l], a_o, bk, vinv
-                    )
-                    imid = 0.5 * (ip + inew)
-                    F[_EEMF, l] += emf * imid * ts
-                    F[_TEM, l] += kvp * imid  # eq. 2.3
-                    F[_I + p, l] = inew
-                    F[_DSUM + p, l] += F[_D + p, l]
-                    F[_VSUM + p, l] += da * vbus
-            for l in range(active):
-                F[_TCOG, l] *= 1.0 + kcog * F[_TEM, l]  # saturation under load (§3.2.5)
+                    F[_DD + p, l] = _delayed_duty(buf, p, l, ia, ib, w1, w2)
+            for l in range(nv):
+                e1, t1 = _phase_winding(F, 0, l, wc, F[_EEMF, l], F[_TEM, l])
+                e2, t2 = _phase_winding(F, 1, l, wc, e1, t1)
+                e3, t3 = _phase_winding(F, 2, l, wc, e2, t2)
+                F[_EEMF, l] = e3
+                F[_TEM, l] = t3
+                F[_TCOG, l] *= 1.0 + kcog * t3  # saturation under load (§3.2.5)
         # shaft, position and housing
-        for l in range(active):
+        for l in range(nv):
             tau = F[_TEM, l] + F[_TCOG, l]
             F[_TAU, l] = tau
             F[_TSUM, l] += tau
@@ -561,16 +613,37 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             F[_Y, l], F[_YD, l], F[_HP, l], F[_VS, l] = _housing(
                 th, F[_Y, l], F[_YD, l], F[_HP, l], res, a_hp, gain_V
             )
-        # trace, counters, encoder (§6.4.2) and position-based logs (§6.5.1)
+        # counters and position (§6.4.2); ``ev`` counts the lanes with anything more to
+        # do this sample: a trace row, a progress report, an encoder edge or the end
+        ev = 0
+        for l in range(nv):
+            kl = I[_K, l]
+            x_old = F[_X, l]
+            xl = x_old + F[_W, l] * ts * n_per_rad
+            F[_XOLD, l] = x_old
+            F[_X, l] = xl
+            I[_NSUM, l] += 1
+            I[_K, l] = kl + 1
+            s_new = np.int64(np.floor(xl))
+            ev += np.int64(
+                (s_new != I[_SABS, l])
+                | ((kl & _PROGRESS_MASK) == 0)
+                | (kl < ntr)
+                | (kl + 1 >= I[_NSTEPS, l])
+            ) * np.int64(l < active)
+        g += 1
+        if ev == 0:
+            continue
+        # trace, encoder (§6.4.2) and position-based logs (§6.5.1)
         for l in range(active):
             o = I[_OP, l]
-            kl = I[_K, l]
+            kl = I[_K, l] - 1
             wl = F[_W, l]
             if kl < ntr:
                 row = traces[o, kl]
                 for p in range(3):
                     row["i_true"][p] = F[_I + p, l]
-                    row["i_fb"][p] = (I[_C + p, l] - o_star) * w_star
+                    row["i_fb"][p] = (F[_C + p, l] - o_star) * w_star
                     row["duty"][p] = F[_D + p, l]
                 row["omega"] = wl
                 row["tau_sens"] = u_star * F[_VS, l]
@@ -578,12 +651,9 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             if (kl & _PROGRESS_MASK) == 0:  # for a thread that follows the run
                 stats[o]["n_samples"] = kl
                 stats[o]["n_logged"] = I[_NLOG, l]
-            I[_NSUM, l] += 1
             kl += 1
-            I[_K, l] = kl
-            x_old = F[_X, l]
-            xl = x_old + wl * ts * n_per_rad
-            F[_X, l] = xl
+            x_old = F[_XOLD, l]
+            xl = F[_X, l]
             s_new = np.int64(np.floor(xl))
             if s_new != I[_SABS, l]:
                 edge = s_new if xl > x_old else s_new + 1
@@ -594,7 +664,7 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
                 _enter_state(F, l, sl, K, dK, cog, dcog)
                 enc = _decode(sl, gray)
                 for p in range(3):
-                    I[_R + p, l] = refs[o, enc, p]
+                    F[_R + p, l] = np.float64(refs[o, enc, p])
                 j = s_new - I[_SLOG0, l]
                 nl = I[_NLOGR, l]
                 _close_state(logs[o], j, nl, F[_TSUM, l], I[_NSUM, l], dsum_v, vsum_v, l, powered)
@@ -622,7 +692,6 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
                         powered,
                     )
                     I[_NLOG, l] += 1
-        g += 1
         # finished runs leave their lanes; the last running lane moves into the gap
         l = 0
         while l < active:

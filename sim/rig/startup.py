@@ -397,12 +397,45 @@ class Batch:
     n_trace: int = 0
 
 
+EXACT_INT = 2**53
+"""Whole numbers below this are exact in float64, in which the kernel holds the DSP's
+fixed-point integers (:func:`~sim.rig.kernel._pi_fixed`)."""
+
+
+def check_pi_exact(prm: np.ndarray, init: np.ndarray) -> None:
+    """Raise ValueError unless every integer of the fixed-point PI stays below
+    :data:`EXACT_INT` in magnitude, so that float64 holds it exactly (eqs 7.8–7.11).
+
+    With a count error ``|e| <= n_max`` (reference and reading are both ADC counts), an
+    unlimited step leaves ``|uq| <= (up_max + 1) 2^pwm_s / pwm_m`` and so the integral
+    within that plus ``Kp_dsp n_max 2^q_shift``; a limited step keeps the integral it had.
+    The largest product, ``uq pwm_m``, is bounded from there and from the start."""
+    for p, ini in zip(np.atleast_1d(prm), np.atleast_1d(init), strict=True):
+        if not p["fixed_point"]:
+            continue
+        a0 = ini["acc_q"]
+        e = float(p["n_max"])
+        kp_e = float(p["Kp_dsp"]) * e * 2.0 ** float(p["q_shift"])
+        ki_e = float(p["Ki_dsp"]) * e
+        up_max = math.floor(p["duty_max"] * p["pwm_bias"])
+        uq_free = (up_max + 1) * 2.0 ** float(p["pwm_s"]) / float(p["pwm_m"])
+        acc = max(float(np.max(np.abs(a0))), uq_free + kp_e)
+        worst = (acc + ki_e + kp_e) * float(p["pwm_m"])
+        if not worst < EXACT_INT:
+            raise ValueError(
+                "the fixed-point current controller's gains are too large for the rig's "
+                f"kernel: its products reach {worst:.3g}, beyond 2^53 (Kp_dsp "
+                f"{int(p['Kp_dsp'])}, Ki_dsp {int(p['Ki_dsp'])}, PWM scale {int(p['pwm_m'])})"
+            )
+
+
 def make_batch(prm, init, refs, tabs, inj=None, *, trace: bool = False) -> Batch:
     """A :class:`Batch` of the per-point records ``prm`` and ``init`` (sequences or
     arrays) and reference tables; with ``trace``, room for every sample of the longest
-    run."""
+    run. The fixed-point PI's range is checked (:func:`check_pi_exact`)."""
     prm = np.ascontiguousarray(np.stack(prm) if not isinstance(prm, np.ndarray) else prm)
     init = np.ascontiguousarray(np.stack(init) if not isinstance(init, np.ndarray) else init)
+    check_pi_exact(prm, init)
     inj = np.zeros((0, 3)) if inj is None else np.ascontiguousarray(inj, dtype=float)
     n_trace = int(init["n_steps"].max()) if trace else 0
     return Batch(prm, init, np.ascontiguousarray(refs), tabs, inj, n_trace)
@@ -424,7 +457,7 @@ def batch_fraction(init: np.ndarray, stats: np.ndarray) -> float:
     return float(np.mean(part))
 
 
-N_LANES = 8
+N_LANES = 16
 """Operating points one core runs side by side (:mod:`~sim.rig.kernel`'s lanes)."""
 
 _PER_POINT = ("c_brake", "omega_set")
