@@ -369,18 +369,20 @@ def _read_adc(F, U, p, l, G, o, noise, n_max):
 
 
 @njit(inline="always")
-def _adc_pi_fixed(F, U, p, l, Gp, Op, noise_adc, n_max, pic):
+def _adc_pi_fixed(F, U, p, l, Gp, Op, noise_adc, n_max, pic, seen):
     """Lane ``l``'s phase ``p`` in the fixed-point closed loop: ADC reading
-    (:func:`_read_adc`), PI (:func:`_pi_fixed`, ``pic`` its constants) and duty held
-    (:func:`_hold_duty`); returns 1 if the duty was limited, else 0."""
+    (:func:`_read_adc`), PI (:func:`_pi_fixed`, ``pic`` its constants) and duty held;
+    returns 1 if the duty was limited (else 0) and the largest duty magnitude of ``seen``
+    and this one."""
     Kp_q, Ki_dsp, pwm_k, up_max, bias_inv = pic
     cc = _read_adc(F, U, p, l, Gp, Op, noise_adc, n_max)
     dp, aq, sat = _pi_fixed(
         F[_R + p, l] - cc, F[_ACCQ + p, l], Kp_q, Ki_dsp, pwm_k, up_max, bias_inv
     )
     F[_ACCQ + p, l] = aq
-    _hold_duty(F, p, l, dp)
-    return np.int64(sat)
+    F[_D + p, l] = dp
+    ad = abs(dp)
+    return np.int64(sat), ad if ad > seen else seen
 
 
 @njit(inline="always")
@@ -546,7 +548,7 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             break
         # the stage loops run over whole vectors of lanes: the lanes past ``active`` hold
         # a finished run's state (or none), which they advance to no effect
-        nv = min((active + _VEC - 1) // _VEC * _VEC, LANES)
+        nv = active if active == 1 else min((active + _VEC - 1) // _VEC * _VEC, LANES)
 
         # back EMF and cogging within the state (linear interpolation)
         for l in range(nv):
@@ -560,10 +562,11 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             # the three phase loops: ADC (eqs 7.12-7.16) and controller (§6.4.3)
             if loop == LOOP_CLOSED and fixed:
                 pic = (Kp_q, Ki_dsp, pwm_k, up_max, bias_inv)
-                for l in range(nv):
-                    n0 = _adc_pi_fixed(F, U, 0, l, G0, O0, noise_adc, n_max, pic)
-                    n1 = _adc_pi_fixed(F, U, 1, l, G1, O1, noise_adc, n_max, pic)
-                    n2 = _adc_pi_fixed(F, U, 2, l, G2, O2, noise_adc, n_max, pic)
+                for l in range(nv):  # the largest duty kept in a register over the phases
+                    n0, s0 = _adc_pi_fixed(F, U, 0, l, G0, O0, noise_adc, n_max, pic, F[_DSEEN, l])
+                    n1, s1 = _adc_pi_fixed(F, U, 1, l, G1, O1, noise_adc, n_max, pic, s0)
+                    n2, s2 = _adc_pi_fixed(F, U, 2, l, G2, O2, noise_adc, n_max, pic, s1)
+                    F[_DSEEN, l] = s2
                     I[_NSAT, l] += n0 + n1 + n2
             elif loop == LOOP_CLOSED:
                 for p in range(3):
