@@ -340,7 +340,8 @@ _XOLD = 57  # the position before this sample's step
 _NF = 58
 # integer rows
 _OP, _K, _SABS, _S, _NSUM, _NSAT, _NLOG, _NSTEPS, _NLOGR, _SLOG0 = range(10)
-_NI = 10
+_EV = 10  # the lane has per-lane work this sample
+_NI = 11
 # noise stream rows: the log's, then one per phase's ADC
 _RNG, _RNGS = 0, 1
 _NU = 4
@@ -628,17 +629,21 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             I[_NSUM, l] += 1
             I[_K, l] = kl + 1
             s_new = np.int64(np.floor(xl))
-            ev += np.int64(
+            flag = np.int64(
                 (s_new != I[_SABS, l])
                 | ((kl & _PROGRESS_MASK) == 0)
                 | (kl < ntr)
                 | (kl + 1 >= I[_NSTEPS, l])
             ) * np.int64(l < active)
+            I[_EV, l] = flag
+            ev += flag
         g += 1
         if ev == 0:
             continue
         # trace, encoder (§6.4.2) and position-based logs (§6.5.1)
         for l in range(active):
+            if I[_EV, l] == 0:
+                continue
             o = I[_OP, l]
             kl = I[_K, l] - 1
             wl = F[_W, l]
