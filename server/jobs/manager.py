@@ -40,6 +40,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import multiprocessing
+import multiprocessing.connection
 import os
 import queue
 import shutil
@@ -680,7 +681,7 @@ class JobManager:
         codes: dict[int, int | None] = {}
         for pid, proc in procs.items():
             proc.join(timeout=10)  # the pool is terminating them: their files stay still
-            codes[pid] = proc.exitcode
+            codes[pid] = _exit_code(proc)
         for act in acts:
             fut = act.future
             if fut is not None and fut.done() and not fut.cancelled():
@@ -860,6 +861,27 @@ def _pid_alive(pid: int) -> bool:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return True
+
+
+def _exit_code(proc, settle_s: float = 2.0) -> int | None:
+    """The exit code of a pool process after ``join``, or None if it still runs.
+
+    The pool's own threads wait for the same processes: when two threads reap one child,
+    the loser's ``waitpid`` fails (ECHILD) and its ``join`` returns before the winner has
+    stored the code. A process whose sentinel is ready has ended, so its code is read
+    again until the winner has stored it (at most ``settle_s``)."""
+    code = proc.exitcode
+    deadline = time.monotonic() + settle_s
+    while code is None and time.monotonic() < deadline:
+        try:
+            ended = bool(multiprocessing.connection.wait([proc.sentinel], timeout=0))
+        except (ValueError, OSError):  # closed: nothing more to learn
+            return None
+        if not ended:
+            return None  # still running: the pool is slow to stop it
+        time.sleep(0.01)
+        code = proc.exitcode
+    return code
 
 
 def _ending(code: int | None) -> str:

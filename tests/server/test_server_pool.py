@@ -80,3 +80,41 @@ def test_a_sigkilled_worker_fails_its_job_only(pool):
     assert finished["state"] == "succeeded", finished
     assert done["state"] == "failed" and "signal 9" in done["error"], done
     _noise_mean(c, other["id"], seed=9, n=20)
+
+
+class _Reaped:
+    """A pool process that has ended (its sentinel is ready) but whose exit code another
+    thread stores only a moment later, as when two threads reap one child."""
+
+    def __init__(self, code: int, after_s: float) -> None:
+        r, w = os.pipe()
+        os.close(w)  # a closed pipe reads at once: the process has ended
+        self.sentinel = r
+        self._code, self._at = code, time.monotonic() + after_s
+
+    @property
+    def exitcode(self):
+        return self._code if time.monotonic() >= self._at else None
+
+
+def test_an_ended_worker_s_exit_code_is_awaited_not_taken_as_running():
+    from server.jobs.manager import _exit_code
+
+    dead = _Reaped(-signal.SIGKILL, after_s=0.1)
+    try:
+        assert _exit_code(dead) == -signal.SIGKILL  # not None: its job is not innocent
+    finally:
+        os.close(dead.sentinel)
+    r, w = os.pipe()  # a sentinel not ready: the process still runs
+
+    class _Running:
+        sentinel = r
+        exitcode = None
+
+    try:
+        t0 = time.monotonic()
+        assert _exit_code(_Running()) is None
+        assert time.monotonic() - t0 < 0.5
+    finally:
+        os.close(r)
+        os.close(w)
