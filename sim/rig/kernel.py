@@ -329,15 +329,15 @@ _VEC = 4
 """Lanes per vector instruction (256-bit vectors of float64): the stage loops run over
 whole vectors."""
 
-# rows of the lane state: one column per lane. Float rows:
-_X, _W, _Y, _YD, _HP, _PHI, _WD, _TSUM, _FR, _TCOG, _TEM, _VS, _DSEEN, _EEMF, _EMECH = range(15)
+# rows of the lane state: one column per lane. Float rows (_XOLD: the position before
+# this sample's step):
+_X, _W, _Y, _YD, _HP, _PHI, _WD, _TSUM, _XOLD, _TCOG, _TEM, _VS, _DSEEN, _EEMF, _EMECH = range(15)
 _CB, _WS, _TAU, _FRIC = 15, 16, 17, 18
 _I, _ACC, _D, _KV, _DSUM, _VSUM, _DD = 19, 22, 25, 28, 31, 34, 37  # three rows each
 _KS, _DKS = 40, 43  # the back EMF table's row of the lane's state and its step (three each)
 _COGS, _DCOGS = 46, 47  # the cogging table's entry of the lane's state and its step
 _ACCQ, _C, _R = 48, 51, 54  # fixed-point integral, ADC reading, reference (whole counts)
-_XOLD = 57  # the position before this sample's step
-_NF = 58
+_NF = 57
 # integer rows
 _OP, _K, _SABS, _S, _NSUM, _NSAT, _NLOG, _NSTEPS, _NLOGR, _SLOG0 = range(10)
 _EV = 10  # the lane has per-lane work this sample
@@ -554,7 +554,6 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
         # back EMF and cogging within the state (linear interpolation)
         for l in range(nv):
             fl = F[_X, l] - np.floor(F[_X, l])
-            F[_FR, l] = fl
             F[_TCOG, l] = F[_COGS, l] + fl * F[_DCOGS, l]
             F[_TEM, l] = 0.0
             for p in range(3):
