@@ -32,7 +32,9 @@ unknown key anywhere is an error naming it):
   optional.
 
 Tables of another encoder resolution are resampled (band-limited) to
-``encoder_states``. Relative table paths are read from the motor file's folder.
+``encoder_states``. Relative table paths are read from the motor file's folder. A table
+is comma-separated UTF-8 text (a byte-order mark first is allowed) whose values stay
+within ±:data:`K_LIMIT` V·s/rad (back EMF) and ±:data:`TAU_COG_LIMIT` Nm (cogging).
 """
 
 from __future__ import annotations
@@ -57,36 +59,83 @@ from .motor import (
 
 EMF_COLUMNS = ("encoder", "k_a", "k_b", "k_c")
 COGGING_COLUMNS = ("encoder", "tau_cog")
+K_LIMIT = 1e3
+"""Largest back EMF a table may hold, |k| in V·s/rad: the bound of ``k_peak`` in a motor
+description; the largest direct-drive torque motors are of order 10–100 V·s/rad."""
+TAU_COG_LIMIT = 1e6
+"""Largest cogging torque a table may hold, |tau_cog| in Nm: the bound of a harmonic's
+amplitude in a motor description."""
+BOM = "\ufeff"
+"""The byte-order mark Excel's "CSV UTF-8" writes first; it is not part of the header."""
 
 
-def _read_table(source, columns: tuple[str, ...], what: str) -> np.ndarray:
-    """Read a CSV with a header into an array ordered by its ``encoder`` column."""
+def other_separator(header: str) -> str | None:
+    """What a CSV header that holds no comma is separated by (``"';'"``, ``"tabs"``), or
+    None: a file of semicolon- or tab-separated values read as comma-separated has every
+    column missing."""
+    if "," in header:
+        return None
+    if ";" in header:
+        return "';'"
+    if "\t" in header:
+        return "tabs"
+    return None
+
+
+def separator_message(what: str, header: str, expected: str) -> str | None:
+    """The error of a header (a file's first line) without the expected columns when the
+    file is separated by something other than commas, else None."""
+    sep = other_separator(header)
+    if sep is None:
+        return None
+    return (
+        f"{what}: the file is separated by {sep}; ripplelab reads comma-separated values "
+        f"(expected a header {expected})"
+    )
+
+
+def _text(source, what: str) -> str:
     if isinstance(source, bytes | bytearray):
         try:
-            text = bytes(source).decode("utf-8")
+            return bytes(source).decode("utf-8-sig")
         except UnicodeDecodeError:
             raise ValueError(f"{what}: the file is not UTF-8 text") from None
-    elif isinstance(source, str) and "\n" in source:
-        text = source
-    else:
-        try:
-            text = Path(source).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ValueError(f"{what}: file not found: {source}") from None
-        except UnicodeDecodeError:
-            raise ValueError(f"{what}: the file is not UTF-8 text") from None
-        except (OSError, TypeError) as e:
-            raise ValueError(f"{what}: cannot read {source!r} ({e})") from None
+    if isinstance(source, str) and "\n" in source:
+        return source.removeprefix(BOM)
+    try:
+        return Path(source).read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise ValueError(f"{what}: file not found: {source}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{what}: the file is not UTF-8 text") from None
+    except (OSError, TypeError) as e:
+        raise ValueError(f"{what}: cannot read {source!r} ({e})") from None
+
+
+def _read_table(
+    source, columns: tuple[str, ...], what: str, *, limit: float, unit: str
+) -> np.ndarray:
+    """Read a CSV with a header into an array ordered by its ``encoder`` column; values
+    beyond ``limit`` (in ``unit``) are refused, naming their line and column."""
+    text = _text(source, what)
     if "\x00" in text:
         raise ValueError(f"{what}: the file is binary, expected CSV text")
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
+    numbered = [
+        (k, ln)
+        for k, ln in enumerate(text.splitlines(), start=1)
+        if ln.strip() and not ln.lstrip().startswith("#")
+    ]
+    if not numbered:
         raise ValueError(f"{what}: the file is empty")
+    line_no = [k for k, _ in numbered[1:]]
+    lines = [ln for _, ln in numbered]
     header = [h.strip().lower() for h in lines[0].split(",")]
     missing = [c for c in columns if c not in header]
     if missing:
+        expected = ",".join(columns)
         raise ValueError(
-            f"{what}: missing column(s) {missing}; expected a header {','.join(columns)}"
+            separator_message(what, lines[0], expected)
+            or f"{what}: missing column(s) {missing}; expected a header {expected}"
         )
     idx = [header.index(c) for c in columns]
     if len(lines) < 2:
@@ -101,8 +150,18 @@ def _read_table(source, columns: tuple[str, ...], what: str) -> np.ndarray:
         raise ValueError(f"{what}: rows have {data.shape[1]} fields, the header {len(header)}")
     data = data[:, idx]
     if not np.all(np.isfinite(data)):
-        rows = np.nonzero(~np.all(np.isfinite(data), axis=1))[0] + 2
-        raise ValueError(f"{what}: NaN or infinite values on line(s) {rows[:5].tolist()}")
+        rows = np.nonzero(~np.all(np.isfinite(data), axis=1))[0]
+        bad = [line_no[r] for r in rows[:5]]
+        raise ValueError(f"{what}: NaN or infinite values on line(s) {bad}")
+    beyond = np.abs(data[:, 1:]) > limit
+    if np.any(beyond):
+        r, c = np.argwhere(beyond)[0]
+        n = int(np.count_nonzero(beyond))
+        raise ValueError(
+            f"{what}: line {line_no[r]}, column {columns[1 + c]}: {data[r, 1 + c]:.6g} is "
+            f"beyond ±{limit:g} {unit}, the most a motor's table may hold"
+            + (f"; {n} values are beyond it" if n > 1 else "")
+        )
     enc = data[:, 0]
     n = enc.shape[0]
     if np.any(enc != np.round(enc)) or np.any(enc < 0):
@@ -128,14 +187,18 @@ def _read_table(source, columns: tuple[str, ...], what: str) -> np.ndarray:
 def read_emf_csv(source) -> np.ndarray:
     """Back-EMF table from CSV ``encoder,k_a,k_b,k_c`` (V·s/rad), shape (n, 3).
 
-    ``source`` is a path, CSV text or bytes.
+    ``source`` is a path, CSV text or bytes (UTF-8, a byte-order mark allowed); values
+    beyond ±:data:`K_LIMIT` are refused.
     """
-    return _read_table(source, EMF_COLUMNS, "back-EMF table")
+    return _read_table(source, EMF_COLUMNS, "back-EMF table", limit=K_LIMIT, unit="V·s/rad")
 
 
 def read_cogging_csv(source) -> np.ndarray:
-    """Cogging table from CSV ``encoder,tau_cog`` (Nm), shape (n,)."""
-    return _read_table(source, COGGING_COLUMNS, "cogging table")[:, 0]
+    """Cogging table from CSV ``encoder,tau_cog`` (Nm), shape (n,); values beyond
+    ±:data:`TAU_COG_LIMIT` are refused."""
+    return _read_table(source, COGGING_COLUMNS, "cogging table", limit=TAU_COG_LIMIT, unit="Nm")[
+        :, 0
+    ]
 
 
 def write_emf_csv(K: np.ndarray) -> str:
@@ -382,7 +445,7 @@ def load_motor(path: str | os.PathLike) -> Motor:
     """Read a motor file (JSON, see the module docstring)."""
     p = Path(path)
     try:
-        spec = json.loads(p.read_text(encoding="utf-8"))
+        spec = json.loads(p.read_text(encoding="utf-8-sig"))
     except FileNotFoundError:
         raise ValueError(f"motor file not found: {p}") from None
     except json.JSONDecodeError as e:

@@ -9,7 +9,8 @@ from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
 from fastapi.responses import Response
 from pydantic import ValidationError
 
-from sim.ptd import read_emf, read_log
+from sim.motor import resample_periodic
+from sim.ptd import detect_pole_pairs, read_emf, read_log
 from sim.ptd.export import FORMATS as EXPORT_FORMATS
 
 from .. import artifacts, crud
@@ -27,6 +28,7 @@ from ..models import (
     Motor,
 )
 from ._responses import IdPath, errors
+from .motors import one_part_each
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"], responses=errors(400, 404, 413))
 
@@ -92,7 +94,7 @@ def _parse(read, data: bytes, filename: str, name: str, **kw):
     "",
     response_model=JobPublic,
     status_code=202,
-    dependencies=Mutating,
+    dependencies=[*Mutating, one_part_each("log", "emf", lists=("tau_ref",))],
     responses=errors(401),
 )
 def calibrate_upload(
@@ -136,6 +138,7 @@ def calibrate_upload(
         "log.csv",
         encoder_states=encoder_states,
         max_states=settings.max_encoder_states,
+        encoder_states_option="encoder_states",
     )
     most = min(settings.max_encoder_states, CALIBRATION_MAX_ENCODER_STATES)
     if rig_log.n_enc > most:
@@ -154,6 +157,16 @@ def calibrate_upload(
         )
         if K.shape[0] < 8:
             raise bad_upload("the back-EMF table has fewer than 8 states")
+    n = rig_log.n_enc
+    if pole_pairs is not None and n % pole_pairs:  # the job's own check, before storing
+        raise bad_upload(f"{n} encoder states are not divisible by {pole_pairs} pole pairs")
+    if pole_pairs is None and emf_bytes is not None:  # the job would take them from K
+        P = detect_pole_pairs(K if K.shape[0] == n else resample_periodic(K, n))
+        if n % P:
+            raise bad_upload(
+                f"{n} encoder states are not divisible by {P} pole pairs (the back EMF's "
+                "fundamental); give pole_pairs"
+            )
     kind = KINDS["calibration"]
     params = {
         "name": name,

@@ -3,7 +3,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from fastapi import APIRouter, File, Form, Query, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Query, Request, UploadFile
 
 from sim.evaluate import spectrum
 from sim.motor import PRESETS
@@ -48,6 +48,34 @@ def create_motor(motor_in: MotorCreate, motors: MotorStoreDep) -> MotorPublic:
     return MotorPublic.model_validate(row)
 
 
+def one_part_each(*files: str, lists: tuple[str, ...] = ()):
+    """A dependency that refuses (400) a multipart form in which a field comes twice
+    (but those of ``lists``), or one of the file fields ``files`` comes as a plain form
+    field (a part without a filename). FastAPI itself takes the last of repeated parts,
+    and checks a file sent as text only against the field's type."""
+
+    async def check(request: Request) -> None:
+        form = await request.form()  # parsed once per request: the route's own form
+        for key in dict.fromkeys(form.keys()):
+            parts = form.getlist(key)
+            if len(parts) > 1 and key not in lists:
+                raise bad_upload(f"{key} was given {len(parts)} times; send it once")
+            if key in files and any(isinstance(p, str) for p in parts):
+                raise bad_upload(
+                    f"send {key} as a file (curl -F {key}=@file.csv), not as a form field"
+                )
+
+    return Depends(check)
+
+
+def _named(msg: str, files: dict[str, str | None]) -> str:
+    """A ``sim.spec`` message (``"back-EMF table: ..."``) with the uploaded file's name."""
+    for what, filename in files.items():
+        if filename and msg.startswith(f"{what}:"):
+            return f"{what} {filename[:100]!r}{msg[len(what) :]}"
+    return msg
+
+
 def _read_limited(f: UploadFile, limit: int, what: str) -> bytes:
     data = f.file.read(limit + 1)
     if len(data) > limit:
@@ -59,7 +87,7 @@ def _read_limited(f: UploadFile, limit: int, what: str) -> bytes:
     "/upload",
     response_model=MotorPublic,
     status_code=201,
-    dependencies=Mutating,
+    dependencies=[*Mutating, one_part_each("emf", "cogging")],
     responses=errors(400, 401, 413),
 )
 def upload_motor(
@@ -71,12 +99,14 @@ def upload_motor(
     cogging: Annotated[UploadFile | None, File(description="CSV encoder,tau_cog (Nm).")] = None,
     encoder_states: Annotated[int | None, Form(ge=8, le=65536)] = None,
 ) -> MotorPublic:
-    """Create a motor from uploaded CSV tables (the ``sim.spec`` formats)."""
+    """Create a motor from uploaded CSV tables (the ``sim.spec`` formats).
+
+    Each field is sent once, the tables as files; an empty table is refused (a browser's
+    unselected file input, no filename and no content, is no table).
+    """
     limit = settings.max_upload_bytes
     emf_bytes = _read_limited(emf, limit, "the back-EMF table")
     cog_bytes = _read_limited(cogging, limit, "the cogging table") if cogging else None
-    if cog_bytes is not None and not cog_bytes.strip():
-        cog_bytes = None  # an empty file field: no cogging table
     if encoder_states is not None and encoder_states > settings.max_encoder_states:
         raise unprocessable("encoder_states above the server's limit", ("body", "encoder_states"))
     try:
@@ -88,7 +118,8 @@ def upload_motor(
             encoder_states=encoder_states,
         )
     except ValueError as e:
-        raise bad_upload(str(e)) from None
+        names = {"back-EMF table": emf.filename, "cogging table": cogging and cogging.filename}
+        raise bad_upload(_named(str(e), names)) from None
     if motor.n_enc > settings.max_encoder_states:
         raise bad_upload(
             f"{motor.n_enc} encoder states: above the server's limit {settings.max_encoder_states}"
@@ -97,7 +128,7 @@ def upload_motor(
         "name": name,
         "pole_pairs": pole_pairs,
         "encoder_states": motor.n_enc,
-        "upload": {"emf": emf.filename, "cogging": cogging.filename if cog_bytes else None},
+        "upload": {"emf": emf.filename, "cogging": cogging.filename if cogging else None},
     }
     row = motors.store(motor=motor, name=name, source="upload", spec=spec)
     return MotorPublic.model_validate(row)

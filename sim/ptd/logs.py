@@ -20,6 +20,11 @@ Back-EMF CSV — one row per encoder state, each state exactly once::
 with the normalised back EMF in V·s/rad (eq. 2.2). When its resolution differs from the
 log's, it is resampled (band-limited) to the log's: the tables are indexed by the drive's
 encoder.
+
+Both are comma-separated UTF-8 text (a byte-order mark first is allowed). Values beyond
+any motor or rig are refused with their line and column: back EMF beyond
+±``sim.spec.K_LIMIT`` (1000 V·s/rad), currents beyond ±:data:`I_LIMIT` (10⁶ A), torques
+beyond ±:data:`TAU_LIMIT` (10⁶ Nm).
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..motor import resample_periodic
+from ..spec import K_LIMIT, separator_message
 from .compensate import Calibration, build_calibration
 from .decouple import COGGING_STEP, Decoupling, decouple
 from .gain import SystemGain, system_gain
@@ -43,6 +49,13 @@ MAX_ENCODER_STATES = 1 << 20
 sized from the log only after it is checked against the limit and the rows it holds."""
 MAX_RUNS = 1000
 """Most runs (operating points) in one log."""
+I_LIMIT = 1e6
+"""Largest current a log may hold, |i| in A (what is beyond it is not a reading)."""
+TAU_LIMIT = 1e6
+"""Largest torque a log may hold, |tau| in Nm (the bound of a cogging table's values)."""
+ENCODER_STATES_OPTION = "--encoder-states"
+"""How :func:`read_log`'s messages name the encoder resolution by default (the CLI's
+option; the REST API passes its field, ``encoder_states``)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -73,42 +86,74 @@ class RigLog:
     revolutions: tuple[tuple[np.ndarray, np.ndarray], ...]
 
 
-def _read_csv(path, required: Sequence[str], what: str) -> tuple[dict[str, list[str]], int]:
+def _read_csv(path, required: Sequence[str], what: str) -> tuple[dict[str, list[str]], list[int]]:
+    """The ``required`` columns of a CSV file as text, and each row's line number.
+
+    UTF-8 (a byte-order mark first is allowed), comma-separated; blank lines are skipped.
+    """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"{what} {path}: no such file")
-    with path.open(newline="") as f:
-        reader = csv.reader(f)
-        try:
-            header = next(reader)
-        except StopIteration:
-            raise ValueError(f"{what} {path}: the file is empty") from None
-        names = [h.strip().lower() for h in header]
-        missing = [c for c in required if c not in names]
-        if missing:
+    with path.open("rb") as f:
+        if b"\x00" in f.read(1 << 16):
+            raise ValueError(f"{what} {path}: the file is binary, expected CSV text")
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as f:
+            return _columns(csv.reader(f), required, f"{what} {path}")
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} {path}: the file is not UTF-8 text, expected CSV") from None
+    except csv.Error as e:
+        raise ValueError(f"{what} {path}: not readable as CSV ({e})") from None
+
+
+def _columns(reader, required: Sequence[str], where: str) -> tuple[dict[str, list[str]], list[int]]:
+    try:
+        header = next(reader)
+    except StopIteration:
+        raise ValueError(f"{where}: the file is empty") from None
+    names = [h.strip().lower() for h in header]
+    missing = [c for c in required if c not in names]
+    if missing:
+        sep = separator_message(where, header[0], ",".join(required)) if len(header) == 1 else None
+        if sep:
+            raise ValueError(sep)
+        raise ValueError(
+            f"{where}: missing column(s) {', '.join(missing)}; expected a header "
+            f"with {','.join(required)} (found {','.join(names) or 'nothing'})"
+        )
+    idx = {c: names.index(c) for c in required}
+    cols: dict[str, list[str]] = {c: [] for c in required}
+    lines: list[int] = []
+    for row in reader:
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) < len(names):
             raise ValueError(
-                f"{what} {path}: missing column(s) {', '.join(missing)}; expected a header "
-                f"with {','.join(required)} (found {','.join(names) or 'nothing'})"
+                f"{where} line {reader.line_num}: {len(row)} fields, expected {len(names)}"
             )
-        idx = {c: names.index(c) for c in required}
-        cols: dict[str, list[str]] = {c: [] for c in required}
-        n_rows = 0
-        for line, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) < len(names):
-                raise ValueError(
-                    f"{what} {path} line {line}: {len(row)} fields, expected {len(names)}"
-                )
-            for c, i in idx.items():
-                cols[c].append(row[i].strip())
-            n_rows += 1
-    if n_rows == 0:
-        raise ValueError(f"{what} {path}: no data rows")
-    return cols, n_rows
+        for c, i in idx.items():
+            cols[c].append(row[i].strip())
+        lines.append(reader.line_num)
+    if not lines:
+        raise ValueError(f"{where}: no data rows")
+    return cols, lines
 
 
-def _floats(values: list[str], name: str, where: str) -> np.ndarray:
+def _line_list(lines: Sequence[int]) -> str:
+    """``line 6`` or ``lines 6, 9, ...`` (the first five)."""
+    shown = ", ".join(str(n) for n in lines[:5]) + (" ..." if len(lines) > 5 else "")
+    return f"line {shown}" if len(lines) == 1 else f"lines {shown}"
+
+
+def _floats(
+    values: list[str],
+    name: str,
+    where: str,
+    lines: Sequence[int],
+    *,
+    limit: float | None = None,
+    unit: str = "",
+) -> np.ndarray:
     out = np.empty(len(values))
     bad = []
     for i, v in enumerate(values):
@@ -117,18 +162,31 @@ def _floats(values: list[str], name: str, where: str) -> np.ndarray:
         except ValueError:
             out[i] = np.nan
         if not np.isfinite(out[i]):
-            bad.append(i + 2)
+            bad.append(lines[i])
     if bad:
-        lines = ", ".join(str(b) for b in bad[:5]) + (" ..." if len(bad) > 5 else "")
         raise ValueError(
             f"{where}: column {name} has {len(bad)} NaN, empty or non-numeric "
-            f"value(s) (line {lines})"
+            f"value(s) ({_line_list(bad)})"
         )
+    if limit is not None:
+        beyond = np.flatnonzero(np.abs(out) > limit)
+        if beyond.size:
+            k = int(beyond[0])
+            raise ValueError(
+                f"{where} line {lines[k]}, column {name}: {out[k]:.6g} is beyond "
+                f"±{limit:g} {unit}"
+                + (
+                    f" ({beyond.size} values are beyond it: "
+                    f"{_line_list([lines[j] for j in beyond])})"
+                    if beyond.size > 1
+                    else ""
+                )
+            )
     return out
 
 
-def _encoder(values: list[str], where: str, max_states: int) -> np.ndarray:
-    e = _floats(values, "encoder", where)
+def _encoder(values: list[str], where: str, max_states: int, lines: Sequence[int]) -> np.ndarray:
+    e = _floats(values, "encoder", where, lines)
     if np.any(e < 0) or np.any(e != np.rint(e)):
         raise ValueError(f"{where}: encoder states must be non-negative integers")
     top = float(e.max())
@@ -141,21 +199,35 @@ def _encoder(values: list[str], where: str, max_states: int) -> np.ndarray:
 
 
 def read_log(
-    path, *, encoder_states: int | None = None, max_states: int = MAX_ENCODER_STATES
+    path,
+    *,
+    encoder_states: int | None = None,
+    max_states: int = MAX_ENCODER_STATES,
+    encoder_states_option: str = ENCODER_STATES_OPTION,
 ) -> RigLog:
     """Read a log CSV ``run,encoder,i_a,i_b,i_c,torque`` and average it per state.
 
     ``max_states`` bounds the encoder resolution; every size is checked (against it and
     against the rows the log holds: each run visits every state) before the per-state
-    tables are allocated.
+    tables are allocated. Currents beyond ±:data:`I_LIMIT` A and torques beyond
+    ±:data:`TAU_LIMIT` Nm are refused. ``encoder_states_option`` is how the messages
+    name the encoder resolution to give (the caller's option or field).
     """
-    cols, n_rows = _read_csv(path, LOG_COLUMNS, "log")
+    cols, lines = _read_csv(path, LOG_COLUMNS, "log")
+    n_rows = len(lines)
     where = f"log {path}"
     if encoder_states is not None and not 8 <= int(encoder_states) <= max_states:
         raise ValueError(f"{where}: {encoder_states} encoder states: give 8 to {max_states} states")
-    enc = _encoder(cols["encoder"], where, max_states)
-    I = np.column_stack([_floats(cols[c], c, where) for c in ("i_a", "i_b", "i_c")])
-    tau = _floats(cols["torque"], "torque", where)
+    empty = [lines[k] for k, x in enumerate(cols["run"]) if not x]
+    if empty:
+        raise ValueError(
+            f"{where} {_line_list(empty)}: the run column is empty (each row names its run)"
+        )
+    enc = _encoder(cols["encoder"], where, max_states, lines)
+    I = np.column_stack(
+        [_floats(cols[c], c, where, lines, limit=I_LIMIT, unit="A") for c in ("i_a", "i_b", "i_c")]
+    )
+    tau = _floats(cols["torque"], "torque", where, lines, limit=TAU_LIMIT, unit="Nm")
     top = int(enc.max())
     if encoder_states is None:
         n = 1 << max(3, top.bit_length())  # smallest power of two above the top state
@@ -177,7 +249,8 @@ def read_log(
         raise ValueError(
             f"{where}: {n_rows} rows for {len(runs)} run(s) of {n} encoder states: a run "
             "that covers fewer states is shorter than a revolution (each run needs every "
-            "state at least once; give --encoder-states if the encoder has fewer states)"
+            f"state at least once; give {encoder_states_option} if the encoder has fewer "
+            "states)"
         )
     counts = []
     for r, name in enumerate(runs):
@@ -186,7 +259,7 @@ def read_log(
             raise ValueError(
                 f"{where}: run {name!r} covers {int(np.count_nonzero(count))} of {n} encoder "
                 "states — shorter than a revolution (each run needs every state at least "
-                "once; give --encoder-states if the encoder has fewer states)"
+                f"once; give {encoder_states_option} if the encoder has fewer states)"
             )
         counts.append(count)
     I_mean = np.empty((len(runs), n, 3))
@@ -221,12 +294,18 @@ def _revolutions(e, I, tau, n):
 
 
 def read_emf(path, *, max_states: int = MAX_ENCODER_STATES) -> np.ndarray:
-    """Read a back-EMF CSV ``encoder,k_a,k_b,k_c`` into K (n_enc, 3) V·s/rad."""
-    cols, n_rows = _read_csv(path, EMF_COLUMNS, "back EMF")
+    """Read a back-EMF CSV ``encoder,k_a,k_b,k_c`` into K (n_enc, 3) V·s/rad; values
+    beyond ±:data:`sim.spec.K_LIMIT` are refused."""
+    cols, lines = _read_csv(path, EMF_COLUMNS, "back EMF")
     where = f"back EMF {path}"
-    enc = _encoder(cols["encoder"], where, max_states)
-    K = np.column_stack([_floats(cols[c], c, where) for c in ("k_a", "k_b", "k_c")])
-    n = n_rows
+    enc = _encoder(cols["encoder"], where, max_states, lines)
+    K = np.column_stack(
+        [
+            _floats(cols[c], c, where, lines, limit=K_LIMIT, unit="V·s/rad")
+            for c in ("k_a", "k_b", "k_c")
+        ]
+    )
+    n = len(lines)
     if n < 8:
         raise ValueError(f"{where}: at least 8 encoder states are needed, got {n}")
     if int(enc.max()) >= n:  # a state beyond the rows: not one row per state

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from sim.methods import METHODS
-from sim.ptd import calibrate_log, read_emf, read_log
+from sim.ptd import RigLog, calibrate_log, read_emf, read_log
 from sim.ptd.export import calibration_to_dict
 
 from ..base import JobKind, JobOutput, Params, Progress, RecordContext
@@ -39,14 +40,75 @@ class CalibrationParams(Params):
         None, min_length=1, max_length=50, description="Set-points (Nm)."
     )
 
+    @model_validator(mode="after")
+    def states_fit_the_poles(self):
+        """The encoder states, when given with the pole pairs, are divisible by them (the
+        message ``sim.ptd.calibrate_log`` would fail with in the worker)."""
+        n, P = self.encoder_states, self.pole_pairs
+        if n is not None and P is not None and n % P:
+            raise ValueError(f"{n} encoder states are not divisible by {P} pole pairs")
+        return self
+
+
+def _artifact(params: dict[str, Any], name: str) -> str:
+    """``artifact 12 (emf.csv)``: how a message names an input file (never its path)."""
+    return f"artifact {params[name]} ({Path(params['files'][name]).name})"
+
+
+def read_inputs(params: dict[str, Any]) -> tuple[RigLog, np.ndarray]:
+    """The job's log and back EMF from its input artifacts (``params["files"]``).
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and the artifact (id and file name) that is not a log CSV
+        ``run,encoder,i_a,i_b,i_c,torque`` or a back EMF (CSV ``encoder,k_a,k_b,k_c`` or
+        an (n, 3) ``.npy``), with the reason; no server path.
+    """
+    files = params["files"]
+    path = files["log_artifact_id"]
+    try:
+        log = read_log(
+            path, encoder_states=params["encoder_states"], encoder_states_option="encoder_states"
+        )
+    except (ValueError, OSError) as e:
+        what = _artifact(params, "log_artifact_id")
+        raise ValueError(
+            f"log_artifact_id: {what} is not a readable log CSV: {_without(e, path, what)}"
+        ) from None
+    path = files["emf_artifact_id"]
+    what = _artifact(params, "emf_artifact_id")
+    try:
+        if path.endswith(".npy"):
+            K = np.load(path, allow_pickle=False)
+            if K.ndim != 2 or K.shape[1] != 3 or K.shape[0] < 8 or K.dtype.kind != "f":
+                raise ValueError(f"an (n, 3) float table is needed, got {K.dtype} {K.shape}")
+            if not np.all(np.isfinite(K)):
+                raise ValueError("NaN or infinite values")
+        else:
+            K = read_emf(path)
+    except (ValueError, OSError, EOFError) as e:
+        raise ValueError(
+            f"emf_artifact_id: {what} is not a readable back EMF (a CSV encoder,k_a,k_b,k_c "
+            f"or an (n, 3) .npy): {_without(e, path, what)}"
+        ) from None
+    return log, K
+
+
+def _without(e: Exception, path: str, what: str) -> str:
+    """The reason of ``e`` with the file's path (and the reader's own naming of it) left
+    out: the message names the artifact instead."""
+    msg = str(e)
+    for prefix in (f"log {path}", f"back EMF {path}"):
+        if msg.startswith(prefix):
+            msg = msg[len(prefix) :].lstrip(": ")
+    return msg.replace(path, what)
+
 
 def run_calibration(params: dict[str, Any], progress: Progress) -> JobOutput:
     """``sim.ptd.calibrate_log`` on an uploaded log and back EMF (§5.2–5.4, §7.5)."""
-    files = params["files"]
     progress(0.05, "reading the log")
-    log = read_log(files["log_artifact_id"], encoder_states=params["encoder_states"])
-    emf = files["emf_artifact_id"]
-    K = np.load(emf, allow_pickle=False) if emf.endswith(".npy") else read_emf(emf)
+    log, K = read_inputs(params)
     progress(0.3, "decoupling")
     res = calibrate_log(
         log,
