@@ -59,9 +59,45 @@ def _safe_errors(errors: Sequence[dict]) -> list[dict]:
     return out
 
 
+_NOT_A_DOCUMENT = {"model_attributes_type", "dict_type", "model_type"}
+"""Error types of a body that was not read as a JSON object."""
+
+
+def _explained(errors: list[dict], content_type: str) -> list[dict]:
+    """The field errors in words a client can act on: pydantic's ``Value error, `` prefix
+    dropped; a body that is not a JSON object because it was not sent as JSON said so
+    (with the content type it came as); a file field sent as a plain form field said so,
+    without echoing the file back."""
+    json_sent = "json" in content_type.lower()
+    out = []
+    for err in errors:
+        err = dict(err)
+        msg = err.get("msg")
+        if isinstance(msg, str):
+            err["msg"] = msg.removeprefix("Value error, ")
+        loc = tuple(err.get("loc", ()))
+        if err.get("type") in _NOT_A_DOCUMENT and loc[:1] == ("body",) and not json_sent:
+            sent = content_type or "no content type"
+            err["msg"] = (
+                f"the body must be a JSON object sent with Content-Type: application/json; "
+                f"it came as {sent}"
+            )
+        elif isinstance(msg, str) and "Expected UploadFile" in msg:
+            field = loc[-1] if loc else "the file"
+            err["msg"] = (
+                f"{field} must be sent as a file part with a filename "
+                f"(curl -F {field}=@FILE.csv), not as a form field"
+            )
+            err.pop("input", None)
+        out.append(err)
+    return out
+
+
 async def validation_error_handler(request: Request, exc: RequestValidationError):
-    """FastAPI's 422 (``detail``: the field errors) with every echoed input made JSON."""
-    return JSONResponse(status_code=422, content={"detail": _safe_errors(exc.errors())})
+    """FastAPI's 422 (``detail``: the field errors) with every echoed input made JSON and
+    the messages explained (:func:`_explained`)."""
+    errors = _explained(list(exc.errors()), request.headers.get("content-type", ""))
+    return JSONResponse(status_code=422, content={"detail": _safe_errors(errors)})
 
 
 def unprocessable(msg: str, loc: Sequence[str | int] = ("body",)) -> RequestValidationError:
