@@ -198,6 +198,30 @@ def figure(
     return go.Figure(data=list(traces), layout=_merge(base, layout), _validate=validate)
 
 
+def histogram_bins(v: np.ndarray, n_bins: int) -> tuple[dict[str, float] | None, int]:
+    """Explicit bins of ``n_bins`` over the values' range (plotly's ``xbins``) and the
+    largest count in them; ``(None, count)`` when the values have no spread."""
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size < 2 or np.ptp(v) == 0.0:
+        return None, int(v.size)
+    size = float(np.ptp(v)) / n_bins
+    start, end = float(v.min()), float(v.max()) + 0.5 * size
+    counts, _ = np.histogram(v, bins=n_bins + 1, range=(start, start + (n_bins + 1) * size))
+    return {"start": start, "end": end, "size": size}, int(counts.max())
+
+
+def count_axis(title: str, largest: int) -> dict[str, Any]:
+    """A y axis of counts (motors, rigs): whole-number ticks from 0 whatever the largest
+    count (plotly's automatic ticks go to 0.2 steps for a few counts)."""
+    step = 1
+    for s in (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000):
+        step = s
+        if largest / s <= 6:
+            break
+    return {"title": {"text": title}, "tick0": 0, "dtick": step, "rangemode": "tozero"}
+
+
 _TYPED = {"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.uint8}
 
 

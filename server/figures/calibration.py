@@ -77,15 +77,33 @@ def calibration_figures(
     eps = calibration.get("epsilon")
     metrics = dict(calibration.get("metrics") or {})
     fs = FigureSet()
+    # a dynamic sensor's alpha and beta are referred to it (eqs 5.1-5.2); the calibration
+    # file and every export hand them on divided by epsilon (eq. 5.24, compensate's
+    # true_units): both are shown, so that a value copied from here is the file's
+    true_units = eps is not None and eps > 0 and metrics.get("sensor", "dynamic") == "dynamic"
     rows = []
     for p, ph in enumerate(PHASES):
-        rows.append([ph, alpha[p] if p < len(alpha) else None, beta[p] if p < len(beta) else None])
+        a = alpha[p] if p < len(alpha) else None
+        b = beta[p] if p < len(beta) else None
+        row = [ph, a, b]
+        if true_units:
+            row += [None if a is None else a / eps, None if b is None else b / eps]
+        rows.append(row)
+    columns = ["phase", "alpha", "beta (A)"]
+    if true_units:
+        columns = [
+            "phase",
+            "alpha, referred to the sensor",
+            "beta (A), referred to the sensor",
+            "alpha / epsilon (file, exports)",
+            "beta / epsilon (A, file, exports)",
+        ]
     fs.table(
         "alpha_beta",
         f"Current scaling alpha and offset beta per phase (eqs 5.1, 5.2), epsilon = "
         f"{'–' if eps is None else f'{eps:.4f}'} (eq. 5.24), {name}",
         "eqs 5.1, 5.2, 5.24, Table 7.1",
-        ["phase", "alpha", "beta (A)"],
+        columns,
         rows,
     )
     srows = [
@@ -263,7 +281,12 @@ def calibration_figures(
                 ],
                 title=f"Decoupling the pulsating torque at {lab} (time domain, fig. 7.19)",
                 x=axis_title("mechanical angle", "deg"),
-                y=axis_title("torque (average removed for a dynamic sensor)", "Nm"),
+                y=axis_title(
+                    "torque, average removed (dynamic sensor)"
+                    if metrics.get("sensor", "dynamic") == "dynamic"
+                    else "torque",
+                    "Nm",
+                ),
             ),
         )
         P = int(pole_pairs or 1)

@@ -19,7 +19,18 @@ from typing import Any
 
 import numpy as np
 
-from ._common import METHOD_COLOURS, FigureSet, axis_title, bars, cell, figure, lean, line
+from ._common import (
+    METHOD_COLOURS,
+    FigureSet,
+    axis_title,
+    bars,
+    cell,
+    count_axis,
+    figure,
+    histogram_bins,
+    lean,
+    line,
+)
 
 STAGES = ("uncalibrated", "calibrated")
 SURFACE_FIGURES = {
@@ -47,6 +58,36 @@ BAND_LABELS = {
     "calibrated_prcw_pct": "thesis calibrated PRCW ≈1 %",
 }
 NEEDED = ("speeds_hz", "torques", "ripple_pct")
+
+
+BAND_ROWS = {
+    "sin_pct": "uncalibrated SIN, mean pulsating torque (%)",
+    "uncalibrated_prcw_pct": "uncalibrated PRCW methods, mean (%)",
+    "calibrated_prcw_pct": "calibrated PRCW methods, mean (%)",
+    "tdm_lowest_or_tied": "calibrated TDM lowest or tied (within 0.02 %)",
+    "controller_error_pct": "current-controller error, calibrated TDM (%, fig. 8.1)",
+    "epsilon": "system gain epsilon (§7.5.1)",
+}
+"""Rows of the campaign's comparison with the thesis (``CampaignResult.bands`` keys)."""
+
+TABLE_7_1_ROWS = {
+    "induced_alpha": "induced alpha",
+    "calculated_alpha": "calculated alpha",
+    "alpha_error_pct": "alpha error (%)",
+    "alpha_ripple_pct": "ripple from the alpha error (%)",
+    "induced_beta": "induced beta (A)",
+    "calculated_beta": "calculated beta (A)",
+    "beta_error_pct": "beta error (%)",
+    "beta_ripple_pct": "ripple from the beta error (%)",
+}
+"""Rows of Table 7.1 (``induced_error_check`` keys)."""
+
+
+def _thesis_text(v: Any) -> Any:
+    """A thesis band ``[lo, hi]`` as ``"lo–hi"``; anything else as it is."""
+    if isinstance(v, list | tuple) and len(v) == 2 and all(isinstance(x, int | float) for x in v):
+        return f"{v[0]:g}–{v[1]:g}"
+    return v
 
 
 def _arr(arrays: Mapping[str, Any], name: str) -> np.ndarray:
@@ -171,7 +212,12 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
     for k, b in bands.items():
         if not isinstance(b, dict):
             continue
-        band_rows.append([k, b.get("value"), b.get("thesis"), b.get("side", b.get("lowest"))])
+        where = b.get("side")
+        if where is None and b.get("lowest") is not None:
+            where = f"lowest: {b['lowest']}"
+        band_rows.append(
+            [BAND_ROWS.get(k, k), b.get("value"), _thesis_text(b.get("thesis")), where]
+        )
     fs.table(
         "bands",
         "The campaign against the thesis (fig. 7.23, §7.6.1, §7.5.1, fig. 8.1)",
@@ -330,9 +376,9 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
             "beta_ripple_pct",
         ):
             if key in induced:
-                rows.append(["ripplelab", key, *list(induced[key])])
+                rows.append(["ripplelab", TABLE_7_1_ROWS[key], *list(induced[key])])
             if key in t71:
-                rows.append(["thesis", key, *list(t71[key])])
+                rows.append(["thesis", TABLE_7_1_ROWS[key], *list(t71[key])])
         if rows:
             fs.table(
                 "table_7_1",
@@ -548,6 +594,8 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
         if name not in arrays:
             continue
         v = _arr(arrays, name)
+        nb = max(4, int(np.ceil(2.0 * np.sqrt(max(v.size, 1)))))
+        largest = histogram_bins(v, nb)[1]
         fs.add(
             f"tolerance_{name}",
             ref,
@@ -565,6 +613,8 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
                 title=f"Distribution of the {what} over {n} drawn rigs ({ref})",
                 x=axis_title(what, unit),
                 y=axis_title("rigs", "count"),
+                yaxis=count_axis(axis_title("rigs", "count"), largest),
+                bargap=0.05,
                 height=340,
             ),
         )
@@ -573,10 +623,16 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
     for stage in ("uncalibrated_pct", "calibrated_pct"):
         for c, p in (s.get(stage) or {}).items():
             rows.append([f"{stage[:-4]} {c} (%)", p.get("p10"), p.get("p50"), p.get("p90")])
-    for k in ("epsilon", "beta_common_A", "beta_differential_A"):
+    for k, label in (
+        ("epsilon", "system gain epsilon"),
+        # the summary's percentiles are of the magnitude (sim.campaign.tolerance.summary);
+        # the histogram beside them shows the signed values
+        ("beta_common_A", "|common current offset| (A)"),
+        ("beta_differential_A", "differential current offset (A)"),
+    ):
         p = s.get(k) or {}
         if p:
-            rows.append([k, p.get("p10"), p.get("p50"), p.get("p90")])
+            rows.append([label, p.get("p10"), p.get("p50"), p.get("p90")])
     fs.table(
         "tolerance_percentiles",
         f"Percentiles over {n} rigs",
@@ -584,12 +640,47 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
         ["quantity", "p10", "p50", "p90"],
         rows,
     )
-    shares = s.get("share_in_thesis_band") or {}
+    shares = dict(s.get("share_in_thesis_band") or {})
+    if "calibrated_prcw_in_band" in shares and "calibrated_pct" in arrays:
+        # below the band is better than the thesis, not a miss: say how many
+        from sim.campaign.setup import THESIS
+
+        prcw = [k for k, c in enumerate(summary.get("configurations") or []) if c != "SIN"]
+        cal = np.asarray(arrays["calibrated_pct"], dtype=float)
+        if prcw and cal.ndim == 2 and cal.shape[1] > max(prcw):
+            v = cal[:, prcw].mean(axis=1)
+            shares["calibrated_prcw_below_band"] = float(
+                np.mean(v < THESIS["calibrated_prcw_pct"][0])
+            )
     fs.table(
         "tolerance_shares",
         "Share of the drawn rigs inside the thesis's bands",
         "fig. 7.23, §7.6.1",
         ["band", "share of rigs (%)"],
-        [[k, None if v is None else 100.0 * v] for k, v in shares.items()],
+        [[_share_label(k), None if v is None else 100.0 * v] for k, v in shares.items()],
     )
     return fs
+
+
+def _share_label(key: str) -> str:
+    """A tolerance study's share (``share_in_thesis_band`` key) in words, with its band."""
+    from sim.campaign.setup import THESIS
+
+    def band(name: str) -> str:
+        lo, hi = THESIS[name]
+        return f"{lo:g}–{hi:g} %"
+
+    lo_unc = THESIS["uncalibrated_prcw_pct"][0]
+    words = {
+        "sin_in_band": f"uncalibrated SIN inside {band('sin_pct')}",
+        "uncalibrated_prcw_in_band": (
+            f"uncalibrated PRCW mean inside {band('uncalibrated_prcw_pct')}"
+        ),
+        "uncalibrated_prcw_at_least_low_edge": f"uncalibrated PRCW mean at or above {lo_unc:g} %",
+        "calibrated_prcw_in_band": f"calibrated PRCW mean inside {band('calibrated_prcw_pct')}",
+        "calibrated_prcw_below_band": (
+            f"calibrated PRCW mean below {THESIS['calibrated_prcw_pct'][0]:g} % "
+            "(better than the band)"
+        ),
+    }
+    return words.get(key, key)

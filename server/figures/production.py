@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ._common import FigureSet, axis_title, figure, lean
+from ._common import FigureSet, axis_title, count_axis, figure, histogram_bins, lean
 
 BEFORE_COLOUR = "#d62728"
 AFTER_COLOUR = "#2ca02c"
@@ -102,12 +102,15 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
         ("production_before", before, "before: uncalibrated", BEFORE_COLOUR, "before"),
         ("production_after", after, "after: PTD-calibrated", AFTER_COLOUR, "after"),
     ):
+        xbins, largest = histogram_bins(values, 30)
         fig = figure(
-            [_histogram(values, name, colour, unit, nbins=30)],
+            [_histogram(values, name, colour, unit, **({"xbins": xbins} if xbins else {}))],
             title=f"Pulsating torque of {n} motors off the line {stage} calibration from a "
             "brief test run (true torque, §8.2.2)",
             x=axis_title("RMS pulsating torque (eq. 2.45)", unit),
             y=axis_title("motors", "count"),
+            yaxis=count_axis(axis_title("motors", "count"), largest),
+            bargap=0.05,
             height=380,
         )
         _limit_lines(fig)
@@ -116,6 +119,8 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
         bm, am = _arr(arrays, "before_meas_pct"), _arr(arrays, "after_meas_pct")
         hi = float(max(bm.max(), am.max(), LIMITS_PCT[0]))
         bins = {"start": 0.0, "end": hi * 1.02, "size": hi / 60}  # shared: comparable bars
+        edges = np.arange(61) * bins["size"]
+        largest = int(max(np.histogram(bm, edges)[0].max(), np.histogram(am, edges)[0].max()))
         fig = figure(
             [
                 _histogram(bm, "before: uncalibrated", BEFORE_COLOUR, unit, xbins=bins),
@@ -125,7 +130,9 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
             f"scaling, eq. 7.23), {n} motors",
             x=axis_title("RMS pulsating measured torque (eq. 2.45)", unit),
             y=axis_title("motors", "count"),
+            yaxis=count_axis(axis_title("motors", "count"), largest),
             barmode="overlay",
+            bargap=0.05,
             height=380,
         )
         _limit_lines(fig)
@@ -162,6 +169,7 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
     fs.add("production_before_after", REF, fig)
     if "epsilon" in arrays:
         eps = _arr(arrays, "epsilon")
+        eps_bins, largest = histogram_bins(eps, max(4, int(np.ceil(2.0 * np.sqrt(eps.size)))))
         fs.add(
             "production_epsilon",
             "§7.5.1, fig. 7.18",
@@ -170,6 +178,7 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
                     {
                         "type": "histogram",
                         "x": lean(eps),
+                        **({"xbins": eps_bins} if eps_bins else {}),
                         "name": "epsilon",
                         "marker": {"color": "#1f77b4"},
                         "hovertemplate": "epsilon: %{x}<br>motors: %{y}<extra></extra>",
@@ -178,6 +187,8 @@ def production_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) ->
                 title=f"System gain epsilon found on each motor's bench ({n} motors, §7.5.1)",
                 x=axis_title("system gain epsilon", "dimensionless"),
                 y=axis_title("motors", "count"),
+                yaxis=count_axis(axis_title("motors", "count"), largest),
+                bargap=0.05,
                 height=340,
             ),
         )

@@ -69,7 +69,7 @@ def run_figures(
                 line(
                     pos,
                     tau_meas.reshape(-1),
-                    "measured torque (sensor, datasheet gain)",
+                    "measured torque (piezo sensor: pulsating part only, datasheet gain)",
                     x_label=xl,
                     x_unit=xu,
                     y_label="torque",

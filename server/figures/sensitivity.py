@@ -30,6 +30,13 @@ CURVES = {
     "epsilon": ("fig. 7.31", "epsilon estimate over the true system gain", "ratio"),
 }
 UNITS = {k: v[2] for k, v in CURVES.items()}
+ERRORS = {
+    "alpha_a": "phase a's current scaling alpha_a",
+    "beta_a": "phase a's current offset beta_a",
+    "cog_scale": "the cogging estimate",
+    "epsilon": "the system gain epsilon",
+}
+"""What each curve's parameter is an error in, for the titles."""
 
 
 def sensitivity_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> FigureSet:
@@ -75,7 +82,8 @@ def sensitivity_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -
             )
         fig = figure(
             traces,
-            title=f"Sensitivity of the pulsating torque to a {name} error, {method} ({ref})",
+            title=f"Sensitivity of the pulsating torque to an error in {ERRORS[name]}, "
+            f"{method} ({ref})",
             x=axis_title(what, unit),
             y=axis_title("RMS pulsating torque", "% of T_max = 5 Nm"),
             height=360,

@@ -250,8 +250,9 @@ def system_gain(
     if not np.any(keep):
         raise ValueError(
             "cannot estimate epsilon: the commanded torque has no power with coherence "
-            f">= {min_coherence} at orders that are not multiples of {mult}; inject torque "
-            "harmonics (injection_tables) or give epsilon"
+            f">= {min_coherence} at orders that are not multiples of {mult}; measure runs "
+            "with injected torque harmonics (§5.4, §7.5.1) or give epsilon, the torque "
+            "sensor's system gain (about 0.8 on the thesis's rig)"
         )
     H = H_all[keep]
     eps = float(np.mean(H.real)) if fit == "real" else float(np.mean(np.abs(H)))

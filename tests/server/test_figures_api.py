@@ -205,7 +205,11 @@ def test_rig_job_figures_are_its_logs(client):
     tau = _array(client, job["id"], "tau_meas")
     i_fb = _array(client, job["id"], "i_fb")
     assert_allclose(
-        values(trace(d, "torque", "measured torque (sensor, datasheet gain)")["y"]),
+        values(
+            trace(
+                d, "torque", "measured torque (piezo sensor: pulsating part only, datasheet gain)"
+            )["y"]
+        ),
         tau.reshape(-1),
         **F32,
     )
@@ -326,7 +330,9 @@ def _calibration(client, *, job_id=None, source="upload") -> int:
 def test_calibration_figures(client):
     cid = _calibration(client)
     d = checked(client.get(f"{FIG}/calibrations/{cid}"))
-    assert table_of(d, "alpha_beta")["rows"][0] == ["a", 0.8, 0.1]
+    row = table_of(d, "alpha_beta")["rows"][0]
+    assert row[:3] == ["a", 0.8, 0.1]  # referred to the dynamic sensor
+    assert_allclose(row[3:], [1.0, 0.125])  # as the calibration file has them (/ epsilon)
     assert_allclose(
         values(trace(d, "cogging", "cogging estimate tau_cog*")["y"]),
         np.sin(np.arange(64) * 0.3),

@@ -217,7 +217,7 @@ def _rig_arrays(revs=2, n=64, P=4):
 def test_rig_run_traces_against_encoder_position():
     a = _rig_arrays()
     d = check_figure_set(run_figures(a, {"pulsating_pct": 1.4}, pole_pairs=4, title="TDM"))
-    tm = trace(d, "torque", "measured torque (sensor, datasheet gain)")
+    tm = trace(d, "torque", "measured torque (piezo sensor: pulsating part only, datasheet gain)")
     assert_allclose(values(tm["y"]), a["tau_meas"].reshape(-1), **F32)
     assert_allclose(values(tm["x"]), np.arange(128) / 64, **F32)  # revolutions
     assert_allclose(
@@ -333,7 +333,11 @@ def test_campaign_summary_surfaces_and_bands():
     assert_allclose(values(trace(d, "current_increase", "TDM calibrated")["y"]), [4, 3, 2])
     t72 = table_of(d, "table_7_2")
     assert t72["rows"] == [["TDM", 3.0, 3.0, 2.8]]
-    assert table_of(d, "table_7_1")["rows"][1][0] == "thesis"
+    assert table_of(d, "table_7_1")["rows"][1][:2] == ["thesis", "induced alpha"]
+    # the comparison with the thesis in words, its band as a range
+    assert table_of(d, "bands")["rows"] == [
+        ["uncalibrated SIN, mean pulsating torque (%)", 8.2, "8–9", "inside"]
+    ]
 
 
 def test_campaign_cogging_per_set_point_and_its_error():
@@ -378,7 +382,22 @@ def test_tolerance_distributions():
     assert_allclose(
         values(trace(d, "tolerance_epsilon", "system gain epsilon")["x"]), arrays["epsilon"], **F32
     )
-    assert table_of(d, "tolerance_shares")["rows"] == [["sin_in_band", 50.0]]
+    assert table_of(d, "tolerance_shares")["rows"] == [["uncalibrated SIN inside 8–9 %", 50.0]]
+    # the percentiles of the common offset are of its magnitude, and say so
+    assert "|common current offset| (A)" not in [
+        r[0] for r in table_of(d, "tolerance_percentiles")["rows"]
+    ]
+    summary["summary"]["beta_common_A"] = {"p10": 0.1, "p50": 0.2, "p90": 0.3}
+    summary["summary"]["share_in_thesis_band"]["calibrated_prcw_in_band"] = 0.0
+    d = check_figure_set(tolerance_figures(summary, arrays))
+    assert ["|common current offset| (A)", 0.1, 0.2, 0.3] in table_of(d, "tolerance_percentiles")[
+        "rows"
+    ]
+    shares = dict(table_of(d, "tolerance_shares")["rows"])
+    below = np.mean(cal[:, 1:].mean(axis=1) < 0.7)  # rigs better than the calibrated band
+    assert shares["calibrated PRCW mean below 0.7 % (better than the band)"] == pytest.approx(
+        100 * below
+    )
     with pytest.raises(ValueError, match="draws"):
         tolerance_figures(summary, {"uncalibrated_pct": unc, "calibrated_pct": cal[:, :2]})
 
@@ -430,12 +449,16 @@ def test_calibration_tables_and_cogging():
         "metrics": {"sensor": "dynamic", "cogging_rms": 0.28},
     }
     d = check_figure_set(calibration_figures(cal, {"tau_cog": tau}, name="cal"))
-    assert table_of(d, "alpha_beta")["rows"] == [
+    # referred to the dynamic sensor (eqs 5.1-5.2), then as the file hands them on (/ eps)
+    ab = table_of(d, "alpha_beta")
+    assert [r[:3] for r in ab["rows"]] == [
         ["a", 0.8, 0.1],
         ["b", 0.81, -0.2],
         ["c", 0.79, 0.05],
     ]
-    assert "0.8000" in table_of(d, "alpha_beta")["title"]
+    assert_allclose([r[3:] for r in ab["rows"]], [[1.0, 0.125], [1.0125, -0.25], [0.9875, 0.0625]])
+    assert "file" in ab["columns"][3] and "epsilon" in ab["columns"][4]
+    assert "0.8000" in ab["title"]
     assert_allclose(values(trace(d, "cogging", "cogging estimate tau_cog*")["y"]), tau, **F32)
     with pytest.raises(ValueError, match="tau_cog"):
         calibration_figures(cal, {})
@@ -533,3 +556,31 @@ def test_the_chart_checks_reject_a_chart_without_units_or_thesis_figure():
         )
         with pytest.raises(AssertionError):
             check_figure_set(fs)
+
+
+# ----------------------------------------------------------------------------------------
+# Counts
+
+
+def test_histograms_of_a_few_motors_count_in_whole_numbers():
+    """A count axis (motors, rigs) ticks at whole numbers from 0, however few the counts,
+    and its step grows with the largest count; the bins' largest count is numpy's."""
+    from server.figures._common import count_axis, histogram_bins
+    from server.figures.production import production_figures
+
+    before, after = np.array([1.9, 2.5, 4.2]), np.array([0.11, 0.13, 0.15])
+    d = check_figure_set(
+        production_figures(
+            {"summary": {}},
+            {"before_pct": before, "after_pct": after, "epsilon": np.array([0.8, 0.82, 0.9])},
+        )
+    )
+    for key in ("production_before", "production_after", "production_epsilon"):
+        y = figure_of(d, key)["figure"]["layout"]["yaxis"]
+        assert (y["tick0"], y["dtick"]) == (0, 1), key
+    assert count_axis("n", 40)["dtick"] == 10 and count_axis("n", 6)["dtick"] == 1
+    v = np.random.default_rng(0).normal(size=500)
+    bins, largest = histogram_bins(v, 20)
+    edges = bins["start"] + bins["size"] * np.arange(22)
+    assert largest == np.histogram(v, edges)[0].max()
+    assert histogram_bins(np.ones(5), 10) == (None, 5)

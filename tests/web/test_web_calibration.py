@@ -80,4 +80,50 @@ def test_uploaded_logs_calibrate_and_every_export_downloads(page, web_server, lo
         direct = httpx.get(f"{web_server.url}{API}/calibrations/{cal_id}/export/{fmt}")
         assert direct.status_code == 200, (fmt, direct.text)
         assert path.read_bytes() == direct.content, fmt
+    _page_shows_what_the_file_hands_on(page, web_server.url, cal_id)
+    assert page.watch.problems() == []
+
+
+def _page_shows_what_the_file_hands_on(page, base: str, cal_id: int) -> None:
+    """The alpha and beta a user copies from the page are the calibration file's: for a
+    dynamic sensor its last two columns (divided by epsilon, eq. 5.24), otherwise the
+    only two."""
+    handed_on = httpx.get(f"{base}{API}/calibrations/{cal_id}/export/calibration").json()
+    cells = page.locator("#cal-info table tbody tr").evaluate_all(
+        "rows => rows.map(r => [...r.cells].map(c => c.textContent))"
+    )
+    width = 5 if handed_on["units"] == "true" else 3
+    assert len(cells) == 3 and all(len(r) == width for r in cells), cells
+    for k, row in enumerate(cells):
+        assert float(row[-2]) == pytest.approx(handed_on["alpha"][k], rel=1e-3, abs=1e-3)
+        assert float(row[-1]) == pytest.approx(handed_on["beta"][k], rel=1e-3, abs=1e-3)
+
+
+def test_a_dynamic_sensors_calibration_shows_the_files_values_beside_the_sensors(
+    page, web_server, logs
+):
+    """A dynamic-sensor log with epsilon given: the page shows alpha and beta referred to
+    the sensor and, beside them, the values the file and exports hand on (divided by
+    epsilon); the latter are the file's."""
+    log, emf = logs
+    files = {"log": ("log.csv", log.read_bytes()), "emf": ("emf.csv", emf.read_bytes())}
+    form = {"name": "dynamic", "pole_pairs": "8", "sensor": "dynamic", "epsilon": "0.8"}
+    r = httpx.post(f"{web_server.url}{API}/calibrations", files=files, data=form)
+    assert r.status_code == 202, r.text
+    job_id = r.json()["id"]
+    with httpx.Client(base_url=web_server.url + API) as c:
+        for _ in range(600):
+            job = c.get(f"/jobs/{job_id}").json()
+            if job["state"] in ("succeeded", "failed"):
+                break
+            page.wait_for_timeout(200)
+        assert job["state"] == "succeeded", job
+        cal_id = next(
+            x["id"] for x in c.get("/calibrations").json()["data"] if x["job_id"] == job_id
+        )
+    _open(page, web_server.url, f"?calibration={cal_id}")
+    page.locator("#cal-info table").wait_for()
+    head = page.locator("#cal-info table thead").inner_text()
+    assert "sensor" in head and "file" in head, head
+    _page_shows_what_the_file_hands_on(page, web_server.url, cal_id)
     assert page.watch.problems() == []

@@ -28,12 +28,24 @@ async function exportFormats() {
 }
 
 function info(c) {
-  const rows = ["a", "b", "c"].map((p, k) => [`phase ${p}`, c.alpha[k], c.beta[k]]);
+  // A dynamic sensor's α and β are referred to it (eqs 5.1-5.2); the calibration file and
+  // the exports carry them divided by ε (eq. 5.24): both are shown.
+  const eps = c.epsilon;
+  const sensor = (c.metrics && c.metrics.sensor) || "dynamic";
+  const trueUnits = eps != null && eps > 0 && sensor === "dynamic";
+  const rows = ["a", "b", "c"].map((p, k) => {
+    const row = [`phase ${p}`, c.alpha[k], c.beta[k]];
+    return trueUnits ? row.concat([c.alpha[k] / eps, c.beta[k] / eps]) : row;
+  });
+  const head = trueUnits
+    ? ["", "α, sensor (eq. 5.1)", "β (A), sensor (eq. 5.2)", "α / ε (file, exports)", "β / ε (A, file, exports)"]
+    : ["", "α (eq. 5.1)", "β (A, eq. 5.2)"];
   const parts = [
     h("p", { class: "small" }, `#${c.id} ${c.name}, from ${c.source}`,
       c.job_id ? [" (", h("a", { href: `/jobs?kind=${c.source === "campaign" ? "campaign" : "calibration"}` }, `job #${c.job_id}`), ")"] : null),
-    simpleTable(["", "α (eq. 5.1)", "β (A, eq. 5.2)"], rows),
-    h("p", { class: "small", style: "margin-top:.4rem" }, `ε (eq. 5.24): ${fmt(c.epsilon)}`),
+    simpleTable(head, rows),
+    h("p", { class: "small", style: "margin-top:.4rem" }, `ε (eq. 5.24): ${fmt(c.epsilon)}`,
+      trueUnits ? ". The calibration file and every export hand α, β and the cogging on in true units, divided by ε." : null),
   ];
   $("#cal-info").replaceChildren(...parts);
   $("#exports").replaceChildren(...formats.map((f) => h("a", {
