@@ -285,18 +285,23 @@ class Chart:
     key: str
     thesis: str
     figure: go.Figure
+    wide: bool = False
+    """Drawn across the page's width (a 3D surface), not in a column."""
 
     @property
     def title(self) -> str:
         return self.figure.layout.title.text or self.key
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "key": self.key,
             "title": self.title,
             "thesis": self.thesis,
             "figure": figure_dict(self.figure),
         }
+        if self.wide:
+            out["wide"] = True
+        return out
 
 
 @dataclass(slots=True)
@@ -326,8 +331,8 @@ class FigureSet:
     figures: list[Chart] = field(default_factory=list)
     tables: list[Table] = field(default_factory=list)
 
-    def add(self, key: str, thesis: str, fig: go.Figure) -> None:
-        self.figures.append(Chart(key=key, thesis=thesis, figure=fig))
+    def add(self, key: str, thesis: str, fig: go.Figure, *, wide: bool = False) -> None:
+        self.figures.append(Chart(key=key, thesis=thesis, figure=fig, wide=wide))
 
     def table(
         self, key: str, title: str, thesis: str, columns: Sequence[str], rows: Sequence[Any]
@@ -338,7 +343,9 @@ class FigureSet:
 
     def extend(self, other: FigureSet, prefix: str = "") -> FigureSet:
         for c in other.figures:
-            self.figures.append(Chart(key=prefix + c.key, thesis=c.thesis, figure=c.figure))
+            self.figures.append(
+                Chart(key=prefix + c.key, thesis=c.thesis, figure=c.figure, wide=c.wide)
+            )
         for t in other.tables:
             self.tables.append(
                 Table(

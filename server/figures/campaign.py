@@ -255,16 +255,19 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
                 height=520,
                 margin={"l": 10, "r": 10, "t": 60, "b": 10},
                 scene={
-                    # zoomed out from plotly's default eye so no axis title is clipped
-                    "camera": {"eye": {"x": 2.0, "y": -2.0, "z": 1.25}},
+                    # across the page's width (wide): near enough to fill it, far enough
+                    # that no axis title is clipped; z flattened so its title clears
+                    # the torque axis's labels
+                    "camera": {"eye": {"x": 1.45, "y": -1.6, "z": 0.85}},
                     "domain": {"x": [0.0, 0.9], "y": [0.0, 1.0]},
-                    "aspectmode": "cube",
+                    "aspectmode": "manual",
+                    "aspectratio": {"x": 1.0, "y": 1.0, "z": 0.7},
                     "xaxis": {"title": {"text": axis_title("torque set-point", "Nm")}},
                     "yaxis": {"title": {"text": axis_title("speed", "Hz")}},
                     "zaxis": {"title": {"text": axis_title("RMS pulsating torque", "% of T_max")}},
                 },
             )
-            fs.add(f"surface_{stage}_{c}", ref, fig)
+            fs.add(f"surface_{stage}_{c}", ref, fig, wide=True)  # a 3D scene needs the room
 
     if "harmonics" in arrays and "orders" in arrays:
         orders = np.asarray(arrays["orders"])

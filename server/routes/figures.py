@@ -105,6 +105,7 @@ class FigurePublic(BaseModel):
     title: str
     thesis: str = Field(description="The thesis figure or table the chart corresponds to.")
     figure: dict[str, Any] = Field(description="A plotly figure (data, layout) as JSON.")
+    wide: bool = Field(False, description="Drawn across the page's width (3D surfaces).")
 
 
 class TablePublic(BaseModel):

@@ -606,7 +606,9 @@ def render_export(
         if alignment != NO_ALIGNMENT:
             raise ValueError(
                 "ax8000-check is not aligned: its sets measure the drive's own cogging angle; "
-                "give --encoder-offset / --reverse to the ax8000 and ax8000-startup exports"
+                "give the encoder offset and direction (encoder_offset / reverse in the API, "
+                "--encoder-offset / --reverse on the command line) to the ax8000 and "
+                "ax8000-startup exports"
             )
         r = float(np.sqrt(np.mean(comp**2))) or 0.1
         terms = [(n, r, ph) for n, ph in AX8000_CHECK_TERMS]

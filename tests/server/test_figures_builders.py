@@ -334,6 +334,10 @@ def test_campaign_summary_surfaces_and_bands():
     t72 = table_of(d, "table_7_2")
     assert t72["rows"] == [["TDM", 3.0, 3.0, 2.8]]
     assert table_of(d, "table_7_1")["rows"][1][:2] == ["thesis", "induced alpha"]
+    # the 3D surfaces are drawn across the page (a half-width card clipped their axes)
+    surfaces = [f for f in d["figures"] if f["key"].startswith("surface_")]
+    assert surfaces and all(f.get("wide") for f in surfaces)
+    assert not any(f.get("wide") for f in d["figures"] if not f["key"].startswith("surface_"))
     # the comparison with the thesis in words, its band as a range
     assert table_of(d, "bands")["rows"] == [
         ["uncalibrated SIN, mean pulsating torque (%)", 8.2, "8–9", "inside"]
