@@ -425,7 +425,7 @@ def _job_set(job, files, session, settings, motors) -> FigureSet:
             },
             arrays,
             pole_pairs=s.get("P"),
-            run_labels=[str(r) for r in s.get("runs") or []],
+            run_labels=_log_run_labels(s.get("runs") or []),
             name=str(job.params.get("name") or f"job {jid}"),
         )
     raise unprocessable(
@@ -450,6 +450,12 @@ def job_figures(
 
 # ----------------------------------------------------------------------------------------
 # Calibrations
+
+
+def _log_run_labels(runs) -> list[str]:
+    """An uploaded log's run names (its ``run`` column) as the figures' set-point labels:
+    ``run 1``, ``run tdm-3Nm``."""
+    return [f"run {r}" for r in runs]
 
 
 def _calibration_parts(session, settings, c: Calibration) -> dict[str, Any]:
@@ -479,7 +485,7 @@ def _calibration_parts(session, settings, c: Calibration) -> dict[str, Any]:
         if "speeds_hz" in extra and "torques" in extra:  # a campaign's set-points
             labels = [f"{t:g} Nm, {f:g} Hz" for f in extra["speeds_hz"] for t in extra["torques"]]
         elif isinstance(metrics.get("runs"), list):  # an uploaded log's runs
-            labels = [str(r) for r in metrics["runs"]]
+            labels = _log_run_labels(metrics["runs"])
         if c.source == "campaign" and "summary.json" in byname:
             try:
                 s = artifacts.load_json(settings.artifacts_dir, byname["summary.json"].path)

@@ -214,10 +214,10 @@ def test_an_uploaded_logs_calibration_draws_its_decoupled_torque(tmp_path: Path)
         ):
             check_figure_set(_as_set(d))
             fig = figure_of(d, "decoupled")
-            assert "1Nm" in fig["title"]
+            assert "at run 1Nm" in fig["title"]
             cog = values(trace(d, "decoupled", "cogging part of z")["y"])
             assert_allclose(cog, motor.tau_cog, atol=1e-3 * np.max(np.abs(motor.tau_cog)))
-            # per set-point cogging, labelled as the log names its runs (fig. 7.21)
-            assert values(trace(d, "cogging_runs", "5Nm")["y"]).size == n_enc
+            # per set-point cogging, labelled with the log's run names (fig. 7.21)
+            assert values(trace(d, "cogging_runs", "run 5Nm")["y"]).size == n_enc
             # a full sensor needs no epsilon: no H1 to draw
             assert not [f for f in d["figures"] if f["key"].startswith("h1_")]
