@@ -139,10 +139,15 @@ def log_axis(*arrays: Any, decades: float = LOG_DECADES) -> dict[str, Any]:
     """A log y axis from ``decades`` below the largest positive value of ``arrays`` to a
     little above it (plotly's log ranges are in decades)."""
     peak = max((float(np.nanmax(np.abs(a))) for a in arrays if np.size(a)), default=0.0)
+    # powers of ten throughout (plotly's default mixes 0.001 with SI prefixes like 100µ)
     if not np.isfinite(peak) or peak <= 0.0:
-        return {"type": "log"}
+        return {"type": "log", "exponentformat": "power"}
     top = np.log10(peak) + 0.15
-    return {"type": "log", "range": [float(top - 0.15 - decades), float(top)]}
+    return {
+        "type": "log",
+        "range": [float(top - 0.15 - decades), float(top)],
+        "exponentformat": "power",
+    }
 
 
 def orders_axis(orders: Any, amplitude: Any, *, floor: float = 10**-LOG_DECADES) -> dict:

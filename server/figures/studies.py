@@ -256,6 +256,7 @@ def _cogging(fs: FigureSet, d: Mapping[str, Any]) -> None:
                 x=axis_title("cogging harmonic", "electrical order"),
                 y=axis_title(what, y_unit),
                 yaxis_type="log" if key.startswith("current") else "linear",
+                yaxis_exponentformat="power",
                 height=360,
             ),
         )
