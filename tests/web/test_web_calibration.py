@@ -127,3 +127,12 @@ def test_a_dynamic_sensors_calibration_shows_the_files_values_beside_the_sensors
     assert "sensor" in head and "file" in head, head
     _page_shows_what_the_file_hands_on(page, web_server.url, cal_id)
     assert page.watch.problems() == []
+
+
+def test_a_calibration_that_does_not_exist_is_said_so(page, web_server):
+    """A link to a calibration that is not there says so, rather than silently showing
+    another one."""
+    _open(page, web_server.url, "?calibration=999999")
+    msg = page.locator("#msg")
+    assert "no calibration #999999" in msg.inner_text()
+    assert page.watch.problems() == []

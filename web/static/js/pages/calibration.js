@@ -150,10 +150,18 @@ $("#upload").addEventListener("submit", async (ev) => {
     ready();
     return;
   }
+  let missing = "";
+  if (q.calibration && !cals.some((x) => String(x.id) === String(q.calibration))) {
+    missing = `There is no calibration #${q.calibration}`;
+  }
   if (q.job && !q.calibration) {
     const c = cals.find((x) => String(x.job_id) === q.job);
     if (c) select.value = String(c.id);
+    else missing = `Job #${q.job} made no calibration`;
   }
   await show(select.value);
+  if (missing) {
+    say(msg, select.value ? `${missing}; showing #${select.value}.` : `${missing}.`, "error");
+  }
   ready();
 })();
