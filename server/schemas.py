@@ -24,9 +24,18 @@ PerPhase = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 
 
 class _Strict(BaseModel):
-    """Request bodies: unknown fields and coercions (``true`` for a number) are errors."""
+    """Request bodies: unknown fields, coercions (``true`` for a number) and numbers that
+    are not finite (from Python callers; JSON bodies are checked by ``server.limits``)
+    are errors."""
 
-    model_config = ConfigDict(extra="forbid", strict=True)
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+def check_method_options(method: str, L: int | None, N: int | None) -> None:
+    """ValueError unless the FDM's harmonic limits ``L``, ``N`` (§2.5.3) are given to the
+    fdm method only (``POST /waveforms`` and rig jobs say the same)."""
+    if (L is not None or N is not None) and method != "fdm":
+        raise ValueError("L and N are options of the fdm method only")
 
 
 class HarmonicIn(_Strict):
@@ -191,8 +200,7 @@ class WaveformRequest(_Strict):
     def _one_motor(self) -> WaveformRequest:
         if (self.motor_id is None) == (self.motor is None):
             raise ValueError("give exactly one of motor_id and motor")
-        if (self.L is not None or self.N is not None) and self.method != "fdm":
-            raise ValueError("L and N are options of the fdm method only")
+        check_method_options(self.method, self.L, self.N)
         return self
 
 

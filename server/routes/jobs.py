@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 import pydantic_core
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import StreamingResponse
 from pydantic import ValidationError
 
@@ -23,6 +24,7 @@ from ..deps import (
 )
 from ..errors import from_validation_error, not_found, unprocessable
 from ..jobs.kinds import KINDS, get_kind
+from ..jobs.kinds.common import MethodRefusal
 from ..models import FINAL_STATES, Artifact, JobCreate, JobPublic, JobsPublic, JobState
 from ..pagecache import PageCache
 from ..schemas import KindPublic, KindsPublic
@@ -85,17 +87,19 @@ def submit_job(
             raise unprocessable(
                 f"the tables of motor {params[name]} cannot be read", ("body", "params", name)
             ) from None
-        problem = None
+        problem, where = None, ("body", "params", name)
         if found is None:
             problem = f"motor {params[name]} does not exist"
         elif kind.motor_check is not None:
             try:
                 kind.motor_check(params, name, found[1])
+            except MethodRefusal as e:  # the parameters with this motor, as an inline one
+                problem, where = str(e), ("body", "params")
             except ValueError as e:
                 problem = str(e)
         if problem:
             session.rollback()
-            raise unprocessable(problem, ("body", "params", name))
+            raise unprocessable(problem, where)
     for name in kind.file_params:  # input files are artifacts, named by id only
         if session.get(Artifact, params[name]) is None:
             session.rollback()
@@ -113,6 +117,18 @@ def submit_job(
     else:
         response.status_code = 200
     return JobPublic.model_validate(job)
+
+
+def check_kind(kind: str | None, loc: tuple[str, ...] = ("query", "kind")) -> None:
+    """A 422 in the shape of an enum query's (``state``) unless ``kind`` is ``None`` or a
+    registered kind."""
+    if kind is None or kind in KINDS:
+        return
+    names = [f"'{k}'" for k in sorted(KINDS)]
+    expected = ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else names[0]
+    raise RequestValidationError(
+        [{"type": "enum", "loc": loc, "msg": f"Input should be {expected}", "input": kind}]
+    )
 
 
 def _jobs_page(engine, state, kind, offset, limit, newest_first) -> bytes:
@@ -150,6 +166,7 @@ async def list_jobs(
     change, with an ``ETag``; a poller that sends it back in ``If-None-Match`` gets
     ``304 Not Modified`` while nothing changed.
     """
+    check_kind(kind)
     manager = request.app.state.manager
     cache: PageCache = request.app.state.job_pages
     version = manager.version  # read before the query: a page is never newer-labelled

@@ -65,6 +65,32 @@ N_ORDERS = 21
 """Electrical harmonics 0..20 of the harmonic comparison (figs C.10, C.11)."""
 
 
+def decoupled_series(configurations: Sequence[str]) -> str:
+    """The uncalibrated series a campaign decouples by default (§7.5.2): TDM, as the
+    thesis does, when it is among ``configurations``; otherwise the first PRCW
+    configuration they list. No other one decouples best on every motor: in campaigns of
+    2 speeds x 3 torques, TDM*'s series left the most calibrated ripple of the PRCW ones
+    on the cdu motor and about the least on the 10-pole example.
+
+    SIN alone is refused: its tables decouple (the design matrix has full rank), but SIN
+    cancels no cogging, so its calibrated series cannot use the cogging estimate the
+    calibration hands on; and on the cdu motor a calibration decoupled from SIN left the
+    PRCW methods about 1.5 times the calibrated ripple of one decoupled from TDM.
+    """
+    cfgs = [Configuration.parse(c) for c in configurations]
+    names = [c.name for c in cfgs]
+    if "TDM" in names:
+        return "TDM"
+    prcw = [c.name for c in cfgs if c.compensates_cogging]
+    if not prcw:
+        raise ValueError(
+            f"CampaignSettings.configurations {tuple(names)}: the PTD calibration decouples "
+            "an uncalibrated PRCW series (TDM in the thesis, §7.5.2) and SIN cancels no "
+            "cogging; add one of FDM, TDM, PLM, FDM*, TDM*"
+        )
+    return prcw[0]
+
+
 @dataclass(frozen=True, kw_only=True, slots=True)
 class CampaignSettings:
     """How the campaign is run.
@@ -96,8 +122,10 @@ class CampaignSettings:
         Peak of each injected harmonic (Nm).
     min_coherence : float
         Orders kept for epsilon need this coherence (fig. 7.17: "very close to 1").
-    decouple_with : str
-        The uncalibrated series decoupled (§7.5.2), default ``"TDM"``.
+    decouple_with : str or None
+        The uncalibrated series decoupled (§7.5.2). None (the default): TDM, as the thesis
+        decouples, when it is among the configurations; otherwise the first PRCW
+        configuration listed (:func:`decoupled_series`). Resolved to the label.
     induced : bool
         Also run the induced-error check of Table 7.1.
     parallel : bool
@@ -118,7 +146,7 @@ class CampaignSettings:
     injection_revs: int = 2
     injection_amplitude: float = 0.05
     min_coherence: float = 0.9
-    decouple_with: str = "TDM"
+    decouple_with: str | None = None
     induced: bool = True
     parallel: bool = True
 
@@ -138,6 +166,8 @@ class CampaignSettings:
             )
         cfgs = tuple(Configuration.parse(c).name for c in self.configurations)
         object.__setattr__(self, "configurations", cfgs)
+        if self.decouple_with is None:
+            object.__setattr__(self, "decouple_with", decoupled_series(cfgs))
         if Configuration.parse(self.decouple_with).name not in cfgs:
             raise ValueError(
                 f"CampaignSettings.decouple_with {self.decouple_with!r} is not one of the "

@@ -38,11 +38,28 @@ def test_a_json_array_keeps_the_validation_message(client):
 
 def test_a_file_sent_as_a_form_field_is_named_and_not_echoed(client):
     r = client.post(f"{API}/motors/upload", data={"emf": EMF, "pole_pairs": "8"})
-    assert r.status_code == 422
-    err = next(e for e in r.json()["detail"] if e["loc"][-1] == "emf")
-    assert "file part" in err["msg"] and "-F emf=@" in err["msg"]
-    assert "input" not in err
+    assert r.status_code == 400  # the upload routes refuse it first (one_part_each)
+    assert "-F emf=@" in r.json()["detail"]
     assert "k_a" not in r.text  # the file's content is not sent back
+
+
+def test_a_file_field_validation_error_is_explained_without_the_file():
+    """The app-wide handler's fallback for any route with a file field: pydantic's
+    "Expected UploadFile" in words, the file's text not echoed."""
+    from server.errors import _explained
+
+    (err,) = _explained(
+        [
+            {
+                "type": "value_error",
+                "loc": ("body", "log"),
+                "msg": "Value error, Expected UploadFile, received: <class 'str'>",
+                "input": "run,encoder,...",
+            }
+        ],
+        "multipart/form-data; boundary=x",
+    )
+    assert "-F log=@" in err["msg"] and "input" not in err
 
 
 def test_messages_do_not_start_with_pydantics_prefix(client):

@@ -21,26 +21,31 @@ from .common import (
     MotorChoice,
     check_rig_motor,
     decoupled_arrays,
+    decoupling_note,
     gain_arrays,
     inline_motor,
     job_motor,
     no_repeats,
+    settings_error,
 )
 
 ConfigurationName = Literal[tuple(c.name for c in CONFIGURATIONS)]  # type: ignore[valid-type]
 
 
 def campaign_settings(params: dict[str, Any]) -> CampaignSettings:
-    """CampaignSettings from job parameters (ValueError naming what is wrong)."""
-    return CampaignSettings(
-        speeds_hz=tuple(params["speeds_hz"]),
-        torques=tuple(params["torques"]),
-        configurations=tuple(params["configurations"]),
-        revs=params["revs"],
-        seed=params["seed"],
-        induced=params["induced"],
-        parallel=False,  # one pool worker, one core
-    )
+    """CampaignSettings from job parameters (ValueError naming the parameter at fault)."""
+    try:
+        return CampaignSettings(
+            speeds_hz=tuple(params["speeds_hz"]),
+            torques=tuple(params["torques"]),
+            configurations=tuple(params["configurations"]),
+            revs=params["revs"],
+            seed=params["seed"],
+            induced=params["induced"],
+            parallel=False,  # one pool worker, one core
+        )
+    except ValueError as e:
+        raise settings_error(e) from None
 
 
 class CampaignParams(MotorChoice):
@@ -52,7 +57,12 @@ class CampaignParams(MotorChoice):
         list(TORQUES_NM), min_length=2, max_length=10, description="Set-points (Nm)."
     )
     configurations: list[ConfigurationName] = Field(
-        [c.name for c in CONFIGURATIONS], min_length=1, max_length=len(CONFIGURATIONS)
+        [c.name for c in CONFIGURATIONS],
+        min_length=1,
+        max_length=len(CONFIGURATIONS),
+        description="Run uncalibrated and calibrated. The PTD decouples the uncalibrated "
+        "TDM series (§7.5.2), or without TDM the first PRCW configuration listed; SIN "
+        "alone is refused.",
     )
     revs: int = Field(2, ge=1, le=10, description="Logged revolutions per set-point.")
     induced: bool = Field(True, description="Also run Table 7.1's induced-error check.")
@@ -61,7 +71,7 @@ class CampaignParams(MotorChoice):
     def settings_ok(self):
         """What the campaign itself would refuse, refused at submission (422, no row)."""
         no_repeats(self)
-        campaign_settings({**self.model_dump(), "seed": 0})  # e.g. no TDM series to decouple
+        campaign_settings({**self.model_dump(), "seed": 0})  # e.g. no PRCW series to decouple
         if self.motor_id is None:  # a stored motor: check_stored_motor
             check(self.model_dump(), "motor", inline_motor(self.motor))
         return self
@@ -117,6 +127,7 @@ def run_campaign_job(params: dict[str, Any], progress: Progress) -> JobOutput:
         "units": cal.units,
     }
     arrays = {**res.arrays(), "tau_cog": cal.tau_cog, **figure_arrays(res, settings)}
+    summary["decoupled_with"] = decoupling_note(settings)
     summary["replay"] = replay_index(res)
     summary["P"] = int(res.P)
     return JobOutput(

@@ -1,14 +1,16 @@
-"""What several kinds share: the motor a job runs on, and the no-repeats check of grids."""
+"""What several kinds share: the motor a job runs on, the checks a submission passes
+before anything is written (the rig's limits, the method's reference current, the
+campaign's settings), and the no-repeats check of grids."""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_serializer, model_validator
 
 from sim.motor import Motor
 from sim.spec import motor_from_spec
@@ -25,9 +27,20 @@ def motor_spec(d: dict[str, Any]) -> dict[str, Any]:
     return spec_dict(model.model_validate(d))
 
 
-class MotorChoice(Params):
+class FiniteParams(Params):
+    """Parameters whose numbers must be finite: NaN or an infinity is "Input should be a
+    finite number", not a range error. (A JSON body cannot carry them, ``server.limits``
+    refuses it first; a Python caller can.)"""
+
+    model_config = ConfigDict(allow_inf_nan=False)
+
+
+class MotorChoice(FiniteParams):
     """The fields of a kind that runs on a motor: an inline description ``motor``
-    (default the cdu preset) or a stored ``motor_id`` (``JobKind.motor_params``)."""
+    (default the cdu preset) or a stored ``motor_id`` (``JobKind.motor_params``).
+
+    The parameters of a job on a stored motor hold its ``motor_id`` and no ``motor``:
+    the default description is not what ran."""
 
     motor: MotorDescription = Field(default_factory=lambda: MotorFromPreset(preset="cdu"))
     motor_id: int | None = Field(
@@ -40,6 +53,14 @@ class MotorChoice(Params):
         if self.motor_id is not None and "motor" in self.model_fields_set:
             raise ValueError("give either motor (a description) or motor_id (a stored motor)")
         return self
+
+    @model_serializer(mode="wrap")
+    def _stored_motor_alone(self, handler):
+        """The dump without ``motor`` when ``motor_id`` names the motor that runs."""
+        d = handler(self)
+        if self.motor_id is not None:
+            d.pop("motor", None)
+        return d
 
 
 def job_motor(params: dict[str, Any], name: str = "motor") -> Motor:
@@ -92,6 +113,61 @@ def check_rig_motor(
         K=motor.K if campaign else None,
         names={"speed": speed_field, "torque": torque_field, "motor": motor_field},
     )
+
+
+class MethodRefusal(ValueError):
+    """A method that cannot compute its reference current for a job's parameters, with
+    the message ``POST /waveforms`` gives for the same input: a 422 on the parameters as a
+    whole (the message names the field: ``K:``, ``N:``, ``L, N:``)."""
+
+
+def method_computes(method: str, compute: Callable[[], object]) -> None:
+    """Call ``compute()``; :class:`MethodRefusal` with ``sim``'s message when it fails, as
+    ``POST /waveforms`` answers (a ValueError's own message, anything else named)."""
+    try:
+        compute()
+    except ValueError as e:
+        raise MethodRefusal(str(e)) from None
+    except Exception as e:  # a (motor, method) pair sim cannot compute
+        raise MethodRefusal(
+            f"method {method!r} cannot be computed for this motor and torque "
+            f"({type(e).__name__}: {e})"
+        ) from None
+
+
+def check_currents(
+    motor: Motor, method: str, torques: Iterable[float], *, star: bool, **options
+) -> None:
+    """:class:`MethodRefusal` unless ``sim.methods.reference_current`` computes the
+    method's table on ``motor`` (the controller's estimate) at every set-point, as the job
+    will: eq. 2.27 on a back EMF that is zero somewhere, FDM limits that under-constrain
+    eq. 2.16 or pass the encoder's electrical limit (§2.5.3), and the like."""
+    from sim.methods import reference_current
+
+    for tau in torques:
+        method_computes(
+            method, lambda tau=tau: reference_current(motor, method, tau, star=star, **options)
+        )
+
+
+def settings_error(e: ValueError) -> ValueError:
+    """A ``sim.campaign`` settings error named as the job's parameters name it
+    (``torques: ...``, not ``CampaignSettings.torques: ...``)."""
+    return ValueError(str(e).replace("CampaignSettings.", "", 1))
+
+
+def decoupling_note(settings: Any) -> dict[str, str]:
+    """Which uncalibrated series a campaign's PTD decoupled (``CampaignSettings
+    .decouple_with``) and why, for the job's summary."""
+    name = settings.decouple_with
+    if name == "TDM":
+        why = "the uncalibrated TDM series, as the thesis decouples (§7.5.2)"
+    else:
+        why = (
+            f"TDM is not among the configurations: the uncalibrated {name} series, the "
+            "first PRCW configuration listed"
+        )
+    return {"configuration": name, "why": why}
 
 
 def no_repeats(p: Params, names: tuple[str, ...] = ("speeds_hz", "torques", "configurations")):

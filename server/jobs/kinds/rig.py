@@ -8,13 +8,15 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from sim.methods import METHODS
-from sim.rig import F_HZ_MAX, OperatingPoint, rig_for, run_method
+from sim.rig import F_HZ_MAX, RIG_FDM_OPTIONS, OperatingPoint, rig_for, run_method
 from sim.spec import motor_from_spec
 
+from ...schemas import check_method_options
 from ..base import JobKind, JobOutput, Progress
 from .common import (
     MotorChoice,
     MotorDescription,
+    check_currents,
     check_rig_motor,
     inline_motor,
     job_motor,
@@ -39,17 +41,28 @@ class RigParams(MotorChoice):
 
     @model_validator(mode="after")
     def rig_can_measure(self):
-        """What the rig cannot measure with the inline motor, refused at submission
-        (``sim.rig.limits``; a stored motor is checked by :func:`check_stored_motor`)."""
+        """What the rig or the method cannot run with the inline motor, refused at
+        submission (a stored motor is checked by :func:`check` in the API process)."""
+        check_method_options(self.method, self.L, self.N)
         if self.motor_id is None:
             check(self.model_dump(), "motor", inline_motor(self.motor))
         return self
 
 
+def method_options(params) -> dict[str, int]:
+    """The method options a rig job runs with: ``L``, ``N`` as given, the FDM's ``L``
+    defaulting to the rig's 9 (§7.4.2, ``sim.rig.run_method``)."""
+    options = {k: params[k] for k in ("L", "N") if params.get(k) is not None}
+    return {**RIG_FDM_OPTIONS, **options} if params["method"] == "fdm" else options
+
+
 def check(params, name: str, motor) -> None:
     """ValueError naming the field when the rig cannot run ``params`` on ``motor``: the
     speed against the torque sensor's resonance (§6.3.2) and the encoder, the set-point
-    against the brake (§7.3), the encoder against the pole count."""
+    against the brake (§7.3), the encoder against the pole count; and the method's
+    reference current on the estimate (default the motor), as ``POST /waveforms``
+    computes it (:class:`~.common.MethodRefusal`)."""
+    est = None
     if params.get("estimate"):
         est = inline_motor(params["estimate"])
         if (est.n_enc, est.P) != (motor.n_enc, motor.P):
@@ -66,6 +79,13 @@ def check(params, name: str, motor) -> None:
         speed_field="f_hz",
         torque_field="tau_ref",
     )
+    check_currents(
+        motor if est is None else est,
+        params["method"],
+        [params["tau_ref"]],
+        star=params["star"],
+        **method_options(params),
+    )
 
 
 def run_rig(params: dict[str, Any], progress: Progress) -> JobOutput:
@@ -73,7 +93,7 @@ def run_rig(params: dict[str, Any], progress: Progress) -> JobOutput:
     progress(0.0, "building the motor")
     motor = job_motor(params)
     estimate = motor_from_spec(motor_spec(params["estimate"])) if params["estimate"] else None
-    options = {k: params[k] for k in ("L", "N") if params.get(k) is not None}
+    options = method_options(params)
     progress(
         0.1,
         f"running the rig: {params['method'].upper()}{'*' if params['star'] else ''} at "

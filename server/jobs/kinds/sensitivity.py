@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from sim.methods import METHODS
-from sim.ptd import sensitivity
+from sim.ptd import ripple_with_errors, sensitivity
 
 from ..base import JobKind, JobOutput, Progress
-from .common import MotorChoice, job_motor
+from .common import MotorChoice, inline_motor, job_motor, method_computes
 
 MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
 
@@ -25,6 +25,27 @@ class SensitivityParams(MotorChoice):
     n_points: int = Field(161, ge=3, le=2001)
     grid_points: int = Field(25, ge=3, le=201)
     grids: bool = True
+
+    @model_validator(mode="after")
+    def method_runs(self):
+        """A method that cannot compute its currents on the inline motor, refused at
+        submission (a stored motor is checked by :func:`check` in the API process)."""
+        if self.motor_id is None:
+            check(self.model_dump(), "motor", inline_motor(self.motor))
+        return self
+
+
+def check(params, name: str, motor) -> None:
+    """:class:`~.common.MethodRefusal` when the method cannot compute the currents the
+    sweep's model is built from on ``motor`` (``sim.ptd.ripple_with_errors``: the sweep's
+    nominal point), with the message ``POST /waveforms`` gives."""
+    del name
+    method_computes(
+        params["method"],
+        lambda: ripple_with_errors(
+            motor, method=params["method"], star=params["star"], tau_ref=params["tau_ref"]
+        ),
+    )
 
 
 def run_sensitivity(params: dict[str, Any], progress: Progress) -> JobOutput:
@@ -69,4 +90,5 @@ KIND = JobKind(
     description="RMS pulsating torque against errors in alpha, beta, the cogging "
     "estimate and epsilon, with the tolerance bands (§5.5, appendix C.1).",
     motor_params=("motor_id",),
+    motor_check=check,
 )

@@ -10,24 +10,28 @@ from pydantic import Field, model_validator
 from sim.campaign import CONFIGURATIONS, CampaignSettings, study_settings, tolerance_study
 from sim.campaign.tolerance import STUDY_SEED
 
-from ..base import JobKind, JobOutput, Params, Progress
-from .common import no_repeats
+from ..base import JobKind, JobOutput, Progress
+from .common import FiniteParams, decoupling_note, no_repeats, settings_error
 
 ConfigurationName = Literal[tuple(c.name for c in CONFIGURATIONS)]  # type: ignore[valid-type]
 
 
 def tolerance_settings(params: dict[str, Any]) -> CampaignSettings:
-    """The study's CampaignSettings from job parameters (ValueError naming what is wrong)."""
-    return study_settings(
-        speeds_hz=tuple(params["speeds_hz"]),
-        torques=tuple(params["torques"]),
-        configurations=tuple(params["configurations"]),
-        revs=params["revs"],
-        parallel=False,  # one pool worker, one core
-    )
+    """The study's CampaignSettings from job parameters (ValueError naming the parameter
+    at fault)."""
+    try:
+        return study_settings(
+            speeds_hz=tuple(params["speeds_hz"]),
+            torques=tuple(params["torques"]),
+            configurations=tuple(params["configurations"]),
+            revs=params["revs"],
+            parallel=False,  # one pool worker, one core
+        )
+    except ValueError as e:
+        raise settings_error(e) from None
 
 
-class ToleranceParams(Params):
+class ToleranceParams(FiniteParams):
     draws: int = Field(50, ge=1, le=1000, description="Rigs drawn.")
     speeds_hz: list[Annotated[float, Field(ge=0.5, le=1.0)]] = Field(
         [0.5, 1.0], min_length=2, max_length=6, description="Speeds (Hz)."
@@ -36,7 +40,11 @@ class ToleranceParams(Params):
         [1.0, 3.0, 5.0], min_length=2, max_length=5, description="Set-points (Nm)."
     )
     configurations: list[ConfigurationName] = Field(
-        ["SIN", "TDM", "TDM*"], min_length=1, max_length=len(CONFIGURATIONS)
+        ["SIN", "TDM", "TDM*"],
+        min_length=1,
+        max_length=len(CONFIGURATIONS),
+        description="Run on every rig. The PTD decouples the uncalibrated TDM series "
+        "(§7.5.2), or without TDM the first PRCW configuration listed; SIN alone is refused.",
     )
     revs: int = Field(2, ge=1, le=5, description="Logged revolutions per set-point.")
 
@@ -52,10 +60,11 @@ def run_tolerance_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     """``sim.campaign.tolerance_study``: a reduced campaign on rigs whose current chains are
     drawn within their parts' datasheet limits (§7.4.1), and where the thesis's bands sit
     in the distribution."""
+    settings = tolerance_settings(params)
     st = tolerance_study(
         params["draws"],
         seed=params["seed"],
-        settings=tolerance_settings(params),
+        settings=settings,
         progress=lambda f, m: progress(0.98 * f, m),
     )
     s = st.summary()
@@ -76,7 +85,8 @@ def run_tolerance_job(params: dict[str, Any], progress: Progress) -> JobOutput:
         "beta_common_A": st.beta_common_A,
         "beta_differential_A": st.beta_differential_A,
     }
-    return JobOutput(metrics=metrics, arrays=arrays, summary=st.to_dict())
+    summary = {**st.to_dict(), "decoupled_with": decoupling_note(settings)}
+    return JobOutput(metrics=metrics, arrays=arrays, summary=summary)
 
 
 KIND = JobKind(
