@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import math
 import tempfile
 import uuid
 from pathlib import Path
@@ -110,7 +111,7 @@ def calibrate_upload(
     pole_pairs: Annotated[int | None, Form(ge=1, le=64)] = None,
     encoder_states: Annotated[int | None, Form(ge=8, le=65536)] = None,
     sensor: Annotated[Literal["auto", "full", "dynamic"], Form()] = "auto",
-    epsilon: Annotated[float | None, Form(gt=0.0, le=10.0)] = None,
+    epsilon: Annotated[float | None, Form(gt=0.0, le=10.0, allow_inf_nan=False)] = None,
     model: Annotated[Literal["auto", "shared", "residual"], Form()] = "auto",
     method: Annotated[Literal["sin", "mcm", "fdm", "tdm", "plm"], Form()] = "tdm",
     star: Annotated[bool, Form()] = False,
@@ -125,6 +126,8 @@ def calibrate_upload(
     """
     if (emf is None) == (motor_id is None):
         raise unprocessable("give exactly one of emf (a CSV) and motor_id", ("body", "emf"))
+    if tau_ref is not None and not all(math.isfinite(t) for t in tau_ref):
+        raise unprocessable("set-points must be finite numbers (Nm)", ("body", "tau_ref"))
     if tau_ref is not None and not all(abs(t) <= 1e3 for t in tau_ref):
         raise unprocessable("set-points must be within ±1000 Nm", ("body", "tau_ref"))
     limit = settings.max_upload_bytes
@@ -239,6 +242,7 @@ def export_calibration(
         Query(
             ge=-1e6,
             le=1e6,
+            allow_inf_nan=False,
             description="The device's position in degrees (mechanical, in its own "
             "direction) with the rotor at the calibration's encoder state 0; for currents-* "
             "a whole number of encoder states.",

@@ -307,3 +307,18 @@ def test_a_log_shorter_than_its_encoder_names_the_encoder_states_field(client, l
     assert r.status_code == 400, r.text
     detail = r.json()["detail"]
     assert "give encoder_states" in detail and "--encoder-states" not in detail, detail
+
+
+def test_non_finite_calibration_fields_are_finite_errors_not_range_errors(client):
+    """NaN and infinities in the calibration form and the export's offset are named as
+    not finite (a range message for NaN would mislead)."""
+    log = b"run,encoder,i_a,i_b,i_c,torque\n1,0,0,0,0,0\n"
+    emf = b"encoder,k_a,k_b,k_c\n0,1,1,1\n"
+    files = {"log": ("log.csv", log), "emf": ("emf.csv", emf)}
+    for data, field in (({"epsilon": "nan"}, "epsilon"), ({"tau_ref": "inf"}, "tau_ref")):
+        r = client.post("/api/v1/calibrations", files=files, data=data)
+        assert r.status_code == 422, r.text
+        (err,) = [e for e in r.json()["detail"] if e["loc"][-1] == field]
+        assert "finite" in err["msg"], err
+    r = client.get("/api/v1/calibrations/1/export/odrive?encoder_offset=nan")
+    assert r.status_code == 422 and "finite" in r.json()["detail"][0]["msg"]
