@@ -20,7 +20,8 @@ def _open_form(page, base: str, kind: str) -> None:
 def _submit(page) -> int:
     page.click("#submit")
     page.wait_for_function(
-        "() => /Job #\\d+ queued/.test(document.querySelector('#submit-msg').textContent)"
+        "() => /Job #\\d+ (queued|running|succeeded|failed|cancelled)/"
+        ".test(document.querySelector('#submit-msg').textContent)"
     )
     return int(re.search(r"#(\d+)", page.inner_text("#submit-msg")).group(1))
 

@@ -53,13 +53,14 @@ export function h(tag, attrs = {}, ...children) {
 export const $ = (sel, root = document) => root.querySelector(sel);
 export const $$ = (sel, root = document) => Array.from(root.querySelectorAll(sel));
 
-/** A number for people: 4 significant digits, no exponent for ordinary magnitudes. */
+/** A number for people: integers (seeds, ids, counts) in full, so that they can be copied;
+ * other numbers with 4 significant digits, in exponent form only when very small or large. */
 export function fmt(v, digits = 4) {
   if (v === null || v === undefined) return "–";
   if (typeof v === "boolean") return v ? "yes" : "no";
   if (typeof v !== "number") return String(v);
   if (!Number.isFinite(v)) return "–";
-  if (Number.isInteger(v) && Math.abs(v) < 1e9) return String(v);
+  if (Number.isSafeInteger(v)) return String(v);
   const a = Math.abs(v);
   if (a !== 0 && (a < 1e-3 || a >= 1e6)) return v.toExponential(digits - 1);
   return String(Number(v.toPrecision(digits)));
@@ -194,12 +195,15 @@ export function frame(active) {
     h("a", { class: "brand", href: "/" }, "ripple", h("span", {}, "lab")),
     nav,
     h("span", { id: "busy", class: "spinner", role: "img", "aria-label": "loading" }),
-    h("a", { class: "apidocs", href: "/docs" }, "API docs"),
+    h("a", { class: "apidocs", href: "/docs", title: "API docs (Swagger UI)" }, "API", h("span", { class: "long" }, " docs")),
   );
   document.body.prepend(bar);
   const cur = nav.querySelector('[aria-current="page"]');
-  if (cur && cur.scrollIntoView && nav.scrollWidth > nav.clientWidth) {
-    nav.scrollLeft = cur.offsetLeft - 40;
+  if (cur && nav.scrollWidth > nav.clientWidth) {
+    // the tab's place in the scrolling nav (offsetLeft counts from the header, brand
+    // included), centred in the nav's visible width
+    const left = cur.getBoundingClientRect().left - nav.getBoundingClientRect().left + nav.scrollLeft;
+    nav.scrollLeft = Math.max(0, left - (nav.clientWidth - cur.offsetWidth) / 2);
   }
 }
 
@@ -367,9 +371,10 @@ const PLOT_CONFIG = {
 /** Figures and tables of a FigureSet in cards; charts keep their element between renders
  * so that Plotly.react only updates them. */
 export class Board {
-  constructor(root, { prefix = "", groups = {} } = {}) {
+  constructor(root, { prefix = "", groups = {}, noise = null } = {}) {
     this.root = root;
     this.prefix = prefix;
+    this.noise = noise; // tables: numbers below round-off shown as 0 (renderTable)
     this.groups = groups; // key prefix -> label of the chooser (one chart, one WebGL context)
     this.choice = new Map();
     this.cards = new Map();
@@ -421,6 +426,9 @@ export class Board {
         this.choice.set(id, f.key);
         this.data.set(id, f);
         card.querySelector("h3").textContent = f.title;
+        const badge = card.querySelector(".badge");
+        badge.textContent = f.thesis || "";
+        badge.hidden = !f.thesis;
         chart.setAttribute("aria-label", f.title);
         const lay = chartLayout(f, chart.clientWidth, chart._legendFit);
         chart.style.height = `${lay.height}px`;
@@ -448,7 +456,7 @@ export class Board {
         wrap = h("div", { class: "table-wrap" });
         card.append(wrap);
       }
-      wrap.replaceChildren(renderTable(t));
+      wrap.replaceChildren(renderTable(t, { noise: this.noise }));
       return card;
     });
     const draws = [];
@@ -601,14 +609,40 @@ function legendBelow(layout, data, width, fit) {
   layout.height += Math.max(0, m.b - Math.max(base, 84));
 }
 
-/** A FigureSet table as an HTML table. */
-export function renderTable(t) {
+/** The round-off limit of each column of `rows`: `rel` times the column's scale (its largest
+ * magnitude, and at least `floor`); 0 where no limit applies. */
+export function noiseLimits(rows, { rel = 1e-9, floor = 0 } = {}) {
+  const n = Math.max(0, ...rows.map((r) => r.length));
+  return Array.from({ length: n }, (_, k) => {
+    let scale = floor;
+    for (const r of rows) {
+      const v = r[k];
+      if (typeof v === "number" && Number.isFinite(v)) scale = Math.max(scale, Math.abs(v));
+    }
+    return rel * scale;
+  });
+}
+
+/** A FigureSet table as an HTML table. `noise` ({rel, floor}, see noiseLimits): numbers below
+ * their column's round-off limit are shown as 0 (the value itself in the cell's title);
+ * `t.rowTitles` (optional) are the row headers' titles. */
+export function renderTable(t, { noise = null } = {}) {
   const isText = (v) => typeof v === "string" || typeof v === "boolean";
+  const limits = noise ? noiseLimits(t.rows, noise) : [];
+  const cell = (v, k) => {
+    const tiny = typeof v === "number" && v !== 0 && k > 0 && Math.abs(v) < (limits[k] || 0);
+    return tiny ? { text: "0", title: `${v} (round-off: 0 to machine precision)` } : { text: fmt(v), title: null };
+  };
   return h("table", { class: "data" },
     h("thead", {}, h("tr", {}, t.columns.map((c, k) =>
       h("th", { scope: "col", class: k > 0 && t.rows.length && isText(t.rows[0][k]) ? "text" : null }, c)))),
-    h("tbody", {}, t.rows.map((r) => h("tr", {}, r.map((v, k) =>
-      h(k === 0 ? "th" : "td", { scope: k === 0 ? "row" : null, class: k > 0 && isText(v) ? "text" : null }, fmt(v)))))));
+    h("tbody", {}, t.rows.map((r, i) => h("tr", {}, r.map((v, k) => {
+      const c = cell(v, k);
+      const title = k === 0 && t.rowTitles ? t.rowTitles[i] : c.title;
+      return h(k === 0 ? "th" : "td", {
+        scope: k === 0 ? "row" : null, class: k > 0 && isText(v) ? "text" : null, title,
+      }, c.text);
+    })))));
 }
 
 /** A plain table (columns, rows of cells or nodes). */

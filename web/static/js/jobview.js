@@ -2,8 +2,22 @@
 // the succeeded jobs of their kinds (?job=ID in the URL) and GET /figures/jobs/{id}.
 
 import {
-  $, Board, api, busy, fillSelect, fmt, frame, h, jobLabel, list, params, ready, say, setParams,
+  $, Board, RESULT_PAGE, api, busy, fillSelect, fmt, frame, h, jobLabel, list, params, ready, say,
+  setParams,
 } from "./common.js";
+
+/** A job kind in words ("a campaign", "a rig run"). */
+const KIND_WORDS = {
+  rig: "a rig run",
+  campaign: "a campaign",
+  tolerance: "a tolerance study",
+  sensitivity: "a sensitivity sweep",
+  production: "a production line",
+  calibration: "a calibration",
+  study: "a chapter 4 study",
+  selftest: "a self-test",
+};
+const kindWords = (k) => KIND_WORDS[k] || `a ${k} job`;
 
 /** Wire a job page: `kinds` it shows, `page` its nav name, `newKind` the form to link;
  * `onShow(id)` is called with the job shown (the Run page replays it in the 3D view). */
@@ -38,9 +52,14 @@ export function jobPage({ page, kinds, newKind, groups = {}, onShow = null }) {
     }
     setParams({ job: id });
     $("#compare-link").href = `/compare?jobs=${id}`;
-    if (onShow) onShow(id);
     try {
-      const [job, set] = await busy(Promise.all([api(`/jobs/${id}`), api(`/figures/jobs/${id}`)]));
+      const job = await busy(api(`/jobs/${id}`));
+      if (!kinds.includes(job.kind)) {
+        wrongKind(job);
+        return;
+      }
+      if (onShow) onShow(id);
+      const set = await busy(api(`/figures/jobs/${id}`));
       describe(job);
       say(msg, "");
       await board.render(set);
@@ -48,6 +67,21 @@ export function jobPage({ page, kinds, newKind, groups = {}, onShow = null }) {
       say(msg, e.message, "error");
       board.clear();
     }
+  }
+
+  /** A job of another kind asked for (?job=ID): say so and link the page that shows it. */
+  function wrongKind(job) {
+    const here = kinds.map(kindWords).join(" or ");
+    const other = RESULT_PAGE[job.kind];
+    say(msg, `Job ${job.id} is ${kindWords(job.kind)}, not ${here}.`, "error");
+    if (other && other !== page) {
+      const name = other[0].toUpperCase() + other.slice(1);
+      msg.append(" ", h("a", { href: `/${other}?job=${job.id}` }, `Open it on the ${name} page`), ".");
+    }
+    $("#job-info").replaceChildren();
+    const opt = Array.from(select.options).find((o) => o.value === String(job.id));
+    if (opt) opt.textContent = `#${job.id} ${job.kind} (not ${here})`;
+    board.clear(`Nothing to show here: job ${job.id} is ${kindWords(job.kind)}.`);
   }
 
   select.addEventListener("change", () => show(select.value));

@@ -34,6 +34,147 @@ function words(name) {
   return name.replace(/_/g, " ");
 }
 
+/** Labels of parameter names whose schema gives no title of its own (pydantic's default
+ * title is the name capitalised, "Tau Ref"); their units are added by unitOf. */
+const LABELS = {
+  tau_ref: "Torque set-point",
+  torques: "Torque set-points",
+  f_hz: "Speed",
+  speeds_hz: "Speeds",
+  star: "Star constraint (eq. 2.28)",
+  method: "PRCW method",
+  motor: "Motor",
+  motor_id: "Stored motor (id)",
+  estimate: "Controller's estimate of the motor",
+  revs: "Logged revolutions",
+  L: "L: back-EMF harmonics (FDM)",
+  N: "N: current harmonics (FDM)",
+  n: "Samples",
+  duration_s: "Duration",
+  steps: "Progress reports",
+  fail: "Fail at the end",
+  crash: "Crash the worker",
+  threshold_pct: "Threshold",
+  n_points: "Points per sweep",
+  grid_points: "Grid points per axis",
+  grids: "Contour grids",
+  log_artifact_id: "Rig log (artifact id)",
+  emf_artifact_id: "Back EMF (artifact id)",
+  pole_pairs: "Pole pairs",
+  encoder_states: "Encoder states",
+  epsilon: "System gain ε",
+  sensor: "Torque sensor",
+  model: "Cogging model",
+  source: "Source",
+  name: "Name",
+  configurations: "Configurations",
+  induced: "Induced-error check (Table 7.1)",
+  draws: "Rigs drawn",
+  motors: "Motors",
+  setpoints: "Set-points S",
+  search: "Search the shortest test",
+};
+
+const UNITS = ["Nm", "Hz", "A", "V", "s", "deg", "%", "rad/s", "V·s/rad"];
+
+/** The unit of a parameter: from its name's suffix (_hz, _A, _s, _pct, _deg; tau and torques
+ * are in Nm), else from a unit in parentheses closing its description ("Speed (Hz)."). */
+export function unitOf(name, description = "") {
+  if (/_hz$/i.test(name)) return "Hz";
+  if (/^tau(_|$)/.test(name) || name === "torques" || /_nm$/i.test(name)) return "Nm";
+  if (/_A$/.test(name)) return "A";
+  if (/_s$/.test(name)) return "s";
+  if (/_pct$/.test(name)) return "%";
+  if (/_deg$/.test(name)) return "deg";
+  const m = String(description || "").match(/\(([^()]+)\)\.?\s*$/);
+  return m && UNITS.includes(m[1].trim()) ? m[1].trim() : null;
+}
+
+/** Two texts saying the same words (case, punctuation and a closing unit aside). */
+const same = (a, b) => {
+  const norm = (x) => String(x || "").toLowerCase().replace(/\s*\([^()]*\)\s*\.?\s*$/, "").replace(/[^a-z0-9]+/g, " ").trim();
+  return Boolean(a) && norm(a) === norm(b);
+};
+
+const autoTitle = (name) => name.split("_").filter(Boolean).map((w) => w[0].toUpperCase() + w.slice(1)).join(" ");
+
+/** A parameter's label for people, with its unit: the schema's own title where it has one,
+ * else the table above, else a short description, else the name in words; and whether the
+ * description was used for it (then it is not repeated as help). */
+export function labelOf(name, s = {}, description = "") {
+  const unit = unitOf(name, description);
+  const desc = String(description || "").trim();
+  let base;
+  let fromHelp = false;
+  const title = typeof s.title === "string" ? s.title.trim() : "";
+  if (title && title.toLowerCase() !== autoTitle(name).toLowerCase() && title.toLowerCase() !== words(name).toLowerCase()) {
+    base = title;
+  } else if (LABELS[name]) {
+    base = name === "tau_ref" && s.type === "array" ? "Torque set-points" : LABELS[name];
+  } else if (desc && desc.length <= 40 && !/[.;:]\s+\S/.test(desc)) {
+    base = desc.replace(/\.$/, "").replace(/\s*\([^()]*\)$/, "").replace(/,\s*\S+$/, (m) => (unit && m.includes(unit) ? "" : m));
+    fromHelp = true;
+  } else {
+    const w = words(name.replace(/_(hz|A|s|pct|deg|nm)$/i, ""));
+    base = w[0].toUpperCase() + w.slice(1);
+  }
+  const text = unit && !base.includes(`(${unit})`) ? `${base} (${unit})` : base;
+  return { text, fromHelp };
+}
+
+// ---------------------------------------------------------------- field errors
+
+/** An API field error (one entry of FastAPI's 422 `detail`) in words for beside the field. */
+export function errorWords(d) {
+  const msg = String((d && d.msg) || "invalid value").replace(/^Value error,\s*/i, "");
+  const t = (d && d.type) || "";
+  let m;
+  if (t === "missing") return "Required.";
+  if ((m = msg.match(/at least (\d+) items?.*?not (\d+)/))) return `Give at least ${m[1]} values (${m[2]} given).`;
+  if ((m = msg.match(/at most (\d+) items?.*?not (\d+)/))) return `Give at most ${m[1]} values (${m[2]} given).`;
+  if ((m = msg.match(/^Input should be (greater|less) than( or equal to)? (\S+)$/))) {
+    const sym = m[1] === "greater" ? (m[2] ? "≥" : ">") : (m[2] ? "≤" : "<");
+    return `Must be ${sym} ${m[3]}.`;
+  }
+  if (/^(float|int)_(type|parsing)$/.test(t) || t === "int_from_float") {
+    return t.startsWith("int") ? "Must be a whole number." : "Must be a number.";
+  }
+  const text = msg[0].toUpperCase() + msg.slice(1);
+  return /[.!?]$/.test(text) ? text : `${text}.`;
+}
+
+/** Show `text` beside a form control (in its .field or fieldset): aria-invalid, described. */
+export function showFieldError(control, text) {
+  if (!control) return;
+  const box = control.closest(".field, fieldset") || control.parentElement;
+  const id = `${control.id || "field"}-error`;
+  let err = box.querySelector(":scope > .field-error");
+  if (!err) {
+    err = h("span", { class: "field-error", id });
+    box.append(err);
+  }
+  err.textContent = err.textContent ? `${err.textContent} ${text}` : text;
+  control.setAttribute("aria-invalid", "true");
+  const by = (control.getAttribute("aria-describedby") || "").split(" ").filter(Boolean);
+  if (!by.includes(id)) control.setAttribute("aria-describedby", [...by, id].join(" "));
+  const fold = control.closest("details");
+  if (fold) fold.open = true;
+}
+
+/** Remove a control's field error. */
+export function clearFieldError(control) {
+  if (!control) return;
+  const box = control.closest(".field, fieldset") || control.parentElement;
+  const err = box && box.querySelector(":scope > .field-error");
+  if (err) {
+    const by = (control.getAttribute("aria-describedby") || "").split(" ").filter((x) => x && x !== err.id);
+    if (by.length) control.setAttribute("aria-describedby", by.join(" "));
+    else control.removeAttribute("aria-describedby");
+    err.remove();
+  }
+  control.removeAttribute("aria-invalid");
+}
+
 /** Build the form's controls for `kind` into `root`; returns {read()} -> params (throws Error
  * naming the field on unreadable input). */
 export function buildForm(container, kind) {
@@ -41,6 +182,7 @@ export function buildForm(container, kind) {
   const props = schema.properties || {};
   const required = new Set(schema.required || []);
   const readers = [];
+  const fields = new Map(); // name -> {label, control, box}
   const idp = `f-${kind.name}`;
   container.replaceChildren();
   // parameters that may stay unset (a stored motor, an estimate, FDM limits) fold away
@@ -50,9 +192,12 @@ export function buildForm(container, kind) {
   for (const [name, raw] of Object.entries(props)) {
     const { s, nullable } = nonNull(raw, schema);
     const id = `${idp}-${name}`;
-    const help = s.description || raw.description;
+    const desc = s.description || raw.description;
+    const title = labelOf(name, { ...s, title: raw.title || s.title }, desc);
+    // the description as help, unless the label says it already ("Speed (Hz)." under "Speed (Hz)")
+    const help = title.fromHelp || same(desc, title.text) ? null : desc;
     const helpId = help ? `${id}-help` : null;
-    const label = `${words(name)}${required.has(name) ? " *" : ""}`;
+    const label = `${title.text}${required.has(name) ? " *" : ""}`;
     const def = raw.default !== undefined ? raw.default : s.default;
     const choices = enumOf(s, schema);
     const type = s.type;
@@ -63,7 +208,7 @@ export function buildForm(container, kind) {
       const input = h("input", { type: "checkbox", id, name, "aria-describedby": helpId });
       input.checked = Boolean(def);
       field = h("div", { class: "field" },
-        h("label", { class: "check", for: id }, input, words(name)),
+        h("label", { class: "check", for: id }, input, title.text),
         help ? h("span", { class: "help", id: helpId }, help) : null);
       read = () => input.checked;
     } else if (choices && type !== "array") {
@@ -102,7 +247,7 @@ export function buildForm(container, kind) {
         const t = input.value.trim();
         if (!t) return nullable || !required.has(name) ? undefined : [];
         const v = t.split(/[\s,;]+/).filter(Boolean).map(Number);
-        if (v.some((x) => !Number.isFinite(x))) throw new Error(`${words(name)}: not a list of numbers`);
+        if (v.some((x) => !Number.isFinite(x))) throw new Error(`${title.text}: not a list of numbers`);
         return v;
       };
     } else if (type === "number" || type === "integer") {
@@ -122,7 +267,7 @@ export function buildForm(container, kind) {
       read = () => {
         if (input.value.trim() === "") return undefined;
         const v = Number(input.value);
-        if (!Number.isFinite(v)) throw new Error(`${words(name)}: not a number`);
+        if (!Number.isFinite(v)) throw new Error(`${title.text}: not a number`);
         return v;
       };
     } else if (type === "string") {
@@ -146,17 +291,50 @@ export function buildForm(container, kind) {
         try {
           return JSON.parse(t);
         } catch (e) {
-          throw new Error(`${words(name)}: not valid JSON (${e.message})`);
+          throw new Error(`${title.text}: not valid JSON (${e.message})`);
         }
       };
     }
     const optional = !required.has(name) && (nullable || (def === undefined && !["boolean"].includes(type)));
     (optional ? more : container).append(field);
     readers.push([name, read]);
+    fields.set(name, { label: title.text, control: field.querySelector("input, select, textarea") || field, box: field });
   }
   if (more.children.length) container.append(moreBox);
 
+  const errorControl = (f) => (f.box.tagName === "FIELDSET" ? f.box : f.control);
+
   return {
+    /** Remove the field errors shown by showErrors. */
+    clearErrors() {
+      for (const f of fields.values()) clearFieldError(errorControl(f));
+    },
+    /** Show API field errors (422 `detail` entries whose loc is ["body", "params", name, …])
+     * beside their fields; returns `shown` (one line per error, naming the field) and
+     * `unmatched` (errors that name no field of this form). */
+    showErrors(detail) {
+      const shown = [];
+      const unmatched = [];
+      const perField = new Map();
+      for (const d of detail || []) {
+        const loc = (d.loc || []).slice((d.loc || [])[0] === "body" ? 1 : 0);
+        const path = loc[0] === "params" ? loc.slice(1) : loc;
+        const f = fields.get(String(path[0]));
+        const sub = path.slice(1).map((x) => (typeof x === "number" ? `value ${x + 1}` : x)).join(" ");
+        const text = `${sub ? `${sub}: ` : ""}${errorWords(d)}`;
+        if (!f) {
+          unmatched.push(`${path.join(".") || "params"}: ${errorWords(d)}`);
+          continue;
+        }
+        const seen = perField.get(path[0]) || [];
+        if (seen.includes(text) || seen.length >= 3) continue;
+        seen.push(text);
+        perField.set(path[0], seen);
+        showFieldError(errorControl(f), text);
+        shown.push(`${f.label} (${path[0]}): ${text}`);
+      }
+      return { shown, unmatched };
+    },
     read() {
       const out = {};
       for (const [name, read] of readers) {

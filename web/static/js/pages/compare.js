@@ -4,8 +4,93 @@ import { $, $$, Board, api, busy, csvList, frame, h, jobLabel, list, params, rea
 import { rig3dPanel } from "../rig3d.js";
 
 frame("compare");
-const rig3d = rig3dPanel($("#rig3d"));
+const slot = $("#rig3d");
+const rig3d = rig3dPanel(slot);
+slot.hidden = true; // shown while a rig run is ticked
 let rigJobs = new Set();
+
+const TMAX = "% of T_max";
+/** The metrics' code names (server/figures: the rig run's, the calibration's and the
+ * campaign's metrics) as labels with units. */
+const METRICS = {
+  // a rig run (sim.rig's metrics, server/figures/run.py)
+  revs: ["logged revolutions", "rev"],
+  f_hz_mean: ["mean speed", "Hz"],
+  omega_mean: ["mean speed", "rad/s"],
+  pulsating_pct: ["pulsating torque, measured", TMAX],
+  pulsating_pct_true: ["pulsating torque, true", TMAX],
+  rms_current: ["RMS current", "A"],
+  tracking_error_pct: ["tracking error", "% of peak"],
+  duty_max: ["largest duty (PWM period)", ""],
+  duty_max_state: ["largest duty (state average)", ""],
+  n_saturated: ["phase-samples at the duty limit", ""],
+  brake_strength: ["brake strength", ""],
+  n_samples: ["control samples simulated", ""],
+  seed: ["seed", ""],
+  tau_ref: ["torque set-point", "Nm"],
+  f_hz_set: ["set speed", "Hz"],
+  // a calibration (server/figures/calibration.py)
+  epsilon: ["system gain ε (eq. 5.24)", ""],
+  cogging_rms: ["cogging estimate RMS", "Nm"],
+  cogging_peak: ["cogging estimate peak", "Nm"],
+  residual_rms: ["residual after the cogging estimate, RMS", "Nm"],
+  rest_rms: ["'rest' outside the cogging orders, RMS", "Nm"],
+  cogging_spread_pct: ["cogging spread between set-points", "% of peak"],
+  rank: ["rank of the design matrix", ""],
+  condition: ["condition number", ""],
+  gain_epsilon: ["H1: system gain ε", ""],
+  gain_orders_kept: ["H1: mechanical orders that gave ε", ""],
+  gain_magnitude_spread: ["H1: spread (std) of |H1| over those orders", "Nm/Nm"],
+  gain_max_abs_phase_deg: ["H1: largest |phase| over those orders", "deg"],
+  gain_min_coherence: ["H1: smallest coherence over those orders (eq. 5.30)", ""],
+  gain_n_segments: ["H1: segments averaged", ""],
+  P: ["pole pairs", ""],
+  n_enc: ["encoder states", ""],
+  // a campaign (sim.campaign's bands and stats)
+  wall_s: ["computing time", "s"],
+  sin_pct: ["SIN uncalibrated, mean pulsating torque", TMAX],
+  uncalibrated_prcw_pct: ["PRCW methods uncalibrated, mean pulsating torque", TMAX],
+  calibrated_prcw_pct: ["PRCW methods calibrated, mean pulsating torque", TMAX],
+  tdm_lowest_or_tied: ["TDM lowest or tied after calibration", "yes/no"],
+  controller_error_pct: ["controller error (TDM, calibrated, fig. 8.1)", TMAX],
+};
+const STATS = {
+  mean: ["mean pulsating torque, measured", TMAX],
+  true_mean: ["mean pulsating torque, true", TMAX],
+  std: ["spread (std) of the pulsating torque", TMAX],
+  min: ["smallest pulsating torque", TMAX],
+  max: ["largest pulsating torque", TMAX],
+  current_increase: ["current increase over SIN", "%"],
+};
+
+/** A metric's code name as [label, unit]. */
+function metricLabel(key) {
+  if (METRICS[key]) return METRICS[key];
+  let m = key.match(/^(alpha|beta)_([abc])$/);
+  if (m) return [`${m[1] === "alpha" ? "α" : "β"}, phase ${m[2]} (eq. 5.${m[1] === "alpha" ? 1 : 2})`, m[1] === "beta" ? "A" : ""];
+  m = key.match(/^(.+)_(uncalibrated|calibrated)_(true_mean|mean|std|min|max|current_increase)_pct$/);
+  if (m) return [`${m[1]} ${m[2]}: ${STATS[m[3]][0]}`, STATS[m[3]][1]];
+  const unit = /_pct$/.test(key) ? "%" : /_hz$/.test(key) ? "Hz" : /_s$/.test(key) ? "s" : /_deg$/.test(key) ? "deg" : "";
+  return [key.replace(/_(pct|hz|s|deg)$/, "").replace(/_/g, " "), unit];
+}
+
+/** The metrics table with labels and units in place of the code names (kept in the rows'
+ * titles); a yes/no metric as yes/no. */
+function labelMetrics(set) {
+  for (const t of set.tables || []) {
+    if (t.key !== "metrics") continue;
+    t.wide = true; // the labels read on one line
+    t.rowTitles = t.rows.map((r) => String(r[0]));
+    t.rows = t.rows.map(([key, ...vals]) => {
+      const [label, unit] = metricLabel(String(key));
+      const yesNo = unit === "yes/no";
+      const cells = yesNo ? vals.map((v) => (v === null || v === undefined ? v : Boolean(v))) : vals;
+      const text = label[0].toUpperCase() + label.slice(1);
+      return [unit && !yesNo ? `${text} (${unit})` : text, ...cells];
+    });
+  }
+  return set;
+}
 
 const board = new Board($("#board"));
 const msg = $("#msg");
@@ -28,7 +113,8 @@ async function draw() {
   setParams({ jobs, calibrations: cals });
   // The first two rig runs ticked replay side by side in the 3D view.
   const runs = jobs.filter((id) => rigJobs.has(id));
-  rig3d.show(runs[0], runs[1]);
+  slot.hidden = !runs.length; // no empty 3D panel beside calibrations or campaigns
+  if (runs.length) rig3d.show(runs[0], runs[1]);
   if (jobs.length + cals.length < 2) {
     say(msg, "Tick two or more results to compare.", "info");
     board.clear("Tick two or more results to compare them.");
@@ -38,7 +124,7 @@ async function draw() {
   if (jobs.length) qs.set("jobs", jobs.join(","));
   if (cals.length) qs.set("calibrations", cals.join(","));
   try {
-    const set = await busy(api(`/figures/compare?${qs}`));
+    const set = labelMetrics(await busy(api(`/figures/compare?${qs}`)));
     say(msg, "");
     await board.render(set);
   } catch (e) {

@@ -75,8 +75,21 @@ async function draw() {
   const s = state();
   if (s.tau === "" || !Number.isFinite(Number(s.tau))) {
     say(el.msg, "Enter a torque set-point in Nm.", "error");
+    el.tau.setAttribute("aria-invalid", "true");
     return;
   }
+  // the input's own limits (min, max): a value outside is refused with its validity message,
+  // not drawn (the step is only the spinner's: 2.05 Nm is a set-point too)
+  const v = el.tau.validity;
+  if (v.rangeOverflow || v.rangeUnderflow || v.badInput) {
+    const why = el.tau.validationMessage || `Value must be between ${el.tau.min} and ${el.tau.max}.`;
+    const shown = board.cards.size ? " The charts still show the last valid set-point." : "";
+    say(el.msg, `Torque set-point ${el.tau.value} Nm refused: ${why}${shown}`, "error");
+    if (!shown) board.clear(`Enter a torque set-point from ${el.tau.min} to ${el.tau.max} Nm to draw the charts.`);
+    el.tau.setAttribute("aria-invalid", "true");
+    return;
+  }
+  el.tau.removeAttribute("aria-invalid");
   setParams(s);
   inflight = true;
   try {

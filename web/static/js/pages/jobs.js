@@ -5,7 +5,7 @@ import {
   $, FINAL, RESULT_PAGE, api, csvList, duration, fillSelect, follow, frame, h, params,
   progressBar, ready, say, setParams, updateBar, when,
 } from "../common.js";
-import { buildForm } from "../schemaform.js";
+import { buildForm, clearFieldError, errorWords, showFieldError } from "../schemaform.js";
 
 frame("jobs");
 
@@ -15,6 +15,7 @@ const rows = new Map(); // job id -> {tr, job}
 const streams = new Set();
 let kinds = [];
 let form = null;
+let submitted = null; // the job submitted from the form: its state is told under Submit
 
 const q = params();
 const filter = { state: new Set(csvList(q.state)), kind: q.kind || "" };
@@ -67,17 +68,21 @@ function cells(job) {
     h("td", { class: "text" }, job.kind),
     h("td", { class: "text" }, h("span", { class: `state ${job.state}` }, job.state)),
     h("td", { class: "text" }, progressBar(job), h("span", { class: "small muted pct" }, `${Math.round(job.progress)} %`)),
-    h("td", { class: "text small", title: msg || "" }, (msg || "").slice(0, 90)),
+    h("td", { class: "text small message", title: msg || null }, h("span", {}, msg || "")),
     h("td", { class: "small" }, when(job.created_at)),
     h("td", { class: "small dur" }, duration(job)),
     h("td", { class: "text" }, h("div", { class: "actions" }, actions(job))),
   ];
 }
 
-function update(job) {
-  const r = rows.get(job.id);
+/** A job's new state: a full job from the list, or a progress event (id, state, progress,
+ * message only), merged into what the row knows. */
+function update(event) {
+  if (submitted && event.id === submitted.id) tellSubmitted(event);
+  const r = rows.get(event.id);
   if (!r) return;
   const before = r.job;
+  const job = { ...before, ...event };
   r.job = job;
   const tr = r.tr;
   tr.dataset.state = job.state;
@@ -109,7 +114,6 @@ async function refresh(reset = false) {
     try {
       const page = await api(`/jobs?${qs}`, { cache: "no-cache" });
       render(page, reset);
-      say($("#list-msg"), "");
     } catch (e) {
       say($("#list-msg"), e.message, "error");
     }
@@ -147,9 +151,8 @@ function render(page, reset) {
       rows.delete(id);
     }
   }
-  if (!page.data.length) {
-    say($("#list-msg"), "No job matches these filters.", "info");
-  }
+  if (!page.data.length) say($("#list-msg"), "No job matches these filters.", "info");
+  else say($("#list-msg"), "");
   page.data.filter((j) => !FINAL.includes(j.state)).slice(0, MAX_STREAMS).forEach(stream);
 }
 
@@ -166,11 +169,28 @@ async function cancel(id, button) {
 
 // ---------------------------------------------------------------- the forms
 
+/** The message under Submit follows the submitted job's state (queued, running, done). */
+function tellSubmitted(event) {
+  const job = { ...submitted, ...event };
+  if (submitted.told && job.state === submitted.state && (job.error || null) === (submitted.error || null)) return;
+  submitted = { ...job, told: true };
+  const msg = $("#submit-msg");
+  const page = RESULT_PAGE[job.kind];
+  if (job.state === "queued") say(msg, `Job #${job.id} queued.`, "ok");
+  else if (job.state === "running") say(msg, `Job #${job.id} running.`, "info");
+  else if (job.state === "succeeded") {
+    say(msg, `Job #${job.id} succeeded.`, "ok");
+    if (page) msg.append(" ", h("a", { href: `/${page}?job=${job.id}` }, "View its results"));
+  } else if (job.state === "failed") {
+    say(msg, `Job #${job.id} failed${job.error ? `: ${job.error}` : "."}`, "error");
+  } else say(msg, `Job #${job.id} ${job.state}.`, "info");
+}
+
 function showKind(name) {
   const kind = kinds.find((k) => k.name === name) || kinds[0];
   if (!kind) return;
   $("#kind").value = kind.name;
-  $("#kind-help").textContent = kind.description;
+  $("#kind-help").replaceChildren(h("code", {}, kind.name), `: ${kind.description}`);
   form = buildForm($("#kind-fields"), kind);
   say($("#submit-msg"), "");
 }
@@ -184,6 +204,8 @@ $("#new-job").addEventListener("submit", async (ev) => {
   ev.preventDefault();
   const msg = $("#submit-msg");
   let body;
+  form.clearErrors();
+  clearFieldError($("#seed"));
   try {
     body = { kind: $("#kind").value, params: form.read() };
   } catch (e) {
@@ -195,15 +217,43 @@ $("#new-job").addEventListener("submit", async (ev) => {
   $("#submit").disabled = true;
   try {
     const job = await api("/jobs", { method: "POST", body });
-    say(msg, `Job #${job.id} queued.`, "ok");
+    submitted = { ...job, told: false };
+    tellSubmitted(job);
     await refresh();
     stream(job);
   } catch (e) {
-    say(msg, e.message, "error");
+    say(msg, refusal(e), "error");
+    // the first marked field comes into view (the side panel may scroll), else the summary
+    const bad = $("#new-job [aria-invalid='true']");
+    if (bad) {
+      bad.scrollIntoView({ block: "center" });
+      bad.focus({ preventScroll: true });
+    } else msg.scrollIntoView({ block: "nearest" });
   } finally {
     $("#submit").disabled = false;
   }
 });
+
+/** A refused submission: each field error (FastAPI's 422 `detail`, its `loc` naming the
+ * field) beside its field, and a summary of them all for under Submit. */
+function refusal(e) {
+  const detail = e.body && Array.isArray(e.body.detail) ? e.body.detail : null;
+  if (!detail) return e.message;
+  const { shown, unmatched } = form.showErrors(detail.filter((d) => (d.loc || [])[1] === "params"));
+  for (const d of detail) {
+    const loc = d.loc || [];
+    if (loc[1] === "params") continue;
+    if (loc[1] === "seed") {
+      showFieldError($("#seed"), errorWords(d));
+      shown.push(`Seed (seed): ${errorWords(d)}`);
+    } else {
+      unmatched.push(loc.length > 1 ? `${loc.slice(1).join(".")}: ${errorWords(d)}` : errorWords(d));
+    }
+  }
+  const n = shown.length;
+  const head = n ? `Not submitted: correct the field${n > 1 ? "s" : ""} marked above.` : "Not submitted.";
+  return `${head} ${[...shown, ...unmatched].join("; ")}`;
+}
 
 async function start() {
   try {
@@ -213,7 +263,9 @@ async function start() {
     ready();
     return;
   }
-  fillSelect($("#kind"), kinds.map((k) => [k.name, `${k.title} (${k.name})`]));
+  // the title only (the select stays narrow enough for the side panel); the code name is in
+  // the help line below it
+  fillSelect($("#kind"), kinds.map((k) => [k.name, k.title]));
   fillSelect($("#kind-filter"), [["", "all kinds"], ...kinds.map((k) => [k.name, k.name])], filter.kind);
   showKind(q.new || (kinds.find((k) => k.name === "rig") || kinds[0]).name);
   await refresh(true);

@@ -49,7 +49,9 @@ async function load() {
     const grid = h("div", { class: "board" });
     root.append(h("section", { class: "stack", "aria-labelledby": `h-${g}` },
       h("h2", { id: `h-${g}`, style: "margin:0.6rem 0 0" }, TITLES[g] || g), grid));
-    const b = new Board(grid, { prefix: `${g}-` });
+    // round-off shown as 0: a number below 1e-9 of its column's scale (the largest value in
+    // the column, and at least 1: the tables are percentages of the reference, or amperes)
+    const b = new Board(grid, { prefix: `${g}-`, noise: { rel: 1e-9, floor: 1 } });
     boards.push(b);
     draws.push(b.render(items));
   }
