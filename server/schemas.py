@@ -221,7 +221,9 @@ class WaveformPublic(BaseModel):
         "pulsating_rms (Nm), rms_current (A, three-phase RMS: sqrt of the sum of the phase "
         "RMS squared, the copper-loss measure), rms_current_a/_b/_c (A, per phase), "
         "peak_current (A), increase_over_mcm_pct and increase_over_sin_pct (% of the "
-        "baseline's three-phase RMS current), and for the FDM the limits L, N, M used."
+        "baseline's three-phase RMS current), for the FDM the limits L, N, M used, and a note "
+        "when the average torque misses tau_ref by more than 1 % (why: the FDM's balanced-"
+        "phase assumption of §2.5.1, or an estimate that differs from the motor)."
     )
     I_ref: list[list[float]] | None = Field(description="Reference current (A), (n_enc, 3).")
     tau: list[float] | None = Field(description="Torque on the motor, eq. 2.3 (Nm), (n_enc,).")

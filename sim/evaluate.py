@@ -158,6 +158,9 @@ class Waveform:
         balanced by construction.
     options : dict
         The method options used (FDM: ``L``, ``N`` and ``M = N + L``, defaults resolved).
+    note : str or None
+        Why the motor's average torque misses the reference by more than
+        :data:`MEAN_TOLERANCE`, when it does (:func:`mean_torque_note`); else None.
     """
 
     method: str
@@ -178,6 +181,7 @@ class Waveform:
     label: str
     balanced: bool
     options: dict
+    note: str | None = None
 
     def metrics(self) -> dict:
         """The scalar metrics as a plain dict (undefined ones, NaN, as None)."""
@@ -202,7 +206,50 @@ class Waveform:
             "increase_over_mcm_pct": self.increase_over_mcm_pct,
             "increase_over_sin_pct": self.increase_over_sin_pct,
         }
+        if self.note:
+            d["note"] = self.note
         return {k: (None if isinstance(v, float) and v != v else v) for k, v in d.items()}
+
+
+MEAN_TOLERANCE = 0.01
+"""Relative miss of the average torque beyond which a waveform carries a note."""
+
+
+def mean_torque_note(
+    method: str, tau_ref: float, tau_mean: float, *, estimated: bool, balanced_motor: bool
+) -> str | None:
+    """A note when the average torque on the motor (eq. 2.3) misses ``tau_ref`` by more
+    than :data:`MEAN_TOLERANCE` of it, naming the likely cause: the FDM takes phases b
+    and c as phase a shifted by ∓120° (assumption 1 of §2.5.1), so on a motor whose
+    phases differ it does not deliver the reference; a current computed on an estimate is
+    evaluated on the true motor (§4.1)."""
+    if tau_ref == 0 or abs(tau_mean - tau_ref) <= MEAN_TOLERANCE * abs(tau_ref):
+        return None
+    miss = f"the average torque is {tau_mean:.4g} Nm against the reference {tau_ref:.4g} Nm"
+    if method == "fdm" and not balanced_motor:
+        return (
+            f"{miss}: the FDM takes phases b and c as phase a shifted by ∓120° (assumption 1 "
+            "of §2.5.1), and this motor's phases differ; TDM and PLM use each phase's own "
+            "back EMF"
+        )
+    if estimated:
+        return f"{miss}: the current was computed on the estimate, not on this motor (§4.1)"
+    return miss
+
+
+def phases_balanced(motor, rtol: float = 1e-3) -> bool:
+    """Whether phases b and c of the back EMF are phase a shifted by ∓120° electrical
+    (assumption 1 of §2.5.1), to ``rtol`` of its RMS: compared harmonic by harmonic, an
+    electrical order n of phase b is phase a's delayed by n·120°."""
+    K = np.asarray(motor.K, dtype=float)
+    P = int(motor.P)
+    F = np.fft.rfft(K, axis=0)
+    m = np.arange(F.shape[0])  # mechanical orders; electrical order m / P
+    rot = np.exp(-2j * np.pi * (m / P) / 3.0)
+    ref = np.sqrt(np.sum(np.abs(F[:, 0]) ** 2)) + 1e-300
+    err_b = np.sqrt(np.sum(np.abs(F[:, 1] - F[:, 0] * rot) ** 2))
+    err_c = np.sqrt(np.sum(np.abs(F[:, 2] - F[:, 0] * rot**2) ** 2))
+    return bool(max(err_b, err_c) <= rtol * ref)
 
 
 def _increase_pct(i: float, base: float) -> float:
@@ -267,7 +314,16 @@ def waveform(
     i_rms = rms_current(I)
     i_mcm = rms_current(reference_current(est, "mcm", tau_ref, star=mcm_star, cogging=False))
     i_sin = rms_current(reference_current(est, "sin", tau_ref, cogging=False))
+    tau_mean = float(np.mean(tau))
+    note = mean_torque_note(
+        info.name,
+        float(tau_ref),
+        tau_mean,
+        estimated=estimate is not None and estimate is not motor,
+        balanced_motor=phases_balanced(est) if info.name == "fdm" else True,
+    )
     return Waveform(
+        note=note,
         method=info.name,
         star=bool(star),
         label=label(info.name, star),
@@ -280,7 +336,7 @@ def waveform(
         tau=tau,
         full_scale=fs,
         full_scale_kind=full_scale,
-        tau_mean=float(np.mean(tau)),
+        tau_mean=tau_mean,
         pulsating_pct=pulsating_pct(tau, fs),
         pulsating_rms=pulsating_rms(tau),
         rms_current=i_rms,

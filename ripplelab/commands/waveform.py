@@ -109,4 +109,6 @@ def run(args) -> int:
     print(f"  peak phase current          {w.peak_current:10.4f} A")
     print(f"  increase over MCM           {w.increase_over_mcm_pct:10.4f} % (three-phase RMS)")
     print(f"  increase over SIN           {w.increase_over_sin_pct:10.4f} % (three-phase RMS)")
+    if w.note:
+        print(f"note: {w.note}")
     return 0

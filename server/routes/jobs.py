@@ -105,6 +105,12 @@ def submit_job(
             session.rollback()
             raise unprocessable(f"artifact {params[name]} does not exist", ("body", "params", name))
     session.rollback()  # end the read: create_job takes the write lock first
+    if job_in.idempotency_key and idempotency_key and job_in.idempotency_key != idempotency_key:
+        raise unprocessable(
+            "the Idempotency-Key header and the body's idempotency_key differ; give one, "
+            "or the same in both",
+            ("body", "idempotency_key"),
+        )
     key = job_in.idempotency_key or idempotency_key
     try:
         job, created = crud.create_job(

@@ -246,3 +246,15 @@ def test_non_finite_job_parameters_are_not_finite_errors_not_range_errors(x):
             model.model_validate(doc)
         (err,) = e.value.errors()
         assert (err["type"], err["msg"]) == ("finite_number", "Input should be a finite number")
+
+
+def test_an_idempotency_key_in_header_and_body_that_differ_is_refused(client):
+    """Two different keys for one submission: which one would a retry match? Refused, and
+    nothing is queued; the same key in both is one key."""
+    before = client.get("/api/v1/jobs").json()["count"]
+    body = {"kind": "selftest", "params": {"n": 1}, "idempotency_key": "k2"}
+    r = client.post("/api/v1/jobs", json=body, headers={"Idempotency-Key": "k3"})
+    assert r.status_code == 422 and "differ" in r.text
+    assert client.get("/api/v1/jobs").json()["count"] == before
+    r = client.post("/api/v1/jobs", json=body, headers={"Idempotency-Key": "k2"})
+    assert r.status_code == 201, r.text
