@@ -438,6 +438,17 @@ def motor_from_spec(spec: Mapping, base_dir: str | os.PathLike | None = None) ->
     cog = spec.get("cogging")
     K = _back_emf(emf, P=P, n_enc=n_enc, base_dir=base_dir)
     tau_cog = None if cog is None else _cogging(cog, P=P, n_enc=n_enc, base_dir=base_dir)
+    # the bounds of the tables (read_emf_csv, read_cogging_csv), so that every motor a
+    # description makes can be written as tables and read back
+    for what, a, limit, unit in (
+        ("back_emf", K, K_LIMIT, "V·s/rad"),
+        ("cogging", tau_cog, TAU_COG_LIMIT, "Nm"),
+    ):
+        if a is not None and np.size(a) and float(np.max(np.abs(a))) > limit:
+            raise ValueError(
+                f"{what}: the table reaches {float(np.max(np.abs(a))):.4g} {unit}, beyond "
+                f"±{limit:g} {unit} (docs/motor-files.md)"
+            )
     return Motor(P=P, K=K, tau_cog=tau_cog, name=name)
 
 

@@ -199,3 +199,19 @@ def test_a_short_run_names_the_callers_encoder_states_option(tmp_path):
     path = _edit(path, 2 + N_ENC - 1, "a,0,1,1,1,0.1")  # run a misses its last state
     with pytest.raises(ValueError, match="run 'a' covers 511 of 512 .* give encoder_states if"):
         read_log(path, encoder_states_option="encoder_states")
+
+
+def test_a_description_beyond_the_tables_bounds_is_refused():
+    """A motor description makes only motors whose tables can be written and read back:
+    a back EMF beyond ±1000 V·s/rad is refused naming back_emf."""
+    from sim.spec import motor_from_spec
+
+    spec = {
+        "pole_pairs": 4,
+        "encoder_states": 256,
+        "back_emf": {"harmonics": [[1, 5e3, 0.0]]},
+    }
+    with pytest.raises(ValueError, match="back_emf: the table reaches 5000 V·s/rad"):
+        motor_from_spec(spec)
+    spec["back_emf"]["harmonics"] = [[1, 50.0, 0.0]]
+    assert motor_from_spec(spec).K.max() == pytest.approx(50.0, rel=1e-3)
