@@ -510,16 +510,14 @@ def cogging_runs_figures(
     return fs
 
 
-def _bins(v: np.ndarray) -> dict[str, Any]:
+def _bins(v: np.ndarray) -> tuple[dict[str, Any], int]:
     """Explicit histogram bins over the values' range, about 2 sqrt(n) of them (plotly's
-    automatic bins put a handful of draws into one or two bins spanning far more)."""
+    automatic bins put a handful of draws into one or two bins spanning far more), as the
+    trace's ``xbins`` entry (none for values without spread), and their largest count."""
     v = np.asarray(v, dtype=float)
-    v = v[np.isfinite(v)]
-    if v.size < 2 or np.ptp(v) == 0.0:
-        return {}
-    nb = max(4, int(np.ceil(2.0 * np.sqrt(v.size))))
-    size = float(np.ptp(v)) / nb
-    return {"xbins": {"start": float(v.min()), "end": float(v.max()) + 0.5 * size, "size": size}}
+    n = int(np.count_nonzero(np.isfinite(v)))
+    bins, largest = histogram_bins(v, max(4, int(np.ceil(2.0 * np.sqrt(max(n, 1))))))
+    return ({"xbins": bins} if bins else {}), largest
 
 
 def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> FigureSet:
@@ -597,8 +595,7 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
         if name not in arrays:
             continue
         v = _arr(arrays, name)
-        nb = max(4, int(np.ceil(2.0 * np.sqrt(max(v.size, 1)))))
-        largest = histogram_bins(v, nb)[1]
+        bins, largest = _bins(v)
         fs.add(
             f"tolerance_{name}",
             ref,
@@ -607,7 +604,7 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
                     {
                         "type": "histogram",
                         "x": lean(v),
-                        **_bins(v),
+                        **bins,
                         "name": what,
                         "marker": {"color": "#1f77b4"},
                         "hovertemplate": f"{what}: %{{x}} {unit}<br>rigs: %{{y}}<extra></extra>",
