@@ -59,7 +59,7 @@ RUN --mount=type=bind,from=build,source=/wheels,target=/wheels \
 COPY --from=build /dist/SHA256SUMS /opt/ripplelab-wheel.sha256
 RUN --mount=type=bind,from=build,source=/dist,target=/dist \
     pip install -q --no-index --no-deps /dist/*.whl \
-    && python -c "import server.main, sim"
+    && python -c "import ripplelab.server.main, ripplelab.sim"
 
 USER ripplelab
 WORKDIR /home/ripplelab

@@ -22,10 +22,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2, help="timed repetitions (best is kept)")
     args = ap.parse_args()
 
-    from sim.campaign import CampaignSettings, run_campaign
-    from sim.methods import reference_current
-    from sim.motor import cdu_motor
-    from sim.rig import OperatingPoint, cdu_rig, run_many
+    from ripplelab.sim.campaign import CampaignSettings, run_campaign
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.rig import OperatingPoint, cdu_rig, run_many
 
     motor, rig = cdu_motor(), cdu_rig()
     t0 = time.perf_counter()

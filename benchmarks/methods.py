@@ -14,9 +14,9 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import statistics  # noqa: E402
 import time  # noqa: E402
 
-from sim.methods import reference_current  # noqa: E402
-from sim.motor import cdu_motor  # noqa: E402
-from sim.studies import run_study  # noqa: E402
+from ripplelab.sim.methods import reference_current  # noqa: E402
+from ripplelab.sim.motor import cdu_motor  # noqa: E402
+from ripplelab.sim.studies import run_study  # noqa: E402
 
 
 def median_ms(fn, repeat: int = 30) -> float:

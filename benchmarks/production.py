@@ -33,9 +33,9 @@ def main() -> None:
 
     import importlib
 
-    from sim.campaign.production import ProductionSettings, production_study, run_motor
+    from ripplelab.sim.campaign.production import ProductionSettings, production_study, run_motor
 
-    rig_run = importlib.import_module("sim.rig.run")  # the module (sim.rig.run is a function)
+    rig_run = importlib.import_module("ripplelab.sim.rig.run")  # the module (sim.rig.run is a function)
     kernel = {"s": 0.0, "samples": 0, "calls": 0}
     simulate = rig_run.simulate
 

@@ -55,12 +55,12 @@ def _leaves(x, prefix: str, out: dict) -> None:
 
 def outputs() -> dict:
     """Every output the identity check compares, flattened."""
-    from sim.campaign import CampaignSettings, run_campaign
-    from sim.campaign.production import DEFAULT_SEARCH, ProductionSettings, run_motor
-    from sim.campaign.tolerance import STUDY_SEED, run_draw, study_settings
-    from sim.motor import cdu_motor
-    from sim.rig import cdu_rig, open_circuit_tests
-    from sim.rig.tolerance import PartTolerances, with_chain
+    from ripplelab.sim.campaign import CampaignSettings, run_campaign
+    from ripplelab.sim.campaign.production import DEFAULT_SEARCH, ProductionSettings, run_motor
+    from ripplelab.sim.campaign.tolerance import STUDY_SEED, run_draw, study_settings
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.rig import cdu_rig, open_circuit_tests
+    from ripplelab.sim.rig.tolerance import PartTolerances, with_chain
 
     out: dict = {}
     chains = PartTolerances().draw_many(2, seed=STUDY_SEED + 7)
@@ -177,11 +177,11 @@ def main() -> None:
             sys.exit(1 if bad else 0)
         return
 
-    from sim.campaign.production import ProductionSettings, run_motor
-    from sim.campaign.tolerance import STUDY_SEED, run_draw
-    from sim.rig.tolerance import PartTolerances
+    from ripplelab.sim.campaign.production import ProductionSettings, run_motor
+    from ripplelab.sim.campaign.tolerance import STUDY_SEED, run_draw
+    from ripplelab.sim.rig.tolerance import PartTolerances
 
-    rig_run = importlib.import_module("sim.rig.run")
+    rig_run = importlib.import_module("ripplelab.sim.rig.run")
     chains = PartTolerances().draw_many(args.draws + 2, seed=STUDY_SEED)
     ps = ProductionSettings(parallel=False)  # a worker process's motor: one core per batch
     t0 = time.perf_counter()

@@ -8,13 +8,15 @@ set-up of the batch included, best of ``--repeat`` (one core). For scale: the Py
 peer simulators take about 57 µs (gym-electric-motor) to 220 µs (motulator) per control
 sample for a comparable drive.
 
-``--compare REF`` also times the ``sim`` package of the git revision ``REF`` (a tag or a
-commit, e.g. ``flat-kernel``) on the same batch in the same run: both trees are timed in
-fresh subprocesses, alternately for ``--rounds`` rounds, each keeping its best; the
-figures of both and their ratio (this tree over ``REF``) are printed.
+``--compare REF`` also times the ``sim`` folder of the git revision ``REF`` (a commit,
+e.g. ``b87ea87``) on the same batch in the same run: the folder of ``REF`` and this work
+tree's are each copied to a temporary ``ripplelab/sim`` and timed in fresh subprocesses,
+alternately for ``--rounds`` rounds, each keeping its best; the figures of both and their
+ratio (this tree over ``REF``) are printed. (``sim`` imports only itself, relatively, so a
+revision from before ``sim`` became ``ripplelab.sim`` is timed the same way.)
 
     .venv/bin/python benchmarks/rig.py [--revs N] [--repeat R]
-    .venv/bin/python benchmarks/rig.py --compare flat-kernel [--rounds K]
+    .venv/bin/python benchmarks/rig.py --compare b87ea87 [--rounds K]
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tarfile
@@ -35,11 +38,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def measure(revs: int, repeat: int) -> dict:
-    """Time the batch with the ``sim`` package on ``sys.path``; return the figures."""
-    import sim
-    from sim.methods import reference_current
-    from sim.motor import cdu_motor
-    from sim.rig import OperatingPoint, cdu_rig, run_many
+    """Time the batch with the ``ripplelab.sim`` package found first; return the figures."""
+    from ripplelab import sim
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.rig import OperatingPoint, cdu_rig, run_many
 
     motor, rig = cdu_motor(), cdu_rig()
     ops = [OperatingPoint(tau_ref=t, f_hz=f) for t in (1.0, 2.0, 3.0, 5.0) for f in (0.5, 1.0)]
@@ -103,8 +106,15 @@ def report(m: dict) -> None:
     print(f"  vs motulator (220 us)            {220.0 / us:8.0f} x faster")
 
 
-def _export(ref: str, dest: Path) -> None:
-    """Write the ``sim`` package of git revision ``ref`` under ``dest``."""
+def _export(ref: str | None, dest: Path) -> None:
+    """Write the ``sim`` folder of git revision ``ref`` (this work tree's for None) as
+    ``dest/ripplelab/sim``, beside an empty ``ripplelab/__init__.py``."""
+    pkg = dest / "ripplelab"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    if ref is None:
+        shutil.copytree(ROOT / "sim", pkg / "sim", ignore=shutil.ignore_patterns("__pycache__"))
+        return
     arch = subprocess.run(
         ["git", "-C", str(ROOT), "archive", "--format=tar", ref, "sim"],
         check=True,
@@ -113,7 +123,7 @@ def _export(ref: str, dest: Path) -> None:
     tar = dest / "sim.tar"
     tar.write_bytes(arch)
     with tarfile.open(tar) as tf:
-        tf.extractall(dest, filter="data")
+        tf.extractall(pkg, filter="data")
     tar.unlink()
 
 
@@ -129,19 +139,21 @@ def _in_subprocess(tree: Path, revs: int, repeat: int) -> dict:
         cwd=tree,
     ).stdout
     m = json.loads(out.strip().splitlines()[-1])
-    if Path(m["sim"]).resolve() != (tree / "sim").resolve():
-        raise RuntimeError(f"the subprocess imported {m['sim']}, not {tree / 'sim'}")
+    want = (tree / "ripplelab" / "sim").resolve()
+    if Path(m["sim"]).resolve() != want:
+        raise RuntimeError(f"the subprocess imported {m['sim']}, not {want}")
     return m
 
 
 def compare(ref: str, revs: int, repeat: int, rounds: int) -> None:
     with tempfile.TemporaryDirectory(prefix="rig-bench-") as tmp:
-        old_tree = Path(tmp)
+        old_tree, new_tree = Path(tmp) / "old", Path(tmp) / "new"
         _export(ref, old_tree)
+        _export(None, new_tree)
         old, new = [], []
         for k in range(rounds):  # alternate, so that both see the same load on the machine
             old.append(_in_subprocess(old_tree, revs, repeat))
-            new.append(_in_subprocess(ROOT, revs, repeat))
+            new.append(_in_subprocess(new_tree, revs, repeat))
             print(
                 f"  round {k + 1}: {ref} {old[-1]['us_per_sample']:.4f} us/sample, "
                 f"this tree {new[-1]['us_per_sample']:.4f} us/sample",

@@ -94,13 +94,13 @@ def main() -> None:
 
     from distributed import Client
 
-    from server.jobs.dask import DaskMapper, local_cluster, worker_state
-    from sim.campaign import CampaignSettings, run_campaign
-    from sim.campaign.tolerance import STUDY_SEED, tolerance_study
-    from sim.dispatch import ProcessMapper, use_mapper
-    from sim.methods import reference_current
-    from sim.motor import cdu_motor
-    from sim.rig import OperatingPoint, cdu_rig, run_many
+    from ripplelab.server.jobs.dask import DaskMapper, local_cluster, worker_state
+    from ripplelab.sim.campaign import CampaignSettings, run_campaign
+    from ripplelab.sim.campaign.tolerance import STUDY_SEED, tolerance_study
+    from ripplelab.sim.dispatch import ProcessMapper, use_mapper
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.rig import OperatingPoint, cdu_rig, run_many
 
     cores = os.cpu_count() or 1
     motor, rig = cdu_motor(), cdu_rig()
@@ -180,7 +180,7 @@ def main() -> None:
 
     # the production line of docs/production.md over one process per core (its own
     # benchmark, benchmarks/production.py, profiles it)
-    from sim.campaign.production import ProductionSettings, production_study
+    from ripplelab.sim.campaign.production import ProductionSettings, production_study
 
     _, t_prod = _timed(
         lambda: production_study(args.motors, ProductionSettings(seed=1), workers=cores)

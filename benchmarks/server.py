@@ -119,8 +119,8 @@ def bench_waveforms(url: str, repeat: int = 100) -> dict[str, tuple[float, float
 def fill_jobs(target: Path | str, n: int = 10_000) -> None:
     """Insert finished jobs with metrics directly into a SQLite file or a database URL
     (a server must not be running)."""
-    from server.db import make_engine, upgrade, writing
-    from server.models import Job, JobState, Metric
+    from ripplelab.server.db import make_engine, upgrade, writing
+    from ripplelab.server.models import Job, JobState, Metric
 
     engine = make_engine(target)
     upgrade(engine)

@@ -23,15 +23,15 @@ import numpy as np
 # benchmarks/server.py would shadow the ``server`` package: import from the project root.
 sys.path[0] = str(Path(__file__).resolve().parents[1])
 
-from server.rig3d.replay import Replay  # noqa: E402
-from server.rig3d.viewer import RigViewer  # noqa: E402
+from ripplelab.server.rig3d.replay import Replay  # noqa: E402
+from ripplelab.server.rig3d.viewer import RigViewer  # noqa: E402
 
 SECONDS = 5.0
 
 
 def rig_run() -> dict[str, np.ndarray]:
-    from sim.rig import OperatingPoint, run_method
-    from sim.spec import motor_from_spec
+    from ripplelab.sim.rig import OperatingPoint, run_method
+    from ripplelab.sim.spec import motor_from_spec
 
     run = run_method(
         motor_from_spec({"preset": "cdu"}),

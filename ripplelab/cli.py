@@ -34,7 +34,7 @@ def version() -> str:
 
         return dist_version("ripplelab")
     except PackageNotFoundError:  # pragma: no cover - run from a source tree
-        from server import __version__
+        from ripplelab.server import __version__
 
         return __version__
 

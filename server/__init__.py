@@ -3,7 +3,7 @@
 Imports flow one way: ``sim`` <- ``server``. Nothing here is imported by ``sim``.
 """
 
-__version__ = "0.1.0"
+from .. import __version__
 
 
 def create_app(*args, **kwargs):

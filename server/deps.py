@@ -11,7 +11,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.engine import Engine
 from sqlmodel import Session
 
-from sim.motor import Motor as SimMotor
+from ripplelab.sim.motor import Motor as SimMotor
 
 from .config import Settings
 from .db import read_session, write_session

@@ -16,9 +16,9 @@ from typing import Any
 
 from sqlmodel import Session
 
-from sim.motor import Motor as SimMotor
-from sim.motor import resample_periodic
-from sim.spec import motor_from_spec, read_cogging_csv, read_emf_csv
+from ripplelab.sim.motor import Motor as SimMotor
+from ripplelab.sim.motor import resample_periodic
+from ripplelab.sim.spec import motor_from_spec, read_cogging_csv, read_emf_csv
 
 from . import artifacts
 from .db import writing

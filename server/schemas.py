@@ -13,8 +13,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
-from sim.methods import METHODS
-from sim.motor import PRESETS
+from ripplelab.sim.methods import METHODS
+from ripplelab.sim.motor import PRESETS
 
 MAX_ENCODER_STATES = 65536
 MAX_HARMONICS = 100

@@ -14,6 +14,7 @@ Nothing is fetched from outside the server: no CDN, no web font.
 
 from __future__ import annotations
 
+import importlib.resources
 import importlib.util
 from pathlib import Path
 
@@ -26,8 +27,9 @@ from fastapi.openapi.docs import (
 from fastapi.responses import FileResponse, HTMLResponse, Response
 from fastapi.staticfiles import StaticFiles
 
-WEB_DIR = Path(__file__).resolve().parents[1] / "web"
-"""The pages (``*.html``) and ``static/`` of the dashboard."""
+WEB_DIR = Path(str(importlib.resources.files("ripplelab.server.web")))
+"""The pages (``*.html``) and ``static/`` of the dashboard: the package data
+``ripplelab.server.web`` (the folder ``web/`` of the source tree)."""
 
 PAGES = (
     "motor",

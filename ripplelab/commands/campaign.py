@@ -87,7 +87,7 @@ class _Bar:
 
 
 def run(args) -> int:
-    from sim.campaign import CampaignSettings, rig_sensitivity, ripple_floor, run_campaign
+    from ripplelab.sim.campaign import CampaignSettings, rig_sensitivity, ripple_floor, run_campaign
 
     plot = check_plot_path(args.plot)
     motor, rig = _motor_rig(args)
@@ -122,14 +122,14 @@ def run(args) -> int:
         bar.close()
     cal = res.calibration() if args.out else None
     if cal is not None:
-        from sim.ptd.export import save_calibration
+        from ripplelab.sim.ptd.export import save_calibration
 
         try:
             save_calibration(cal, args.out)
         except OSError as e:
             raise ValueError(f"--out: cannot write {args.out}: {e.strerror or e}") from None
     if plot is not None:
-        from server.figures.campaign import campaign_figures
+        from ripplelab.server.figures.campaign import campaign_figures
 
         arrays = {**res.arrays(), "tau_cog": res.calibrated.tau_cog}
         fs = campaign_figures(_plain_json(res.to_dict()), arrays)
@@ -157,13 +157,13 @@ def run(args) -> int:
 def _motor_rig(args):
     """The motor (``--motor`` or the cdu preset) and the rig with an encoder of its
     states."""
-    from sim.motor import cdu_motor
-    from sim.rig import rig_for
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.rig import rig_for
 
     if args.motor is None:
         motor = cdu_motor()
     else:
-        from sim.spec import load_motor
+        from ripplelab.sim.spec import load_motor
 
         motor = load_motor(args.motor)
     return motor, rig_for(motor)
@@ -171,7 +171,7 @@ def _motor_rig(args):
 
 def _check(motor, rig, settings) -> None:
     """Refuse what the rig cannot measure before anything runs (``sim.rig.limits``)."""
-    from sim.rig import check_rig_request
+    from ripplelab.sim.rig import check_rig_request
 
     check_rig_request(
         pole_pairs=motor.P,
@@ -196,7 +196,7 @@ def _grid(args) -> dict:
 
 def _plain_json(d: dict) -> dict:
     """The document as the server stores it (numpy to Python, NaN to null)."""
-    from server.artifacts import jsonable
+    from ripplelab.server.artifacts import jsonable
 
     return json.loads(json.dumps(jsonable(d)))
 
@@ -208,8 +208,8 @@ POOL_MIN_DRAWS_PER_CORE = 4
 def _tolerance(args, plot=None, motor=None, rig=None) -> int:
     import os
 
-    from sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
-    from sim.dispatch import LOCAL, ProcessMapper, use_mapper
+    from ripplelab.sim.campaign.tolerance import STUDY_SEED, study_settings, tolerance_study
+    from ripplelab.sim.dispatch import LOCAL, ProcessMapper, use_mapper
 
     if args.tolerance < 1:
         raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
@@ -230,7 +230,7 @@ def _tolerance(args, plot=None, motor=None, rig=None) -> int:
     finally:
         bar.close()
     if plot is not None:
-        from server.figures.campaign import tolerance_figures
+        from ripplelab.server.figures.campaign import tolerance_figures
 
         arrays = {
             k: getattr(st, k)

@@ -27,8 +27,8 @@ def register(subparsers) -> None:
 def _engine(args: argparse.Namespace):
     from pydantic import ValidationError
 
-    from server.config import Settings
-    from server.db import make_engine
+    from ripplelab.server.config import Settings
+    from ripplelab.server.db import make_engine
 
     overrides = {
         k: v
@@ -55,7 +55,7 @@ def _redacted(where: str) -> str:
 def upgrade(args: argparse.Namespace) -> int:
     from sqlalchemy.exc import SQLAlchemyError
 
-    from server.db import upgrade as do_upgrade
+    from ripplelab.server.db import upgrade as do_upgrade
 
     engine, where = _engine(args)
     try:
@@ -74,7 +74,7 @@ def upgrade(args: argparse.Namespace) -> int:
 def current(args: argparse.Namespace) -> int:
     from sqlalchemy.exc import SQLAlchemyError
 
-    from server.db import current_revision, head_revision
+    from ripplelab.server.db import current_revision, head_revision
 
     engine, where = _engine(args)
     try:

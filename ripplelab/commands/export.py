@@ -13,8 +13,8 @@ FORMAT_HELP = (
 
 
 def register(sub) -> None:
-    from sim.ptd.export import AX8000_MAX_SETS, FORMATS
-    from sim.ptd.firmware import AX8000_CONVENTIONS
+    from ripplelab.sim.ptd.export import AX8000_MAX_SETS, FORMATS
+    from ripplelab.sim.ptd.firmware import AX8000_CONVENTIONS
 
     p = sub.add_parser(
         "export",
@@ -65,7 +65,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from sim.ptd.export import Alignment, load_calibration, render_export
+    from ripplelab.sim.ptd.export import Alignment, load_calibration, render_export
 
     alignment = Alignment(offset_deg=args.encoder_offset, reverse=args.reverse)
     cal = load_calibration(args.calibration)

@@ -66,7 +66,7 @@ def register(subparsers) -> None:
 def _table(args) -> int:
     from pathlib import Path
 
-    from sim.spec import load_motor, write_cogging_csv, write_emf_csv
+    from ripplelab.sim.spec import load_motor, write_cogging_csv, write_emf_csv
 
     motor = load_motor(args.motor)
     out = Path(args.out)
@@ -95,7 +95,7 @@ def spectrum_summary(motor, *, orders: str = "electrical", up_to: int = 40) -> d
     """
     import numpy as np
 
-    from sim.evaluate import spectrum
+    from ripplelab.sim.evaluate import spectrum
 
     if up_to < 1:
         raise ValueError(f"--up-to must be at least 1, got {up_to}")
@@ -120,7 +120,7 @@ def spectrum_summary(motor, *, orders: str = "electrical", up_to: int = 40) -> d
 
 
 def _show(args) -> int:
-    from sim.spec import load_motor
+    from ripplelab.sim.spec import load_motor
 
     if not args.floor >= 0:
         raise ValueError(f"--floor must be a non-negative percentage, got {args.floor}")

@@ -58,7 +58,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from sim.campaign.production import DEFAULT_SEARCH, ProductionSettings, production_study
+    from ripplelab.sim.campaign.production import DEFAULT_SEARCH, ProductionSettings, production_study
 
     from .campaign import _Bar, _plain_json
 
@@ -78,7 +78,7 @@ def run(args) -> int:
     finally:
         bar.close()
     if plot is not None:
-        from server.figures.production import production_figures
+        from ripplelab.server.figures.production import production_figures
 
         fs = production_figures(_plain_json(st.to_dict()), st.arrays())
         write_plot(fs, plot, f"ripplelab production --motors {args.motors}")

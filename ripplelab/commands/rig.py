@@ -91,16 +91,16 @@ def _fmt(v) -> str:
 
 
 def _run(args) -> int:
-    from sim.methods import describe, get_method
-    from sim.motor import cdu_motor
-    from sim.rig import OperatingPoint, check_rig_request, rig_for, run_method
+    from ripplelab.sim.methods import describe, get_method
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.rig import OperatingPoint, check_rig_request, rig_for, run_method
 
     plot = check_plot_path(args.plot)
     info = get_method(args.method)
     star = bool(args.star or str(args.method).endswith("*"))
     options = {}
     if info.name == "fdm":
-        from sim.thesis import FDM_L
+        from ripplelab.sim.thesis import FDM_L
 
         options = {"L": FDM_L if args.L is None else args.L}
         if args.N is not None:
@@ -109,7 +109,7 @@ def _run(args) -> int:
         raise ValueError("--L and --N are options of the FDM only")
     motor = cdu_motor()
     if args.motor is not None:
-        from sim.spec import load_motor
+        from ripplelab.sim.spec import load_motor
 
         motor = load_motor(args.motor)
     torques = [args.torque] if args.torques is None else list(args.torques)
@@ -152,7 +152,7 @@ def _run(args) -> int:
         _write_log(args.log_out, log)
     label = describe(info.name, star)
     if plot is not None:  # the first set-point's run
-        from server.figures.run import run_figures, run_label
+        from ripplelab.server.figures.run import run_figures, run_label
 
         m0, res0 = out[0]
         names = ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "omega")
@@ -236,7 +236,7 @@ def _write_log(path, runs) -> None:
     measured torque in Nm with the sensor's datasheet scaling)."""
     import numpy as np
 
-    from sim.ptd.logs import write_log
+    from ripplelab.sim.ptd.logs import write_log
 
     rows = []
     for name, r in runs:
@@ -250,7 +250,7 @@ def _write_log(path, runs) -> None:
 
 def _experiment(name: str, args) -> int:
     from ripplelab.commands.units import unit
-    from sim.rig import EXPERIMENTS
+    from ripplelab.sim.rig import EXPERIMENTS
 
     res = EXPERIMENTS[name](seed=args.seed)
     s = res.summary()

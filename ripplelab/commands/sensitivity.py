@@ -43,13 +43,13 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from sim.ptd.sensitivity import sensitivity
+    from ripplelab.sim.ptd.sensitivity import sensitivity
 
     if not args.threshold > 0:
         raise ValueError(f"--threshold must be positive, got {args.threshold}")
     motor = None
     if args.motor is not None:
-        from sim.spec import load_motor
+        from ripplelab.sim.spec import load_motor
 
         motor = load_motor(args.motor)
     s = sensitivity(

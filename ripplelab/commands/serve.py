@@ -16,7 +16,7 @@ class _HelpWithConfig(argparse.Action):
         super().__init__(option_strings, dest=dest, default=default, nargs=0, **kw)
 
     def __call__(self, parser, namespace, values, option_string=None):
-        from server.config import config_help
+        from ripplelab.server.config import config_help
 
         parser.epilog = config_help()
         parser.print_help()
@@ -77,8 +77,8 @@ def serve(args: argparse.Namespace) -> int:
     import uvicorn
     from pydantic import ValidationError
 
-    from server.config import Settings
-    from server.main import create_app
+    from ripplelab.server.config import Settings
+    from ripplelab.server.main import create_app
 
     overrides = {
         k: v

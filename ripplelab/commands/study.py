@@ -6,7 +6,7 @@ import json
 
 
 def register(sub) -> None:
-    from sim.studies import STUDIES
+    from ripplelab.sim.studies import STUDIES
 
     p = sub.add_parser(
         "study",
@@ -19,7 +19,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from sim.studies import run_study
+    from ripplelab.sim.studies import run_study
 
     res = run_study(args.name)
     print(json.dumps(res.to_dict()) if args.json else res.to_text())

@@ -41,8 +41,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from sim.evaluate import waveform
-    from sim.spec import load_motor
+    from ripplelab.sim.evaluate import waveform
+    from ripplelab.sim.spec import load_motor
 
     plot = check_plot_path(args.plot)
     motor = load_motor(args.motor)
@@ -58,8 +58,8 @@ def run(args) -> int:
     )
     m = w.metrics()
     if plot is not None:
-        from server.figures.explorer import label, waveform_figures
-        from server.figures.motor import motor_figures
+        from ripplelab.server.figures.explorer import label, waveform_figures
+        from ripplelab.server.figures.motor import motor_figures
 
         wd = {"method": w.method, "star": w.star, "I_ref": w.I_ref, "tau": w.tau, "metrics": m}
         fs = waveform_figures([wd], pole_pairs=motor.P, motor_name=motor.name)
@@ -70,7 +70,7 @@ def run(args) -> int:
             f"ripplelab waveform: {label(w.method, w.star)} at {w.tau_ref:g} Nm on {motor.name}",
         )
     if args.json:
-        from sim.evaluate import CURRENT_UNITS
+        from ripplelab.sim.evaluate import CURRENT_UNITS
 
         m["motor"] = motor.name
         m["pole_pairs"] = motor.P

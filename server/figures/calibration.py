@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.evaluate import spectrum
+from ripplelab.sim.evaluate import spectrum
 
 from ._common import PHASES, FigureSet, axis_title, bars, figure, line
 from .campaign import cogging_runs_figures

@@ -570,7 +570,7 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
         "calibrated_prcw_pct": (0.7, 1.3),
     }
     try:
-        from sim.campaign.setup import THESIS
+        from ripplelab.sim.campaign.setup import THESIS
 
         thesis = {k: tuple(THESIS[k]) for k in thesis}
     except (ImportError, KeyError):  # pragma: no cover
@@ -643,7 +643,7 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
     shares = dict(s.get("share_in_thesis_band") or {})
     if "calibrated_prcw_in_band" in shares and "calibrated_pct" in arrays:
         # below the band is better than the thesis, not a miss: say how many
-        from sim.campaign.setup import THESIS
+        from ripplelab.sim.campaign.setup import THESIS
 
         prcw = [k for k, c in enumerate(summary.get("configurations") or []) if c != "SIN"]
         cal = np.asarray(arrays["calibrated_pct"], dtype=float)
@@ -664,7 +664,7 @@ def tolerance_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> 
 
 def _share_label(key: str) -> str:
     """A tolerance study's share (``share_in_thesis_band`` key) in words, with its band."""
-    from sim.campaign.setup import THESIS
+    from ripplelab.sim.campaign.setup import THESIS
 
     def band(name: str) -> str:
         lo, hi = THESIS[name]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.evaluate import spectrum
+from ripplelab.sim.evaluate import spectrum
 
 from ._common import (
     PHASE_COLOURS,

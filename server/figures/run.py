@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.evaluate import T_MAX_RIG, spectrum
+from ripplelab.sim.evaluate import T_MAX_RIG, spectrum
 
 from ._common import PHASE_COLOURS, PHASES, FigureSet, axis_title, bars, figure, line
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.ptd.sensitivity import RANGES, THESIS_BANDS
+from ripplelab.sim.ptd.sensitivity import RANGES, THESIS_BANDS
 
 from ._common import FigureSet, axis_title, figure, lean, line
 

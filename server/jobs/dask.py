@@ -43,7 +43,7 @@ from concurrent.futures import Executor, Future
 from pathlib import Path
 from typing import Any
 
-from sim.dispatch import Done, use_mapper
+from ripplelab.sim.dispatch import Done, use_mapper
 
 from .base import JobCancelled, JobOutput
 from .worker import Outcome, ProgressReporter, Task, _store, execute, write_progress
@@ -245,7 +245,7 @@ def run_job(task: Task, topic: str, cancel_name: str, blobs: dict[str, bytes]):
 def worker_state() -> dict:
     """What a worker process holds: its pid, environment of interest and how many times the
     rig kernel was compiled in it (numba keeps compiled code per process)."""
-    from sim.rig import kernel
+    from ripplelab.sim.rig import kernel
 
     return {
         "pid": os.getpid(),

@@ -10,9 +10,9 @@ from fastapi import APIRouter, File, Form, HTTPException, Query, UploadFile
 from fastapi.responses import Response
 from pydantic import ValidationError
 
-from sim.motor import resample_periodic
-from sim.ptd import detect_pole_pairs, read_emf, read_log
-from sim.ptd.export import FORMATS as EXPORT_FORMATS
+from ripplelab.sim.motor import resample_periodic
+from ripplelab.sim.ptd import detect_pole_pairs, read_emf, read_log
+from ripplelab.sim.ptd.export import FORMATS as EXPORT_FORMATS
 
 from .. import artifacts, crud
 from ..db import writing
@@ -285,8 +285,8 @@ def export_calibration(
         name, media = f"calibration-{calibration_id}.json", "application/json"
         body = path.read_bytes()
     else:
-        from sim.ptd import load_calibration
-        from sim.ptd.export import Alignment, render_export
+        from ripplelab.sim.ptd import load_calibration
+        from ripplelab.sim.ptd.export import Alignment, render_export
 
         cal = load_calibration(path)
         filename, media = EXPORT_FILES.get(fmt, (f"{fmt}.txt", "text/plain"))

@@ -44,8 +44,8 @@ from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from sim.evaluate import waveform
-from sim.methods import METHODS
+from ripplelab.sim.evaluate import waveform
+from ripplelab.sim.methods import METHODS
 
 from .. import artifacts, crud
 from ..deps import MotorStoreDep, SessionDep, SettingsDep
@@ -286,7 +286,7 @@ _studies_lock = threading.Lock()
 
 
 def _study_doc(name: str) -> dict[str, Any]:
-    from sim.studies import run_study
+    from ripplelab.sim.studies import run_study
 
     return run_study(name).to_dict(series=True)
 

@@ -5,8 +5,8 @@ from typing import Annotated, Literal
 import numpy as np
 from fastapi import APIRouter, Depends, File, Form, Query, Request, UploadFile
 
-from sim.evaluate import spectrum
-from sim.motor import PRESETS
+from ripplelab.sim.evaluate import spectrum
+from ripplelab.sim.motor import PRESETS
 
 from .. import crud
 from ..deps import MotorStoreDep, Mutating, SessionDep, SettingsDep, StoredMotorDep

@@ -5,7 +5,7 @@ import logging
 from fastapi import APIRouter
 from fastapi.responses import Response
 
-from sim.evaluate import waveform
+from ripplelab.sim.evaluate import waveform
 
 from ..deps import MotorStoreDep, SessionDep, SettingsDep, stored_motor
 from ..errors import unprocessable

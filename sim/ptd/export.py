@@ -624,7 +624,7 @@ def render_export(
                 + ", ".join(f"{t[2]:g}" for t in terms)
                 + f"° and r = {r:.4g} Nm each; log 0x3241:0C with the position actual value "
                 "over one slow revolution and decode with "
-                "sim.ptd.firmware.decode_ax8000_check(position_deg, demand_Nm, "
+                "ripplelab.sim.ptd.firmware.decode_ax8000_check(position_deg, demand_Nm, "
                 f"P={cal.P}" + (f", fine_order={fine})" if fine > 3 else ")"),
             ),
         )

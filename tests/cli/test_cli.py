@@ -135,7 +135,7 @@ def test_no_help_text_has_markup_or_speaks_of_the_projects_work():
     """Every --help (each command, each rig experiment) is plain text about the software:
     no doubled %, no reStructuredText double backquotes, no talk of issues or work."""
     from ripplelab.cli import build_parser
-    from server.config import config_help
+    from ripplelab.server.config import config_help
 
     bad = re.compile(r"%%|``|\bissue\b|\blanded\b|\bnot yet\b|\bno longer\b|\bsession\b", re.I)
     n = 0
@@ -149,7 +149,7 @@ def test_no_help_text_has_markup_or_speaks_of_the_projects_work():
 
 
 def test_motor_table_writes_the_import_formats_and_show_prints_the_spectrum(tmp_path):
-    from sim.spec import load_motor, read_cogging_csv, read_emf_csv
+    from ripplelab.sim.spec import load_motor, read_cogging_csv, read_emf_csv
 
     motor_file = ROOT / "examples" / "eight-pole.json"
     emf, cog = tmp_path / "emf.csv", tmp_path / "cog.csv"
@@ -209,7 +209,7 @@ def test_rig_plant_prints_units():
 
 
 def test_campaign_out_writes_a_calibration_file_in_true_units(tmp_path):
-    from sim.ptd.export import load_calibration
+    from ripplelab.sim.ptd.export import load_calibration
 
     out = tmp_path / "cal.json"
     r = _run(

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from ripplelab.cli import main
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.ptd import CurrentScaling, measured_torque
-from sim.ptd.export import read_ax8000, read_ax8000_startup, read_currents_csv
-from sim.ptd.firmware import moteus_tables, moteus_write_config
-from sim.ptd.logs import write_emf, write_log
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd import CurrentScaling, measured_torque
+from ripplelab.sim.ptd.export import read_ax8000, read_ax8000_startup, read_currents_csv
+from ripplelab.sim.ptd.firmware import moteus_tables, moteus_write_config
+from ripplelab.sim.ptd.logs import write_emf, write_log
 
 TABLE71 = CurrentScaling(alpha=[0.8, 1.118, 1.118], beta=[1.0, -0.5, -0.5])
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from ripplelab.cli import main
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.ptd import CurrentScaling, injection_tables, measured_torque
-from sim.ptd.logs import write_emf, write_log
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd import CurrentScaling, injection_tables, measured_torque
+from ripplelab.sim.ptd.logs import write_emf, write_log
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "trapezoid.json"

@@ -118,7 +118,7 @@ def test_the_figures_the_text_quotes(walked):
     assert_allclose(alpha, [0.999, 1.005, 0.996], atol=6e-4)
     assert_allclose(beta, [0.003, 1.475, 0.041], atol=6e-4)
     # what the rig really has (the text quotes it): the calibration recovers it
-    from sim.rig import cdu_rig
+    from ripplelab.sim.rig import cdu_rig
 
     rig_true = cdu_rig()
     assert_allclose(np.round(rig_true.beta, 3), [-0.007, 1.512, 0.057])
@@ -144,7 +144,7 @@ def test_the_ten_pole_motor_on_its_4000_state_encoder(walked):
     assert "alpha 0.999, 1.005, 0.996" in text and "1.477, 0.049 A" in text
     rms = float(re.search(r"([0-9.]+) Nm RMS, peak [0-9.]+ Nm in true units", cal).group(1))
     assert round(rms, 3) == 0.106 and "0.106 Nm RMS" in text
-    from sim.spec import load_motor
+    from ripplelab.sim.spec import load_motor
 
     m = load_motor(ROOT / "examples" / "ten-pole.json")
     assert round(float(np.sqrt(np.mean(m.tau_cog**2))), 3) == 0.110

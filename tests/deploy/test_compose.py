@@ -16,7 +16,7 @@ import podkit
 import pytest
 import yaml
 
-from server.config import Settings, env_name
+from ripplelab.server.config import Settings, env_name
 
 COMPOSE = podkit.ROOT / "compose.yaml"
 # fixed by the image: the data directory is its volume, the command binds 0.0.0.0
@@ -168,7 +168,7 @@ def test_dask_profile_is_a_scheduler_and_workers_from_the_server_image():
     """``--profile dask``: the scheduler and scalable workers run the server's image, the
     workers reach the scheduler by its service name with one thread each and Dask's malloc
     trim threshold, and the scheduler address the docs give matches the one it listens on."""
-    from server.jobs.dask import WORKER_ENV
+    from ripplelab.server.jobs.dask import WORKER_ENV
 
     doc = yaml.safe_load(COMPOSE.read_text())
     sch, wk = doc["services"]["scheduler"], doc["services"]["worker"]
@@ -191,7 +191,7 @@ def test_dask_profile_is_a_scheduler_and_workers_from_the_server_image():
 _ASK_SCHEDULER = """
 import json
 from distributed import Client
-from server.jobs.dask import worker_state
+from ripplelab.server.jobs.dask import worker_state
 def prefixes(dask_scheduler):
     return {k: dict(p.state_counts) for k, p in dask_scheduler.task_prefixes.items()}
 with Client("tcp://127.0.0.1:8786", timeout=10) as c:

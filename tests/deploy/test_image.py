@@ -14,7 +14,7 @@ import podkit
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.studies import run_study
+from ripplelab.sim.studies import run_study
 
 
 def test_image_declares_user_volume_ports_command_and_a_get_health_check(image):

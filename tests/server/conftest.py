@@ -11,8 +11,8 @@ import pytest
 from fastapi.testclient import TestClient
 from srvkit import LiveServer, make_settings
 
-from server.config import Settings
-from server.main import create_app
+from ripplelab.server.config import Settings
+from ripplelab.server.main import create_app
 
 
 @pytest.fixture

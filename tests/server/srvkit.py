@@ -17,7 +17,7 @@ from pathlib import Path
 
 import httpx
 
-from server.config import Settings
+from ripplelab.server.config import Settings
 
 ROOT = Path(__file__).resolve().parents[2]
 API = "/api/v1"

@@ -20,11 +20,11 @@ from srvkit import API, make_settings, wait_job
 from test_figures_builders import _campaign
 from test_figures_kit import check_figure_set, figure_of, table_of, trace
 
-from server import artifacts
-from server.db import writing
-from server.figures import FigureSet, Table, values
-from server.main import create_app
-from server.models import Artifact, Calibration, Job, JobState, Metric
+from ripplelab.server import artifacts
+from ripplelab.server.db import writing
+from ripplelab.server.figures import FigureSet, Table, values
+from ripplelab.server.main import create_app
+from ripplelab.server.models import Artifact, Calibration, Job, JobState, Metric
 
 FIG = f"{API}/figures"
 F32 = {"rtol": 2e-6, "atol": 1e-6}
@@ -52,7 +52,7 @@ def checked(r) -> dict:
 def client(tmp_path: Path) -> Iterator[TestClient]:
     app = create_app(make_settings(tmp_path / "data"))
     if not any(getattr(r, "path", "").startswith(FIG) for r in app.routes):
-        from server.routes.figures import router  # until api_router includes it
+        from ripplelab.server.routes.figures import router  # until api_router includes it
 
         app.include_router(router, prefix=API)
     with TestClient(app) as c:

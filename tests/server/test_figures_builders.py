@@ -8,17 +8,17 @@ import pytest
 from numpy.testing import assert_allclose
 from test_figures_kit import check_figure_set, figure_of, table_of, trace
 
-from server.figures import values
-from server.figures.calibration import calibration_figures
-from server.figures.campaign import campaign_figures, tolerance_figures
-from server.figures.compare import compare_figures
-from server.figures.explorer import waveform_figures
-from server.figures.motor import motor_figures
-from server.figures.run import run_figures
-from server.figures.sensitivity import sensitivity_figures
-from server.figures.studies import study_figures
-from sim.evaluate import spectrum, waveform
-from sim.motor import cdu_motor, cogging_from_harmonics, sinusoidal, trapezoidal
+from ripplelab.server.figures import values
+from ripplelab.server.figures.calibration import calibration_figures
+from ripplelab.server.figures.campaign import campaign_figures, tolerance_figures
+from ripplelab.server.figures.compare import compare_figures
+from ripplelab.server.figures.explorer import waveform_figures
+from ripplelab.server.figures.motor import motor_figures
+from ripplelab.server.figures.run import run_figures
+from ripplelab.server.figures.sensitivity import sensitivity_figures
+from ripplelab.server.figures.studies import study_figures
+from ripplelab.sim.evaluate import spectrum, waveform
+from ripplelab.sim.motor import cdu_motor, cogging_from_harmonics, sinusoidal, trapezoidal
 
 F32 = {"rtol": 2e-6, "atol": 1e-6}
 """float32 payloads: seven significant digits."""
@@ -141,7 +141,7 @@ def test_star_label_only_where_the_star_constraint_is_a_choice():
 
 @pytest.fixture(scope="module")
 def study_docs():
-    from sim.studies import run_study
+    from ripplelab.sim.studies import run_study
 
     return {n: run_study(n).to_dict() for n in ("table-4.2", "table-4.3", "fig-4.3", "fig-4.7")}
 
@@ -413,7 +413,7 @@ def test_tolerance_distributions():
 def test_sensitivity_curves_and_contours_rebuild_the_axes():
     """Figs 7.28–7.31 are the swept curves; fig. C.1's grids get back their axes from
     the parameter ranges and the stored array's shape."""
-    from sim.ptd import sensitivity
+    from ripplelab.sim.ptd import sensitivity
 
     s = sensitivity(
         cdu_motor(n_enc=512), method="tdm", tau_ref=[1.0, 3.0], n_points=11, grid_points=5
@@ -543,8 +543,8 @@ def test_compare_overlays_and_metrics_side_by_side():
 
 def test_the_chart_checks_reject_a_chart_without_units_or_thesis_figure():
     """The checks above can fail: an axis without its unit, a title without its figure."""
-    from server.figures import FigureSet
-    from server.figures._common import figure, line
+    from ripplelab.server.figures import FigureSet
+    from ripplelab.server.figures._common import figure, line
 
     for title, x in (("Torque (fig. 4.1)", "angle"), ("Torque", "angle (deg)")):
         fs = FigureSet()
@@ -569,8 +569,8 @@ def test_the_chart_checks_reject_a_chart_without_units_or_thesis_figure():
 def test_histograms_of_a_few_motors_count_in_whole_numbers():
     """A count axis (motors, rigs) ticks at whole numbers from 0, however few the counts,
     and its step grows with the largest count; the bins' largest count is numpy's."""
-    from server.figures._common import count_axis, histogram_bins
-    from server.figures.production import production_figures
+    from ripplelab.server.figures._common import count_axis, histogram_bins
+    from ripplelab.server.figures.production import production_figures
 
     before, after = np.array([1.9, 2.5, 4.2]), np.array([0.11, 0.13, 0.15])
     d = check_figure_set(

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from server.rig3d import Replay, RigGeometry, build_rig, force_colour
-from server.rig3d.viewer import RigViewer, embed_url, parse_selection
+from ripplelab.server.rig3d import Replay, RigGeometry, build_rig, force_colour
+from ripplelab.server.rig3d.viewer import RigViewer, embed_url, parse_selection
 
 N_ENC = 64
 F_HZ = 0.5
@@ -199,7 +199,7 @@ def test_sensor_colours_at_a_known_torque():
 
 def test_current_bars_follow_the_phase_currents():
     """Bar heights are the true and reference currents of the frame (signed, m per A)."""
-    from server.rig3d.viewer import BAR_M_PER_A
+    from ripplelab.server.rig3d.viewer import BAR_M_PER_A
 
     with viewer({1: synthetic_run()}) as v:
         v._setup(FakeClient(v.server), 1, None)

@@ -10,8 +10,8 @@ import numpy as np
 from fastapi.testclient import TestClient
 from srvkit import API, make_settings, wait_job
 
-from server.main import create_app
-from server.rig3d import service as rig3d_service
+from ripplelab.server.main import create_app
+from ripplelab.server.rig3d import service as rig3d_service
 
 
 def free_port() -> int:

@@ -93,8 +93,8 @@ def test_what_the_rig_cannot_measure_is_refused_at_submission(client):
 
 def test_the_rig_job_reports_progress_while_the_rig_runs(monkeypatch):
     """The rig kind's run function hands the rig's progress on between 0.1 and 0.9."""
-    from server.jobs.kinds.rig import RigParams, run_rig
-    from sim.rig import startup
+    from ripplelab.server.jobs.kinds.rig import RigParams, run_rig
+    from ripplelab.sim.rig import startup
 
     monkeypatch.setattr(startup, "PROGRESS_POLL_S", 0.005)
     params = RigParams.model_validate({**RIG, "revs": 4, "f_hz": 0.5}).model_dump(mode="json")

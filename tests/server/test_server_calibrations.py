@@ -10,10 +10,10 @@ import pytest
 from numpy.testing import assert_allclose
 from srvkit import API, wait_job
 
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.ptd import CurrentScaling, measured_torque
-from sim.ptd.logs import write_emf, write_log
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd import CurrentScaling, measured_torque
+from ripplelab.sim.ptd.logs import write_emf, write_log
 
 N_ENC = 512
 TRUTH = CurrentScaling(alpha=[0.8, 1.118, 1.118], beta=[1.0, -0.5, -0.5])  # Table 7.1

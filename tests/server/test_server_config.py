@@ -7,8 +7,8 @@ import sys
 
 from srvkit import API, ROOT
 
-from server.config import Settings
-from server.db import make_engine, pragma
+from ripplelab.server.config import Settings
+from ripplelab.server.db import make_engine, pragma
 
 
 def test_defaults_bind_loopback_with_embedded_paths(monkeypatch, tmp_path):

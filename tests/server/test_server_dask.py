@@ -22,8 +22,8 @@ import pytest
 from fastapi.testclient import TestClient
 from srvkit import API, ROOT, free_port, make_settings, wait_job
 
-from server.jobs import dask as jobs_dask
-from server.main import create_app
+from ripplelab.server.jobs import dask as jobs_dask
+from ripplelab.server.main import create_app
 
 CAMPAIGN = {
     "speeds_hz": [1.0, 2.0],
@@ -293,7 +293,7 @@ def test_the_dask_settings_are_checked():
     together are refused (one executor)."""
     from pydantic import ValidationError
 
-    from server.config import Settings
+    from ripplelab.server.config import Settings
 
     assert Settings(dask_scheduler="tcp://10.0.0.5:8786").dask_scheduler == "tcp://10.0.0.5:8786"
     for bad in ("10.0.0.5:8786", "tcp://host", "http://host:8786", "tcp://host:port"):

@@ -46,7 +46,7 @@ def test_a_file_sent_as_a_form_field_is_named_and_not_echoed(client):
 def test_a_file_field_validation_error_is_explained_without_the_file():
     """The app-wide handler's fallback for any route with a file field: pydantic's
     "Expected UploadFile" in words, the file's text not echoed."""
-    from server.errors import _explained
+    from ripplelab.server.errors import _explained
 
     (err,) = _explained(
         [

@@ -32,7 +32,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from srvkit import API, ThreadedUvicorn, make_settings, wait_job
 
-from server.main import create_app
+from ripplelab.server.main import create_app
 
 POISON = [
     "NaN",
@@ -142,7 +142,7 @@ def _state(live) -> dict:
     its artifact store."""
     from sqlmodel import Session, func, select
 
-    from server.models import Artifact, Calibration, Job, Motor
+    from ripplelab.server.models import Artifact, Calibration, Job, Motor
 
     with Session(live.app.state.engine) as session:
         out = {
@@ -518,8 +518,8 @@ def test_sizes_in_motor_descriptions_are_refused_before_building(live, body):
 def test_the_sim_limits_refuse_huge_orders_and_states_without_allocating(tmp_path: Path):
     """The same limits in ``sim`` (motor files on the command line, logs read by
     ``ripplelab calibrate``)."""
-    from sim.ptd.logs import read_emf, read_log
-    from sim.spec import motor_from_spec
+    from ripplelab.sim.ptd.logs import read_emf, read_log
+    from ripplelab.sim.spec import motor_from_spec
 
     (tmp_path / "log.csv").write_bytes(_log_csv([*range(8), "1000000000000"]))
     (tmp_path / "emf.csv").write_bytes(_emf_csv([*range(8), "1000000000000"]))

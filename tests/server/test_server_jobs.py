@@ -13,8 +13,8 @@ from fastapi.testclient import TestClient
 from numpy.testing import assert_allclose
 from srvkit import API, make_settings, submit, wait_job
 
-from server.main import create_app
-from sim.studies import run_study
+from ripplelab.server.main import create_app
+from ripplelab.sim.studies import run_study
 
 
 @pytest.fixture

@@ -20,8 +20,8 @@ from sqlmodel import SQLModel
 from srvkit import API, make_settings, submit, wait_job
 
 from ripplelab.cli import main as cli
-from server.db import current_revision, head_revision, make_engine, upgrade
-from server.main import create_app
+from ripplelab.server.db import current_revision, head_revision, make_engine, upgrade
+from ripplelab.server.main import create_app
 
 FIXTURES = Path(__file__).parent / "fixtures"
 RELEASE = FIXTURES / "release-0.1.0-data.tar.gz"

@@ -7,8 +7,8 @@ import pytest
 from numpy.testing import assert_allclose
 from srvkit import API
 
-from sim.motor import cdu_motor
-from sim.spec import write_cogging_csv, write_emf_csv
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.spec import write_cogging_csv, write_emf_csv
 
 HARMONIC_MOTOR = {
     "name": "two-harmonic",
@@ -170,7 +170,7 @@ def test_upload_larger_than_the_limit_is_413(tmp_path):
     from fastapi.testclient import TestClient
     from srvkit import make_settings
 
-    from server.main import create_app
+    from ripplelab.server.main import create_app
 
     s = make_settings(tmp_path / "d", max_upload_bytes=50_000)
     with TestClient(create_app(s)) as c:

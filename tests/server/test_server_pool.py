@@ -19,7 +19,7 @@ from fastapi.testclient import TestClient
 from numpy.testing import assert_allclose
 from srvkit import API, make_settings, submit, wait_job
 
-from server.main import create_app
+from ripplelab.server.main import create_app
 
 
 @pytest.fixture
@@ -98,7 +98,7 @@ class _Reaped:
 
 
 def test_an_ended_worker_s_exit_code_is_awaited_not_taken_as_running():
-    from server.jobs.manager import _exit_code
+    from ripplelab.server.jobs.manager import _exit_code
 
     dead = _Reaped(-signal.SIGKILL, after_s=0.1)
     try:

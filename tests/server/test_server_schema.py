@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, settings
 from schemathesis.specs.openapi import checks
 from srvkit import API, ThreadedUvicorn, make_settings
 
-from server.main import create_app
+from ripplelab.server.main import create_app
 
 TOKEN = "schema-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}

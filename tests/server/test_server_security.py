@@ -8,10 +8,10 @@ import pytest
 from fastapi.testclient import TestClient
 from srvkit import API, make_settings, wait_job
 
-from server import artifacts
-from server.db import make_engine, writing
-from server.main import create_app
-from server.models import Artifact
+from ripplelab.server import artifacts
+from ripplelab.server.db import make_engine, writing
+from ripplelab.server.main import create_app
+from ripplelab.server.models import Artifact
 
 
 @pytest.fixture

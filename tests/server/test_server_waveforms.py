@@ -7,8 +7,8 @@ import pytest
 from numpy.testing import assert_allclose
 from srvkit import API
 
-from sim.evaluate import torque, waveform
-from sim.motor import cdu_motor
+from ripplelab.sim.evaluate import torque, waveform
+from ripplelab.sim.motor import cdu_motor
 
 
 @pytest.fixture

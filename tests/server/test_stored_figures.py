@@ -18,14 +18,14 @@ from numpy.testing import assert_allclose
 from srvkit import API, make_settings, wait_job
 from test_figures_kit import check_figure_set, figure_of, trace
 
-from server.figures import FigureSet, Table, values
-from server.main import create_app
-from server.rig3d.catalog import DbRunCatalog
-from server.rig3d.replay import parse_key
-from server.rig3d.viewer import embed_url, parse_selection
-from sim.evaluate import pulsating_pct
-from sim.ptd import CurrentScaling, measured_torque
-from sim.ptd.logs import write_emf, write_log
+from ripplelab.server.figures import FigureSet, Table, values
+from ripplelab.server.main import create_app
+from ripplelab.server.rig3d.catalog import DbRunCatalog
+from ripplelab.server.rig3d.replay import parse_key
+from ripplelab.server.rig3d.viewer import embed_url, parse_selection
+from ripplelab.sim.evaluate import pulsating_pct
+from ripplelab.sim.ptd import CurrentScaling, measured_torque
+from ripplelab.sim.ptd.logs import write_emf, write_log
 
 FIG = f"{API}/figures"
 F32 = {"rtol": 2e-6, "atol": 1e-6}
@@ -176,8 +176,8 @@ def test_run_keys_in_the_viewers_url():
 def test_an_uploaded_logs_calibration_draws_its_decoupled_torque(tmp_path: Path):
     """A full-sensor log of TDM tables on a plant with Table 7.1's current errors: the
     cogging part of each set-point's residual is the motor's true cogging (§5.2.2)."""
-    from sim.methods import reference_current
-    from sim.motor import cdu_motor
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import cdu_motor
 
     n_enc = 512
     motor = cdu_motor(n_enc=n_enc)

@@ -108,9 +108,9 @@ def test_a_sensitivity_job_on_an_inline_motor_the_method_cannot_run_is_refused(c
 def test_a_job_on_a_stored_motor_stores_its_motor_id_and_no_default_motor(client, settings):
     """The rig job's parameters name the stored motor only; its results, figures and 3D
     replay read them as before."""
-    from server.jobs.kinds.campaign import CampaignParams
-    from server.jobs.kinds.sensitivity import SensitivityParams
-    from server.rig3d.catalog import DbRunCatalog
+    from ripplelab.server.jobs.kinds.campaign import CampaignParams
+    from ripplelab.server.jobs.kinds.sensitivity import SensitivityParams
+    from ripplelab.server.rig3d.catalog import DbRunCatalog
 
     mid = client.post(f"{API}/motors", json={"preset": "cdu"}).json()["id"]
     job = submit(client, "rig", {**RIG, "motor_id": mid})
@@ -139,7 +139,7 @@ def test_a_job_on_a_stored_motor_stores_its_motor_id_and_no_default_motor(client
 def test_a_campaign_without_tdm_decouples_the_first_prcw_configuration_listed():
     """The thesis decouples the uncalibrated TDM series (§7.5.2); without it, the first
     PRCW configuration listed; the default campaign's settings are the thesis's."""
-    from sim.campaign import CampaignSettings
+    from ripplelab.sim.campaign import CampaignSettings
 
     assert CampaignSettings() == CampaignSettings(decouple_with="TDM")
     assert CampaignSettings(configurations=("SIN", "TDM*", "TDM")).decouple_with == "TDM"
@@ -223,11 +223,11 @@ def test_listing_jobs_or_results_of_an_unknown_kind_is_a_422_naming_the_kinds(cl
 def test_non_finite_job_parameters_are_not_finite_errors_not_range_errors(x):
     """A JSON body cannot carry NaN (server.limits); a Python caller of the parameter
     models is told the number is not finite, not that it is out of range."""
-    from server.jobs.kinds.campaign import CampaignParams
-    from server.jobs.kinds.rig import RigParams
-    from server.jobs.kinds.sensitivity import SensitivityParams
-    from server.jobs.kinds.tolerance import ToleranceParams
-    from server.schemas import MotorFromHarmonics, WaveformRequest
+    from ripplelab.server.jobs.kinds.campaign import CampaignParams
+    from ripplelab.server.jobs.kinds.rig import RigParams
+    from ripplelab.server.jobs.kinds.sensitivity import SensitivityParams
+    from ripplelab.server.jobs.kinds.tolerance import ToleranceParams
+    from ripplelab.server.schemas import MotorFromHarmonics, WaveformRequest
 
     cases = [
         (RigParams, {**RIG, "tau_ref": x}),

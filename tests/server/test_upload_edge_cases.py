@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from srvkit import API, wait_job
 
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.ptd import CurrentScaling, measured_torque
-from sim.ptd.logs import write_emf, write_log
-from sim.spec import write_cogging_csv, write_emf_csv
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd import CurrentScaling, measured_torque
+from ripplelab.sim.ptd.logs import write_emf, write_log
+from ripplelab.sim.spec import write_cogging_csv, write_emf_csv
 
 N_ENC = 512
 BOM = "\ufeff".encode()

@@ -2,7 +2,7 @@
 
 import pytest
 
-from sim.studies import run_study
+from ripplelab.sim.studies import run_study
 
 
 def close(measured, thesis):

@@ -15,11 +15,11 @@ import operator
 import numpy as np
 import pytest
 
-from sim.campaign.tolerance import study_settings, tolerance_study
-from sim.dispatch import LOCAL, LocalMapper, ProcessMapper, current_mapper, use_mapper
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.rig import OperatingPoint, cdu_rig, run_many
+from ripplelab.sim.campaign.tolerance import study_settings, tolerance_study
+from ripplelab.sim.dispatch import LOCAL, LocalMapper, ProcessMapper, current_mapper, use_mapper
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.rig import OperatingPoint, cdu_rig, run_many
 
 
 class Recording(LocalMapper):

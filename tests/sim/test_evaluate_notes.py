@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.evaluate import phases_balanced, waveform
-from sim.motor import cdu_motor, from_harmonics
+from ripplelab.sim.evaluate import phases_balanced, waveform
+from ripplelab.sim.motor import cdu_motor, from_harmonics
 
 HARMONICS = [(1, 1.0, 0.0), (5, 0.05, 0.0), (7, 0.03, 0.0)]
 

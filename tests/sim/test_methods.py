@@ -6,9 +6,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from sim.evaluate import pulsating_rms, rms_current, torque
-from sim.methods import METHODS, alignment, park, reference_current
-from sim.motor import Motor, emf_from_harmonics, sinusoidal, trapezoidal
+from ripplelab.sim.evaluate import pulsating_rms, rms_current, torque
+from ripplelab.sim.methods import METHODS, alignment, park, reference_current
+from ripplelab.sim.motor import Motor, emf_from_harmonics, sinusoidal, trapezoidal
 
 N_ENC = 768
 
@@ -197,8 +197,8 @@ def test_trailing_star_in_the_name_means_star():
 def test_fdm_on_a_coarse_encoder_and_zero_torque():
     """Regression: FDM's coefficient lookup on a 512-state table; a zero reference gives
     zero current and an undefined (None) current increase rather than a crash."""
-    from sim.evaluate import waveform
-    from sim.motor import cdu_motor
+    from ripplelab.sim.evaluate import waveform
+    from ripplelab.sim.motor import cdu_motor
 
     w = waveform(cdu_motor(n_enc=512), "fdm", 5.0, L=9, N=13)
     assert np.isfinite(w.I_ref).all() and w.pulsating_pct < 2.0  # imbalance, L = 9 cut
@@ -209,8 +209,8 @@ def test_fdm_on_a_coarse_encoder_and_zero_torque():
 def test_default_fdm_limit_follows_the_sensor_accuracy_rule():
     """§7.4.2: the back EMF is cut where its truncation error falls below the current
     sensor's 0.7 % accuracy — after the 9th on the thesis-like motor."""
-    from sim.methods import fdm_limits, harmonic_limit
-    from sim.motor import cdu_motor
+    from ripplelab.sim.methods import fdm_limits, harmonic_limit
+    from ripplelab.sim.motor import cdu_motor
 
     m = cdu_motor()
     assert harmonic_limit(m.K[:, 0], m.P) == 9

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.evaluate import spectrum
-from sim.methods import truncation_error
-from sim.motor import (
+from ripplelab.sim.evaluate import spectrum
+from ripplelab.sim.methods import truncation_error
+from ripplelab.sim.motor import (
     CDU_COGGING_MINOR,
     CDU_COGGING_RMS,
     Motor,
@@ -136,8 +136,8 @@ def test_current_increase_over_sin_is_independent_of_the_back_emf_scale():
     leaves the RMS current increase over SIN unchanged, so Table 7.2 measures the cogging
     against the torque; the back EMF's shape alone makes TDM use about 0.3 % less current
     than SIN without cogging."""
-    from sim.methods import reference_current
-    from sim.motor import Motor
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import Motor
 
     m = cdu_motor(n_enc=512)
 

@@ -14,14 +14,14 @@ import importlib
 import numpy as np
 import pytest
 
-from sim import memo
-from sim.campaign import CampaignSettings, run_campaign
-from sim.campaign.production import ProductionSettings, run_motor
-from sim.methods import fdm_current, park, plm_current, q_axis, sin_current, tdm_current
-from sim.motor import Motor, cdu_motor
-from sim.ptd import compensate, injection_tables
-from sim.ptd.gain import injection_pattern
-from sim.rig import (
+from ripplelab.sim import memo
+from ripplelab.sim.campaign import CampaignSettings, run_campaign
+from ripplelab.sim.campaign.production import ProductionSettings, run_motor
+from ripplelab.sim.methods import fdm_current, park, plm_current, q_axis, sin_current, tdm_current
+from ripplelab.sim.motor import Motor, cdu_motor
+from ripplelab.sim.ptd import compensate, injection_tables
+from ripplelab.sim.ptd.gain import injection_pattern
+from ripplelab.sim.rig import (
     OperatingPoint,
     cdu_rig,
     check_loop_stable,
@@ -29,13 +29,13 @@ from sim.rig import (
     open_circuit_tests,
     run_many,
 )
-from sim.rig.tolerance import PartTolerances, with_chain
+from ripplelab.sim.rig.tolerance import PartTolerances, with_chain
 
-methods = importlib.import_module("sim.methods")
-decouple_mod = importlib.import_module("sim.ptd.decouple")
-campaign_mod = importlib.import_module("sim.campaign.campaign")
-startup = importlib.import_module("sim.rig.startup")
-params = importlib.import_module("sim.rig.params")
+methods = importlib.import_module("ripplelab.sim.methods")
+decouple_mod = importlib.import_module("ripplelab.sim.ptd.decouple")
+campaign_mod = importlib.import_module("ripplelab.sim.campaign.campaign")
+startup = importlib.import_module("ripplelab.sim.rig.startup")
+params = importlib.import_module("ripplelab.sim.rig.params")
 
 
 def _clear_caches() -> None:
@@ -233,7 +233,7 @@ def test_controller_errors_and_rms_current_equal_the_whole_table_formulas():
     """Fig. 8.1's ``sum_p mean_rev(i_fb - i_ref)_p k*_p`` and ``(i_true - alpha i_ref -
     beta) • K``, and the RMS current ``sqrt(mean(sum_p i_p^2))``, on (revs, n_enc, 3)
     arrays equal the column-by-column ones (three revolutions logged)."""
-    from sim.evaluate import T_MAX_RIG, pulsating_pct
+    from ripplelab.sim.evaluate import T_MAX_RIG, pulsating_pct
 
     m, rig = cdu_motor(), cdu_rig()
     ops = [OperatingPoint(tau_ref=t, f_hz=1.0) for t in (1.0, 4.0)]

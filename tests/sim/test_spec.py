@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.motor import cdu_motor, trapezoidal
-from sim.spec import (
+from ripplelab.sim.motor import cdu_motor, trapezoidal
+from ripplelab.sim.spec import (
     load_motor,
     motor_from_spec,
     read_cogging_csv,
@@ -198,7 +198,7 @@ def _renamed(spec, path, key, new):
 
 def _known_at(spec, path):
     """The keys that are valid in the object at ``path`` (so a rename into one is no typo)."""
-    from sim import spec as S
+    from ripplelab.sim import spec as S
 
     if not path:
         return set(S.PRESET_KEYS) | set(S.TOP_KEYS)

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.motor import cdu_motor
-from sim.ptd.logs import read_emf, read_log, write_emf, write_log
-from sim.spec import (
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd.logs import read_emf, read_log, write_emf, write_log
+from ripplelab.sim.spec import (
     K_LIMIT,
     TAU_COG_LIMIT,
     load_motor,
@@ -204,7 +204,7 @@ def test_a_short_run_names_the_callers_encoder_states_option(tmp_path):
 def test_a_description_beyond_the_tables_bounds_is_refused():
     """A motor description makes only motors whose tables can be written and read back:
     a back EMF beyond ±1000 V·s/rad is refused naming back_emf."""
-    from sim.spec import motor_from_spec
+    from ripplelab.sim.spec import motor_from_spec
 
     spec = {
         "pole_pairs": 4,

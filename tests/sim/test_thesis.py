@@ -1,6 +1,6 @@
 """The thesis's shared numbers (sim.thesis) are the ones every part uses."""
 
-from sim import campaign, rig, thesis
+from ripplelab.sim import campaign, rig, thesis
 
 
 def test_campaign_and_rig_use_the_numbers_of_sim_thesis():

@@ -16,7 +16,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))  # test_rig3d, srvkit
 from test_rig3d import Catalog, free_port, synthetic_run  # noqa: E402
 
-from server.rig3d.viewer import RigViewer  # noqa: E402
+from ripplelab.server.rig3d.viewer import RigViewer  # noqa: E402
 
 CHROMIUM_ARGS = [
     "--no-sandbox",

@@ -8,9 +8,9 @@ import re
 import pytest
 from fastapi.testclient import TestClient
 
-from server.config import Settings
-from server.main import create_app
-from server.webapp import PAGES, WEB_DIR, plotly_js
+from ripplelab.server.config import Settings
+from ripplelab.server.main import create_app
+from ripplelab.server.webapp import PAGES, WEB_DIR, plotly_js
 
 EXTERNAL = re.compile(r"""(?:src|href)\s*=\s*["']?(?:https?:)?//""", re.I)
 

@@ -136,10 +136,10 @@ def wait_ready(page, timeout_ms: float = 180_000) -> None:
 def calibration_logs(directory: Path, n_enc: int = 512) -> tuple[Path, Path]:
     """A full-sensor rig log of TDM tables at 1-5 Nm on a plant with Table 7.1's current
     errors (alpha 0.8, 1.118, 1.118; beta 1, -0.5, -0.5 A), and the motor's back EMF."""
-    from sim.methods import reference_current
-    from sim.motor import cdu_motor
-    from sim.ptd import CurrentScaling, measured_torque
-    from sim.ptd.logs import write_emf, write_log
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.ptd import CurrentScaling, measured_torque
+    from ripplelab.sim.ptd.logs import write_emf, write_log
 
     truth = CurrentScaling(alpha=[0.8, 1.118, 1.118], beta=[1.0, -0.5, -0.5])  # Table 7.1
     motor = cdu_motor(n_enc=n_enc)

@@ -9,9 +9,9 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from sim.methods import METHODS
-from sim.ptd import RigLog, calibrate_log, read_emf, read_log
-from sim.ptd.export import calibration_to_dict
+from ripplelab.sim.methods import METHODS
+from ripplelab.sim.ptd import RigLog, calibrate_log, read_emf, read_log
+from ripplelab.sim.ptd.export import calibration_to_dict
 
 from ..base import JobKind, JobOutput, Params, Progress, RecordContext
 from .common import decoupled_arrays, gain_arrays

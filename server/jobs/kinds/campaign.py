@@ -9,12 +9,12 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
-from sim.campaign.campaign import STAGES, stage_tables
-from sim.campaign.setup import Configuration
-from sim.ptd.export import calibration_to_dict
-from sim.rig import F_HZ_MAX, rig_for
-from sim.thesis import SPEEDS_HZ, TORQUES_NM
+from ripplelab.sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
+from ripplelab.sim.campaign.campaign import STAGES, stage_tables
+from ripplelab.sim.campaign.setup import Configuration
+from ripplelab.sim.ptd.export import calibration_to_dict
+from ripplelab.sim.rig import F_HZ_MAX, rig_for
+from ripplelab.sim.thesis import SPEEDS_HZ, TORQUES_NM
 
 from ..base import JobKind, JobOutput, Progress, RecordContext
 from .common import (

@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 from pydantic import ConfigDict, Field, model_serializer, model_validator
 
-from sim.motor import Motor
-from sim.spec import motor_from_spec
+from ripplelab.sim.motor import Motor
+from ripplelab.sim.spec import motor_from_spec
 
 from ...schemas import MotorFromHarmonics, MotorFromPreset, spec_dict
 from ..base import Params
@@ -102,7 +102,7 @@ def check_rig_motor(
 ) -> None:
     """What the rig cannot measure with ``motor`` (``sim.rig.limits``), as a ValueError
     naming the job parameter at fault and what to change (422 at submission)."""
-    from sim.rig import check_rig_request, rig_for
+    from ripplelab.sim.rig import check_rig_request, rig_for
 
     check_rig_request(
         pole_pairs=motor.P,
@@ -142,7 +142,7 @@ def check_currents(
     method's table on ``motor`` (the controller's estimate) at every set-point, as the job
     will: eq. 2.27 on a back EMF that is zero somewhere, FDM limits that under-constrain
     eq. 2.16 or pass the encoder's electrical limit (§2.5.3), and the like."""
-    from sim.methods import reference_current
+    from ripplelab.sim.methods import reference_current
 
     for tau in torques:
         method_computes(

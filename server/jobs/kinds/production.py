@@ -8,7 +8,7 @@ from typing import Any
 
 from pydantic import Field, model_validator
 
-from sim.campaign.production import (
+from ripplelab.sim.campaign.production import (
     DEFAULT_SEARCH,
     LIMITS_PCT,
     ProductionSettings,

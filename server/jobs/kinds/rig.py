@@ -7,9 +7,9 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from sim.methods import METHODS
-from sim.rig import F_HZ_MAX, RIG_FDM_OPTIONS, OperatingPoint, rig_for, run_method
-from sim.spec import motor_from_spec
+from ripplelab.sim.methods import METHODS
+from ripplelab.sim.rig import F_HZ_MAX, RIG_FDM_OPTIONS, OperatingPoint, rig_for, run_method
+from ripplelab.sim.spec import motor_from_spec
 
 from ...schemas import check_method_options
 from ..base import JobKind, JobOutput, Progress

@@ -6,8 +6,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from sim.methods import METHODS
-from sim.ptd import ripple_with_errors, sensitivity
+from ripplelab.sim.methods import METHODS
+from ripplelab.sim.ptd import ripple_with_errors, sensitivity
 
 from ..base import JobKind, JobOutput, Progress
 from .common import MotorChoice, inline_motor, job_motor, method_computes

@@ -7,8 +7,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from sim.studies import STUDIES
-from sim.studies import run_study as _run_study
+from ripplelab.sim.studies import STUDIES
+from ripplelab.sim.studies import run_study as _run_study
 
 from ..base import JobKind, JobOutput, Params, Progress
 

@@ -7,8 +7,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from sim.campaign import CONFIGURATIONS, CampaignSettings, study_settings, tolerance_study
-from sim.campaign.tolerance import STUDY_SEED
+from ripplelab.sim.campaign import CONFIGURATIONS, CampaignSettings, study_settings, tolerance_study
+from ripplelab.sim.campaign.tolerance import STUDY_SEED
 
 from ..base import JobKind, JobOutput, Progress
 from .common import FiniteParams, decoupling_note, no_repeats, settings_error

@@ -2,9 +2,9 @@
 
 import pytest
 
-from sim.campaign import CampaignSettings, run_campaign
-from sim.motor import cdu_motor
-from sim.rig import cdu_rig
+from ripplelab.sim.campaign import CampaignSettings, run_campaign
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.rig import cdu_rig
 
 REDUCED = CampaignSettings(speeds_hz=(0.5, 1.0), torques=(1.0, 3.0, 5.0), revs=2)
 """2 speeds x 3 torques, 2 revolutions: the acceptance's reduced grid."""

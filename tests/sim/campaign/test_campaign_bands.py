@@ -5,7 +5,7 @@ import json
 import numpy as np
 from numpy.testing import assert_allclose
 
-from sim.campaign import STAGES, THESIS
+from ripplelab.sim.campaign import STAGES, THESIS
 
 
 def mean(c, stage, name, grid=None):

@@ -6,8 +6,8 @@ import warnings
 import numpy as np
 from numpy.testing import assert_allclose
 
-from sim.campaign import estimate_error_ripple, induced_error_check
-from sim.rig import OperatingPoint
+from ripplelab.sim.campaign import estimate_error_ripple, induced_error_check
+from ripplelab.sim.rig import OperatingPoint
 
 
 def test_table_7_1_columns_on_the_check_s_operating_points_and_a_zero_offset(motor, rig):

@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.campaign import (
+from ripplelab.sim.campaign import (
     CONFIGURATIONS,
     CampaignSettings,
     Configuration,
     estimate_error_ripple,
     fdm_harmonic_limit,
 )
-from sim.methods import reference_current
+from ripplelab.sim.methods import reference_current
 
 
 def test_configurations_are_those_of_fig_7_23():
@@ -77,7 +77,7 @@ def test_fig_7_22_spread_is_the_residual_forms_own_determination_error(campaign)
     the set-points' mean by up to ±6–8 %, which §8.2.1 reads as determination error. On the
     rig, whose cogging does not depend on load, the residual form shows the same few per
     cent (±5.6 % on the full grid, seed 0)."""
-    from sim.ptd import decouple
+    from ripplelab.sim.ptd import decouple
 
     kw = dict(P=campaign.P, sensor="dynamic", epsilon=campaign.epsilon)
     I, T, K = campaign.decouple_I, campaign.decouple_tau, campaign.uncalibrated.K

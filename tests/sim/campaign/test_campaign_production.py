@@ -8,7 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ripplelab.cli import main
-from sim.campaign.production import (
+from ripplelab.sim.campaign.production import (
     LIMITS_PCT,
     MotorResult,
     ProductionSettings,
@@ -20,9 +20,9 @@ from sim.campaign.production import (
     production_study,
     run_motor,
 )
-from sim.motor import cdu_motor
-from sim.rig import cdu_rig, open_circuit_tests
-from sim.rig.tolerance import PartTolerances
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.rig import cdu_rig, open_circuit_tests
+from ripplelab.sim.rig.tolerance import PartTolerances
 
 SMALL = ProductionSettings(revs=1, setpoints=2, eval_torques=(1.0, 5.0))
 """The reduced test: 1 revolution at 2 set-points, measured at 1 and 5 Nm."""
@@ -126,7 +126,7 @@ def test_a_worker_process_chunk_gives_the_same_motors(line):
 def test_the_line_split_into_tasks_equals_the_line_in_one_process(line):
     """Under a distributed mapper (as on Dask) the motors go out as chunks, one task each;
     the study put back together is the in-process line's, motor for motor."""
-    from sim.dispatch import LOCAL, LocalMapper, use_mapper
+    from ripplelab.sim.dispatch import LOCAL, LocalMapper, use_mapper
 
     class Recording(LocalMapper):
         distributed = True

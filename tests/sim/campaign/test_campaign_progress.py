@@ -12,8 +12,8 @@ import re
 
 import numpy as np
 
-from sim.campaign import CampaignSettings, run_campaign
-from sim.dispatch import LocalMapper, use_mapper
+from ripplelab.sim.campaign import CampaignSettings, run_campaign
+from ripplelab.sim.dispatch import LocalMapper, use_mapper
 
 SMALL = CampaignSettings(
     speeds_hz=(0.5, 1.0),

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sim.campaign import CampaignSettings, exact_sensor, rig_sensitivity, ripple_floor
+from ripplelab.sim.campaign import CampaignSettings, exact_sensor, rig_sensitivity, ripple_floor
 
 VALUES = {
     "alpha_a": (0.9, 0.95, 1.0, 1.05, 1.1),

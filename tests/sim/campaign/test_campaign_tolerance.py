@@ -8,7 +8,7 @@ from ripplelab.cli import main
 
 
 def test_tolerance_study_runs_and_reports_percentiles():
-    from sim.campaign.tolerance import study_settings, tolerance_study
+    from ripplelab.sim.campaign.tolerance import study_settings, tolerance_study
 
     s = study_settings(speeds_hz=(0.5, 1.0), torques=(1.0, 5.0), configurations=("SIN", "TDM"))
     seen = []
@@ -35,9 +35,9 @@ def test_tolerance_cli(capsys):
 
 
 def test_median_draw_is_the_lower_median_and_each_rig_identifies_46_3():
-    from sim.campaign.tolerance import ToleranceStudy
-    from sim.rig import cdu_rig
-    from sim.rig.tolerance import PartTolerances, with_chain
+    from ripplelab.sim.campaign.tolerance import ToleranceStudy
+    from ripplelab.sim.rig import cdu_rig
+    from ripplelab.sim.rig.tolerance import PartTolerances, with_chain
 
     y = np.array([[6.0, 3.0], [6.0, 1.0], [6.0, 2.0], [6.0, 4.0]])
     st = ToleranceStudy(
@@ -51,7 +51,7 @@ def test_median_draw_is_the_lower_median_and_each_rig_identifies_46_3():
         beta_differential_A=np.zeros(4),
     )
     assert st.median_draw == 2  # sorted 1, 2, 3, 4: the lower middle is 2.0, draw 2
-    from sim.rig import plant_identification
+    from ripplelab.sim.rig import plant_identification
 
     cs = PartTolerances().draw_many(1, seed=5)[0]
     r = with_chain(cdu_rig(), cs)
@@ -71,8 +71,8 @@ def test_the_default_chain_is_still_the_median_of_the_recorded_study():
     physics). When this fails, the study must be re-run and the default re-chosen."""
     import pathlib
 
-    from sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED, run_draw
-    from sim.rig.tolerance import PartTolerances
+    from ripplelab.sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED, run_draw
+    from ripplelab.sim.rig.tolerance import PartTolerances
 
     tol = 1e-3  # % of T_max
     rec = json.loads((pathlib.Path(__file__).parent / "data/tolerance_study_200.json").read_text())

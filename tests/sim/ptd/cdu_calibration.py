@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 from ptd_helpers import log_rows
 
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.ptd import CurrentScaling, calibrate_log, measured_torque
-from sim.ptd.logs import read_log, write_emf, write_log
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd import CurrentScaling, calibrate_log, measured_torque
+from ripplelab.sim.ptd.logs import read_log, write_emf, write_log
 
 TABLE71 = CurrentScaling(alpha=[0.8, 1.118, 1.118], beta=[1.0, -0.5, -0.5])
 SETPOINTS = (1.0, 2.0, 3.0, 4.0, 5.0)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.ptd import CurrentScaling
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd import CurrentScaling
 
 SETPOINTS = (1.0, 2.0, 3.0, 4.0, 5.0)
 """The operating range of §7.5.2 (Nm)."""

@@ -6,8 +6,8 @@ import numpy as np
 from ptd_helpers import log_rows
 
 from ripplelab.cli import main
-from sim.ptd import measured_torque
-from sim.ptd.logs import write_emf, write_log
+from ripplelab.sim.ptd import measured_torque
+from ripplelab.sim.ptd.logs import write_emf, write_log
 
 
 def _files(tmp_path, motor, table71, I):

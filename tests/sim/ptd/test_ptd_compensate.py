@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.evaluate import torque
-from sim.ptd import (
+from ripplelab.sim.evaluate import torque
+from ripplelab.sim.ptd import (
     build_calibration,
     compensate,
     from_adc,
@@ -13,7 +13,7 @@ from sim.ptd import (
     to_adc,
     torque_constant,
 )
-from sim.ptd.compensate import ADC_COUNTS_PER_A, ADC_OFFSET
+from ripplelab.sim.ptd.compensate import ADC_COUNTS_PER_A, ADC_OFFSET
 
 
 @pytest.mark.parametrize("method", ["tdm", "plm", "tdm*"])
@@ -60,9 +60,9 @@ def test_dynamic_sensor_tables_deliver_the_true_torque():
     """A dynamic sensor of gain eps reads eps times the true torque (§7.5.1). Decoupled
     in its units, the calibration is handed on in true units, so the tables make the
     *true* torque equal the set-point at every state, not 1/eps of it."""
-    from sim.methods import reference_current
-    from sim.motor import cdu_motor
-    from sim.ptd import CurrentScaling, build_calibration, decouple, measured_torque
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.ptd import CurrentScaling, build_calibration, decouple, measured_torque
 
     motor = cdu_motor(n_enc=512)
     eps = 0.8

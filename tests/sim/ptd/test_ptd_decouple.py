@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from ptd_helpers import rel_rms, weighted_alpha
 
-from sim.ptd import CurrentScaling, compensate, decouple, measured_torque, split_cogging
+from ripplelab.sim.ptd import CurrentScaling, compensate, decouple, measured_torque, split_cogging
 
 
 @pytest.mark.parametrize("sensor", ["full", "dynamic"])

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.ptd import build_calibration, export_calibration, load_calibration, save_calibration
-from sim.ptd.export import (
+from ripplelab.sim.ptd import build_calibration, export_calibration, load_calibration, save_calibration
+from ripplelab.sim.ptd.export import (
     from_fourier_terms,
     read_ax8000,
     read_c_header,

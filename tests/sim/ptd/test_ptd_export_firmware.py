@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from cdu_calibration import cdu_calibration
 
-from sim.ptd.export import (
+from ripplelab.sim.ptd.export import (
     Alignment,
     ax8000_alignment,
     ax8000_terms,
@@ -28,7 +28,7 @@ from sim.ptd.export import (
     sample_periodic,
     startup_terms,
 )
-from sim.ptd.firmware import (
+from ripplelab.sim.ptd.firmware import (
     AX8000_CHECK_TERMS,
     AX8000_CONVENTIONS,
     ax8000_torque,

@@ -9,7 +9,7 @@ import pytest
 from cdu_calibration import cdu_calibration
 from numpy.testing import assert_allclose
 
-from sim.ptd.export import Alignment, export_calibration, read_currents_csv
+from ripplelab.sim.ptd.export import Alignment, export_calibration, read_currents_csv
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 CXXFLAGS = ["-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic"]

@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 from ptd_helpers import weighted_alpha
 
-from sim.ptd import CurrentScaling, injection_tables, measured_torque, system_gain
+from ripplelab.sim.ptd import CurrentScaling, injection_tables, measured_torque, system_gain
 
 TRUTH = CurrentScaling(alpha=[0.78, 0.82, 0.80], beta=[0.3, -0.2, 0.1])
 

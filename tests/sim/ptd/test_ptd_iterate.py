@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sim.ptd import CurrentScaling, iterate_calibration, measured_torque
+from ripplelab.sim.ptd import CurrentScaling, iterate_calibration, measured_torque
 
 TRUTH = CurrentScaling(alpha=[0.8, 0.82, 0.79], beta=[0.3, -0.2, 0.1])
 EPS = 0.8033  # the weighted alpha of TRUTH for TDM tables

@@ -5,10 +5,10 @@ import pytest
 from numpy.testing import assert_allclose
 from ptd_helpers import log_rows, rel_rms, weighted_alpha
 
-from sim.methods import reference_current
-from sim.motor import cdu_motor
-from sim.ptd import calibrate_log, injection_tables, measured_torque, read_emf, read_log
-from sim.ptd.logs import write_emf, write_log
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.ptd import calibrate_log, injection_tables, measured_torque, read_emf, read_log
+from ripplelab.sim.ptd.logs import write_emf, write_log
 
 
 def _write(tmp_path, motor, truth, I, *, sensor, n_rev=3, noise=0.0, seed=0, labels=None):

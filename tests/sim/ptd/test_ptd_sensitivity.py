@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.ptd import compensate, ripple_with_errors, sensitivity
+from ripplelab.sim.ptd import compensate, ripple_with_errors, sensitivity
 
 
 @pytest.fixture(scope="module")

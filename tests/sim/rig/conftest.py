@@ -2,8 +2,8 @@
 
 import pytest
 
-from sim.motor import cdu_motor
-from sim.rig import cdu_rig
+from ripplelab.sim.motor import cdu_motor
+from ripplelab.sim.rig import cdu_rig
 
 
 @pytest.fixture(scope="session")

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from sim.methods import reference_current
-from sim.rig import (
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.rig import (
     Encoder,
     OperatingPoint,
     check_rig_request,
@@ -30,7 +30,7 @@ from sim.rig import (
     run_method,
     to_gray,
 )
-from sim.spec import load_motor, motor_from_spec
+from ripplelab.sim.spec import load_motor, motor_from_spec
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 TAU = 3.0
@@ -218,7 +218,7 @@ def test_refusals_name_field_and_fix():
     """§6.3.2: the first pulsating order 6 P f must stay below f_n / 5; the brake
     holds at most its eq. B.1 torque plus friction; the encoder must resolve 2L = 18
     electrical orders."""
-    from sim.rig import resonance_speed_hz
+    from ripplelab.sim.rig import resonance_speed_hz
 
     f_res = resonance_speed_hz(5)
     assert_allclose(f_res, 756.0 / (5 * 6 * 5))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.rig import check_loop_stable, loop_poles, reference_counts, run_locked
+from ripplelab.sim.rig import check_loop_stable, loop_poles, reference_counts, run_locked
 
 
 @pytest.mark.parametrize("fixed_point", [True, False])
@@ -87,8 +87,8 @@ def test_back_emf_is_a_disturbance_the_integrator_rejects(motor, quiet_rig):
     """The same reference at two speeds: the duty differs by the back EMF k d_omega / V
     (and the inductive L di/dt, also proportional to speed), while the current loop
     holds the reference at both (eqs 7.1-7.3 with e = k omega, eq. 2.2)."""
-    from sim.methods import reference_current
-    from sim.rig import OperatingPoint, run_many
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.rig import OperatingPoint, run_many
 
     I = reference_current(motor, "tdm", 3.0)
     ops = [OperatingPoint(tau_ref=3.0, f_hz=1.0), OperatingPoint(tau_ref=3.0, f_hz=0.5)]

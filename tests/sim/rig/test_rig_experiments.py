@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.rig import (
+from ripplelab.sim.rig import (
     THESIS,
     brake_capability,
     current_tracking,

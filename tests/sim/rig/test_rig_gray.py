@@ -3,7 +3,7 @@
 import numpy as np
 from numpy.testing import assert_array_equal
 
-from sim.rig import from_gray, gray_decode, gray_table, to_gray
+from ripplelab.sim.rig import from_gray, gray_decode, gray_table, to_gray
 
 
 def test_gray_code_round_trips_all_4096_states():

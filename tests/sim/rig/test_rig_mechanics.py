@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.methods import reference_current
-from sim.rig import OperatingPoint, run, run_many, run_open_circuit
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.rig import OperatingPoint, run, run_many, run_open_circuit
 
 
 def test_back_emf_power_equals_mechanical_power(motor, rig):
@@ -95,7 +95,7 @@ def test_load_dependent_cogging_scales_with_the_electromagnetic_torque(motor, ri
     """§3.2.5 (off by default): with kappa the cogging the shaft feels is
     tau_cog (1 + kappa tau_em / T_ref); at 5 Nm with kappa = 0.2 the 6th-electrical cogging
     harmonic is 20 % larger than at no load, and kappa = 0 is the plain rig."""
-    from sim.rig import LoadCogging
+    from ripplelab.sim.rig import LoadCogging
 
     op = OperatingPoint(tau_ref=5.0, f_hz=1.0)
     I = reference_current(motor, "tdm", 5.0)

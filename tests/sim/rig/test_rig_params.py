@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.rig import (
+from ripplelab.sim.rig import (
     Brake,
     CurrentController,
     CurrentSensor,
@@ -48,7 +48,7 @@ def test_sensor_errors_are_within_the_parts_tolerances(rig):
     resistors, F2812 ADC); the uncalibrated ADC's gain error makes alpha 1–2 % off in
     every phase and its offset, with the LEMs', about an ampere of beta (§7.4.1 calibrates
     none of it)."""
-    from sim.rig.tolerance import PartTolerances
+    from ripplelab.sim.rig.tolerance import PartTolerances
 
     cs = rig.current_sensor
     assert PartTolerances().violations(cs) == []
@@ -150,7 +150,7 @@ def test_preset_is_the_cdu_rig():
     with one part changed (the housing resonance of appendix B.2) is another rig."""
     from dataclasses import replace
 
-    from sim.rig import PRESETS
+    from ripplelab.sim.rig import PRESETS
 
     rig = cdu_rig()
     assert PRESETS["cdu"]() == rig and rig.name == "cdu"
@@ -162,9 +162,9 @@ def test_cdu_winding_is_the_one_its_chain_identifies_as_46_3_A():
     """Eq. 7.1's 46.3 A was read through phase a's uncalibrated chain (1/alpha_a of the
     truth): the preset's winding is 46.3 alpha_a of its own chain, and another chain gives
     another winding through the same rule."""
-    from sim.rig import CurrentSensor, cdu_rig
-    from sim.rig.params import KO_IDENTIFIED, winding_gain
-    from sim.rig.tolerance import with_chain
+    from ripplelab.sim.rig import CurrentSensor, cdu_rig
+    from ripplelab.sim.rig.params import KO_IDENTIFIED, winding_gain
+    from ripplelab.sim.rig.tolerance import with_chain
 
     rig = cdu_rig()
     assert_allclose(rig.plant.Ko, KO_IDENTIFIED * rig.alpha[0], rtol=1e-15)

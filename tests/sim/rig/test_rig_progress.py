@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.testing import assert_array_equal
 
-from sim.methods import reference_current
-from sim.rig import OperatingPoint, run, startup
-from sim.rig.records import LOG
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.rig import OperatingPoint, run, startup
+from ripplelab.sim.rig.records import LOG
 
 
 def test_progress_moves_during_a_run_and_changes_nothing(monkeypatch, motor, rig):

@@ -38,7 +38,7 @@ INTEGERS = ("n_samples", "n_saturated", "seed")
 
 def _trapezoid():
     """A second motor the rig accepts: trapezoidal back EMF (§4.3.2) with cogging."""
-    from sim.motor import cogging_from_harmonics, trapezoidal
+    from ripplelab.sim.motor import cogging_from_harmonics, trapezoidal
 
     cog = cogging_from_harmonics(P=8, harmonics=[(6, 0.25, 0.3), (12, 0.08, 1.1)], n_enc=4096)
     return trapezoidal(P=8, k_peak=0.12, rise_deg=30.0, n_enc=4096, tau_cog=cog)
@@ -46,9 +46,9 @@ def _trapezoid():
 
 def _cases() -> dict:
     """Run every recorded case; returns ``{name: RigRun or Trace}``."""
-    from sim.methods import reference_current
-    from sim.motor import cdu_motor
-    from sim.rig import (
+    from ripplelab.sim.methods import reference_current
+    from ripplelab.sim.motor import cdu_motor
+    from ripplelab.sim.rig import (
         LoadCogging,
         OperatingPoint,
         cdu_rig,
@@ -93,7 +93,7 @@ def _trace_arrays(prefix: str, tr) -> dict:
 
 def _arrays(name: str, res) -> dict:
     """The numbers stored for one case."""
-    from sim.rig import Trace
+    from ripplelab.sim.rig import Trace
 
     if isinstance(res, Trace):
         return _trace_arrays(f"{name}.", res)

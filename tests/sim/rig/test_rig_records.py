@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from sim.methods import reference_current
-from sim.motor import sinusoidal
-from sim.rig import Encoder, OperatingPoint, Plant, Rig, run, run_locked, startup
-from sim.rig import kernel as kn
-from sim.rig.records import DELAY_MAX, DELAY_RING, INIT, LOG, PARAMS, STATS, TRACE
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import sinusoidal
+from ripplelab.sim.rig import Encoder, OperatingPoint, Plant, Rig, run, run_locked, startup
+from ripplelab.sim.rig import kernel as kn
+from ripplelab.sim.rig.records import DELAY_MAX, DELAY_RING, INIT, LOG, PARAMS, STATS, TRACE
 
 
 def test_integer_quantities_are_integer_fields():

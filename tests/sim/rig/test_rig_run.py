@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-import sim.rig.kernel as kn
-from sim.methods import reference_current
-from sim.motor import sinusoidal
-from sim.rig import OperatingPoint, Rig, run, run_many, run_method, run_open_circuit
+import ripplelab.sim.rig.kernel as kn
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.motor import sinusoidal
+from ripplelab.sim.rig import OperatingPoint, Rig, run, run_many, run_method, run_open_circuit
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +68,8 @@ def test_more_points_than_lanes_each_equal_its_run_alone(motor, rig, tdm3):
 def test_lane_groups_split_by_parameters_and_balance_the_cores():
     """Points that differ in more than their brake and drive set-point go to separate
     compiled calls; within one, the longest runs go first, dealt to the least loaded core."""
-    from sim.rig.records import INIT, PARAMS
-    from sim.rig.startup import lane_groups
+    from ripplelab.sim.rig.records import INIT, PARAMS
+    from ripplelab.sim.rig.startup import lane_groups
 
     prm = np.zeros(5, PARAMS)
     prm["c_brake"] = [0.1, 0.2, 0.3, 0.4, 0.5]
@@ -99,7 +99,7 @@ def test_prcw_beats_sin_on_the_rig(motor, rig):
     """With exact motor knowledge TDM cancels the ripple and cogging that SIN leaves, except
     what the current chain's own alpha and beta make (eq. 5.5); with those compensated too
     (eq. 5.15 with the rig's truth) it is below 1 %."""
-    from sim.ptd import compensate
+    from ripplelab.sim.ptd import compensate
 
     op = OperatingPoint(tau_ref=3.0, f_hz=0.75)
     exact = compensate(motor, "tdm", 3.0, alpha=rig.alpha, beta=rig.beta).I_ref
@@ -168,7 +168,7 @@ def test_bad_input_is_refused_before_any_simulation(motor, rig, tdm3, no_kernel)
 
 
 def test_rig_with_another_encoder_resolution_runs(rig):
-    from sim.rig import Encoder
+    from ripplelab.sim.rig import Encoder
 
     m = sinusoidal(P=8, k_peak=0.13, n_enc=1024)
     r = run(

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.methods import reference_current
-from sim.rig import OperatingPoint, run, run_locked
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.rig import OperatingPoint, run, run_locked
 
 
 def _sensor_gain(motor, rig, f_hz: float) -> complex:

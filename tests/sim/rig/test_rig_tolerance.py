@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.methods import reference_current
-from sim.rig import CurrentSensor, OperatingPoint, cdu_rig, run
-from sim.rig.tolerance import PartTolerances
+from ripplelab.sim.methods import reference_current
+from ripplelab.sim.rig import CurrentSensor, OperatingPoint, cdu_rig, run
+from ripplelab.sim.rig.tolerance import PartTolerances
 
 NOMINAL = dict(e_lem=0.0, e_div=0.0, e_adc=0.0, V_os=0.0, n_os=0.0)
 
@@ -43,7 +43,7 @@ def test_the_default_chain_is_draw_median_draw_of_the_study_seed():
     """Provenance of the default chain: draw MEDIAN_DRAW (103) of draw_many(200,
     seed=12345). That it is still the study's median is checked against the recorded study
     in tests/sim/campaign/test_campaign_tolerance.py."""
-    from sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED
+    from ripplelab.sim.campaign.tolerance import MEDIAN_DRAW, STUDY_DRAWS, STUDY_SEED
 
     d = PartTolerances().draw_many(STUDY_DRAWS, seed=STUDY_SEED)[MEDIAN_DRAW]
     cs = cdu_rig().current_sensor
