@@ -19,12 +19,19 @@ listed in ``file_params``; the API process resolves them and the kind finds the 
 domain rows (a calibration) from its output, in the API process, in the transaction that
 marks the job succeeded.
 
-Each built-in kind is one module of :mod:`server.jobs.kinds`, registered in its list
-``BUILTIN``.
+A kind is declared once, in its module of :mod:`ripplelab.server.jobs.kinds` (listed in
+``BUILTIN``): besides its parameters, ``run`` and ``record``, where its results are shown
+(``page``: the dashboard page a job links to, and its entry in the navigation), how they
+are drawn (``figures``: ``"module:function"`` of :mod:`ripplelab.figures`, taking a
+:class:`ripplelab.figures.stored.StoredJob`), what the Compare view takes from a job
+(``compare``) and whether the 3D rig replays it (``replay``). Routes, ``/jobs/kinds``, the
+navigation, the result pages, the 3D catalog and the tests' lists are derived from the
+registry.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -76,6 +83,15 @@ class RecordContext:
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
+class Page:
+    """A page of the dashboard that shows a kind's results: ``web/<name>.html`` at
+    ``/<name>``, listed in the navigation as ``title``. Kinds may share a page."""
+
+    name: str
+    title: str
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
 class JobKind:
     """A registered job kind."""
 
@@ -96,6 +112,26 @@ class JobKind:
     ``params``; checked at submission (422 naming the parameter)."""
     record: Callable[[RecordContext], None] | None = None
     """Creates domain rows from a succeeded job's output (API process)."""
+    page: Page | None = None
+    """The dashboard page that shows a succeeded job of this kind (None: the Jobs page)."""
+    figures: str | None = None
+    """``"module:function"``: ``function(job: StoredJob) -> FigureSet``, the figures of a
+    succeeded job (``GET /figures/jobs/{id}``); None: the kind has no figures. Named, not
+    imported, so that a worker never loads plotly."""
+    compare: str | None = None
+    """``"module:function"``: ``function(job: StoredJob) -> dict``, what the Compare view
+    overlays of a job of this kind; None: its metrics only."""
+    replay: str | None = None
+    """What the 3D rig replays of a job of this kind: ``"run"`` (one rig run's stored
+    logs) or ``"campaign"`` (the runs a campaign keeps); None: nothing."""
+
+    def resolve(self, attr: str) -> Callable[..., Any] | None:
+        """The function named by ``figures`` or ``compare``, imported (None if unset)."""
+        ref = getattr(self, attr)
+        if ref is None:
+            return None
+        module, _, name = ref.partition(":")
+        return getattr(importlib.import_module(module), name)
 
 
 class Params(BaseModel):

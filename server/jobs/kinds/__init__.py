@@ -12,6 +12,7 @@ from ..base import (
     JobCancelled,
     JobKind,
     JobOutput,
+    Page,
     Params,
     Progress,
     RecordContext,
@@ -22,13 +23,14 @@ BUILTIN: tuple[JobKind, ...] = (
     selftest.KIND,
     study.KIND,
     rig.KIND,
-    calibration.KIND,
-    sensitivity.KIND,
     campaign.KIND,
     tolerance.KIND,
+    calibration.KIND,
+    sensitivity.KIND,
     production.KIND,
 )
-"""The built-in kinds, in registration order."""
+"""The built-in kinds, in registration order (their pages appear in the navigation in
+this order)."""
 
 KINDS: dict[str, JobKind] = {}
 
@@ -49,6 +51,25 @@ def get_kind(name: str) -> JobKind:
         raise ValueError(f"unknown job kind {name!r}; registered: {sorted(KINDS)}") from None
 
 
+def result_pages() -> list[Page]:
+    """The pages that show the registered kinds' results, each once, in registration order."""
+    pages: dict[str, Page] = {}
+    for k in KINDS.values():
+        if k.page is not None:
+            pages.setdefault(k.page.name, k.page)
+    return list(pages.values())
+
+
+def kinds_on_page(page: str) -> list[str]:
+    """The kinds whose results the page ``page`` shows, in registration order."""
+    return [k.name for k in KINDS.values() if k.page is not None and k.page.name == page]
+
+
+def kinds_replaying(what: str) -> list[str]:
+    """The kinds whose jobs the 3D rig replays as ``what`` (``"run"`` or ``"campaign"``)."""
+    return [k.name for k in KINDS.values() if k.replay == what]
+
+
 for _kind in BUILTIN:
     register(_kind)
 
@@ -58,9 +79,13 @@ __all__ = [
     "JobCancelled",
     "JobKind",
     "JobOutput",
+    "Page",
     "Params",
     "Progress",
     "RecordContext",
     "get_kind",
+    "kinds_on_page",
+    "kinds_replaying",
     "register",
+    "result_pages",
 ]

@@ -8,12 +8,11 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.ptd import RigLog, calibrate_log, read_emf, read_log
 from ripplelab.sim.ptd.export import calibration_to_dict
 
-from ..base import JobKind, JobOutput, Params, Progress, RecordContext
+from ..base import JobKind, JobOutput, Page, Params, Progress, RecordContext
 from .common import decoupled_arrays, gain_arrays
 
 MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
@@ -186,4 +185,7 @@ KIND = JobKind(
     "the cogging estimate and the calibrated tables (chapter 5).",
     file_params=("log_artifact_id", "emf_artifact_id"),
     record=record_calibration,
+    page=Page(name="calibration", title="Calibration"),
+    figures="ripplelab.figures.calibration:job_figures",
+    compare="ripplelab.figures.calibration:compare_item",
 )

@@ -8,7 +8,6 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-
 from ripplelab.sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
 from ripplelab.sim.campaign.campaign import STAGES, stage_tables
 from ripplelab.sim.campaign.setup import Configuration
@@ -16,7 +15,7 @@ from ripplelab.sim.ptd.export import calibration_to_dict
 from ripplelab.sim.rig import F_HZ_MAX, rig_for
 from ripplelab.sim.thesis import SPEEDS_HZ, TORQUES_NM
 
-from ..base import JobKind, JobOutput, Progress, RecordContext
+from ..base import JobKind, JobOutput, Page, Progress, RecordContext
 from .common import (
     MotorChoice,
     check_rig_motor,
@@ -220,4 +219,8 @@ KIND = JobKind(
     record=record_campaign_calibration,
     motor_params=("motor_id",),
     motor_check=check,
+    page=Page(name="campaign", title="Campaign"),
+    figures="ripplelab.figures.campaign:job_figures",
+    compare="ripplelab.figures.campaign:compare_item",
+    replay="campaign",
 )

@@ -7,7 +7,6 @@ from __future__ import annotations
 from typing import Any
 
 from pydantic import Field, model_validator
-
 from ripplelab.sim.campaign.production import (
     DEFAULT_SEARCH,
     LIMITS_PCT,
@@ -15,7 +14,7 @@ from ripplelab.sim.campaign.production import (
     production_study,
 )
 
-from ..base import JobKind, JobOutput, Params, Progress
+from ..base import JobKind, JobOutput, Page, Params, Progress
 
 
 def production_settings(params: dict[str, Any]) -> ProductionSettings:
@@ -82,4 +81,6 @@ KIND = JobKind(
     "pulsating torque before and after, the share of motors under "
     + " and ".join(f"{lim:g} %" for lim in LIMITS_PCT)
     + " of T_max.",
+    page=Page(name="production", title="Production"),
+    figures="ripplelab.figures.production:job_figures",
 )

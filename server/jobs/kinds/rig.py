@@ -6,13 +6,12 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.rig import F_HZ_MAX, RIG_FDM_OPTIONS, OperatingPoint, rig_for, run_method
 from ripplelab.sim.spec import motor_from_spec
 
 from ...schemas import check_method_options
-from ..base import JobKind, JobOutput, Progress
+from ..base import JobKind, JobOutput, Page, Progress
 from .common import (
     MotorChoice,
     MotorDescription,
@@ -133,4 +132,8 @@ KIND = JobKind(
     "has the motor's table length (Gray code for 2^n states, binary otherwise).",
     motor_params=("motor_id",),
     motor_check=check,
+    page=Page(name="run", title="Run"),
+    figures="ripplelab.figures.run:job_figures",
+    compare="ripplelab.figures.run:compare_item",
+    replay="run",
 )

@@ -5,11 +5,10 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
-
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.ptd import ripple_with_errors, sensitivity
 
-from ..base import JobKind, JobOutput, Progress
+from ..base import JobKind, JobOutput, Page, Progress
 from .common import MotorChoice, inline_motor, job_motor, method_computes
 
 MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]
@@ -91,4 +90,6 @@ KIND = JobKind(
     "estimate and epsilon, with the tolerance bands (§5.5, appendix C.1).",
     motor_params=("motor_id",),
     motor_check=check,
+    page=Page(name="sensitivity", title="Sensitivity"),
+    figures="ripplelab.figures.sensitivity:job_figures",
 )

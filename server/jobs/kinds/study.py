@@ -6,11 +6,10 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
-
 from ripplelab.sim.studies import STUDIES
 from ripplelab.sim.studies import run_study as _run_study
 
-from ..base import JobKind, JobOutput, Params, Progress
+from ..base import JobKind, JobOutput, Page, Params, Progress
 
 StudyName = Literal[tuple(STUDIES)]  # type: ignore[valid-type]
 
@@ -67,4 +66,6 @@ KIND = JobKind(
     params=StudyParams,
     run=run_study,
     description="A table or figure of chapter 4 (Table 4.1–4.3, Figs 4.3–4.7).",
+    page=Page(name="studies", title="Studies"),
+    figures="ripplelab.figures.studies:job_figures",
 )

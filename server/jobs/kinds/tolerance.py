@@ -6,11 +6,11 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
-
 from ripplelab.sim.campaign import CONFIGURATIONS, CampaignSettings, study_settings, tolerance_study
 from ripplelab.sim.campaign.tolerance import STUDY_SEED
 
 from ..base import JobKind, JobOutput, Progress
+from . import campaign
 from .common import FiniteParams, decoupling_note, no_repeats, settings_error
 
 ConfigurationName = Literal[tuple(c.name for c in CONFIGURATIONS)]  # type: ignore[valid-type]
@@ -98,4 +98,6 @@ KIND = JobKind(
     "ADC) are drawn within their datasheet limits: percentiles of the uncalibrated and "
     f"calibrated ripple and the share of rigs in the thesis's bands (seed {STUDY_SEED} "
     "and 200 draws chose the default rig).",
+    page=campaign.KIND.page,
+    figures="ripplelab.figures.tolerance:job_figures",
 )
