@@ -253,6 +253,10 @@ class KindPublic(BaseModel):
     title: str
     description: str
     params_schema: dict[str, Any]
+    page: str | None = Field(
+        None, description="The dashboard page that shows a succeeded job of this kind."
+    )
+    figures: bool = Field(False, description="Whether GET /figures/jobs/{id} draws its results.")
 
 
 class KindsPublic(BaseModel):

@@ -67,7 +67,7 @@ def site_js() -> str:
     - ``RESULT_PAGE``: kind -> the page that shows a succeeded job of it;
     - ``PAGE_KINDS``: page -> the kinds whose results it shows (the first is the kind the
       page submits);
-    - ``KINDS``: kind -> ``{title, page, compare, replay}``.
+    - ``KINDS``: kind -> ``{title, page, compare, replay}`` (replay: ``"run"``, ``"runs"`` or null).
     """
     kinds = {
         k.name: {

@@ -122,8 +122,9 @@ class JobKind:
     """``"module:function"``: ``function(job: StoredJob) -> dict``, what the Compare view
     overlays of a job of this kind; None: its metrics only."""
     replay: str | None = None
-    """What the 3D rig replays of a job of this kind: ``"run"`` (one rig run's stored
-    logs) or ``"campaign"`` (the runs a campaign keeps); None: nothing."""
+    """What the 3D rig replays of a job of this kind: ``"run"`` (the job is one rig run
+    and stores its logs) or ``"runs"`` (the job keeps several runs' last revolutions, as
+    a campaign does); None: nothing."""
 
     def resolve(self, attr: str) -> Callable[..., Any] | None:
         """The function named by ``figures`` or ``compare``, imported (None if unset)."""

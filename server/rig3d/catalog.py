@@ -1,7 +1,9 @@
-"""The runs the 3D rig can replay: succeeded ``rig`` jobs and the runs a ``campaign`` job
-keeps (``server.jobs.kinds.campaign``: the last revolution of every run at one speed).
+"""The runs the 3D rig can replay: succeeded jobs of the kinds that replay as ``"run"``
+(one rig run's stored logs) and the runs kept by jobs of the kinds that replay as
+``"runs"`` (the last revolution of every run at one speed), as the registry declares
+(:attr:`~ripplelab.server.jobs.base.JobKind.replay`).
 
-A run's key is the rig job's id (``12``) or ``"J-K"``, run ``K`` of campaign job ``J``
+A run's key is a run job's id (``12``) or ``"J-K"``, run ``K`` of campaign job ``J``
 (``"7-3"``); the viewer's URL carries it (``?run=7-3``).
 """
 
@@ -15,6 +17,7 @@ from sqlmodel import select
 
 from .. import artifacts
 from ..db import read_session
+from ..jobs.kinds import kinds_replaying
 from ..models import Artifact, Job, JobState
 from .replay import REQUIRED, Replay, RunKey, parse_key
 
@@ -53,11 +56,11 @@ class DbRunCatalog:
         self.engine = engine
         self.root = Path(root)
 
-    def _succeeded(self, s, kind: str, limit: int) -> list[Job]:
+    def _succeeded(self, s, kinds: list[str], limit: int) -> list[Job]:
         return list(
             s.exec(
                 select(Job)
-                .where(Job.kind == kind, Job.state == JobState.succeeded)
+                .where(Job.kind.in_(kinds), Job.state == JobState.succeeded)  # type: ignore[attr-defined]
                 .order_by(Job.id.desc())  # type: ignore[union-attr]
                 .limit(limit)
             ).all()
@@ -80,9 +83,9 @@ class DbRunCatalog:
         with read_session(self.engine) as s:
             out: list[tuple[RunKey, str]] = [
                 (int(j.id), run_label(j.params or {}))
-                for j in self._succeeded(s, "rig", MAX_LISTED)
+                for j in self._succeeded(s, kinds_replaying("run"), MAX_LISTED)
             ]
-            for j in self._succeeded(s, "campaign", MAX_CAMPAIGNS):
+            for j in self._succeeded(s, kinds_replaying("runs"), MAX_CAMPAIGNS):
                 for k, r in enumerate(self._campaign_runs(s, int(j.id))):
                     out.append((f"{j.id}-{k}", campaign_run_label(r)))
         return out[:MAX_LISTED]
@@ -104,7 +107,7 @@ class DbRunCatalog:
     def _load_rig(self, job_id: int) -> Replay:
         with read_session(self.engine) as s:
             job = s.get(Job, job_id)
-            if job is None or job.kind != "rig":
+            if job is None or job.kind not in kinds_replaying("run"):
                 raise KeyError(f"job {job_id} is not a rig run")
             if job.state != JobState.succeeded:
                 raise KeyError(f"rig job {job_id} has not succeeded ({job.state})")
@@ -119,7 +122,7 @@ class DbRunCatalog:
     def _load_campaign_run(self, job_id: int, run: int) -> Replay:
         with read_session(self.engine) as s:
             job = s.get(Job, job_id)
-            if job is None or job.kind != "campaign":
+            if job is None or job.kind not in kinds_replaying("runs"):
                 raise KeyError(f"job {job_id} is not a campaign")
             if job.state != JobState.succeeded:
                 raise KeyError(f"campaign job {job_id} has not succeeded ({job.state})")

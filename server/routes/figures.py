@@ -11,7 +11,7 @@ which ``Plotly.react`` takes as they are; to read one in JavaScript (a CSV downl
 ``new Float32Array(Uint8Array.from(atob(bdata), c => c.charCodeAt(0)).buffer)`` (``i4``:
 ``Int32Array``). Plain lists appear where the data are labels (categories).
 
-Endpoints:
+Endpoints (the stored results' in :mod:`ripplelab.server.routes.result_figures`):
 
 - ``POST /figures/motor`` ``{"motor": <a motor description, as POST /motors takes>}`` —
   back EMF per phase and cogging against electrical and mechanical angle, their spectra
@@ -21,8 +21,8 @@ Endpoints:
   "TDM*", ...]``: per-phase current (figs 4.1, 4.2, 4.6), torque output, metrics table.
 - ``GET /figures/studies[?name=table-4.2]`` — Tables 4.1–4.3 with the thesis's numbers
   beside, figs 4.1–4.7 (computed once per process).
-- ``GET /figures/jobs/{job_id}`` — a succeeded job's figures by kind: ``rig``,
-  ``campaign``, ``tolerance``, ``sensitivity``, ``study``, ``calibration``, ``production``.
+- ``GET /figures/jobs/{job_id}`` — a succeeded job's figures, drawn by its kind's
+  ``figures`` function (``GET /jobs/kinds`` lists which kinds have figures).
 - ``GET /figures/calibrations/{calibration_id}`` — alpha, beta, epsilon and the cogging
   estimate; the cogging per set-point (figs 7.21, 7.22), the decoupled torque (figs 7.19,
   7.20) and, where epsilon was estimated, H1 and its coherence (figs 7.17, 7.18).
@@ -40,31 +40,21 @@ import logging
 import threading
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException
 from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from ripplelab.figures import FigureSet
+from ripplelab.figures.explorer import label, waveform_figures
+from ripplelab.figures.motor import motor_figures
+from ripplelab.figures.studies import THESIS_REF, study_figures
 from ripplelab.sim.evaluate import waveform
 from ripplelab.sim.methods import METHODS
 
-from .. import artifacts, crud
 from ..deps import MotorStoreDep, SessionDep, SettingsDep
 from ..errors import not_found, unprocessable
-from ..figures import FigureSet
-from ..figures.calibration import calibration_figures
-from ..figures.campaign import campaign_figures, tolerance_figures
-from ..figures.compare import compare_figures
-from ..figures.explorer import label, waveform_figures
-from ..figures.motor import motor_figures
-from ..figures.production import production_figures
-from ..figures.run import run_figures, run_label
-from ..figures.sensitivity import sensitivity_figures
-from ..figures.studies import THESIS_REF, study_figures
-from ..models import Calibration, JobState
-from ..models import Motor as MotorRow
 from ..schemas import (
     MotorCreate,
-    MotorFromHarmonics,
     MotorFromPreset,
     WaveformRequest,
     spec_dict,
@@ -76,24 +66,6 @@ log = logging.getLogger("ripplelab.figures")
 router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 404, 409, 413))
 
 MAX_OVERLAY = 8
-MAX_COMPARE = 12
-JOB_KINDS = ("rig", "campaign", "tolerance", "sensitivity", "study", "calibration", "production")
-REPLAY_PREFIX = "replay_"
-"""A campaign's runs kept for the 3D replay (``server.jobs.kinds.campaign``): not figures."""
-CALIBRATION_ARRAYS = (
-    "gain_order",
-    "gain_H_real",
-    "gain_H_imag",
-    "gain_coherence",
-    "gain_kept",
-    "gain_powered",
-    "tau_meas",
-    "z",
-    "rest",
-    "offset",
-)
-"""The H1 estimate (figs 7.17, 7.18) and the decoupled torque (figs 7.19, 7.20) a
-calibration or campaign job stores: drawn on the Calibration page."""
 
 
 # ----------------------------------------------------------------------------------------
@@ -154,11 +126,11 @@ class WaveformFigureRequest(WaveformRequest):
         return v
 
 
-def _send(fs: FigureSet) -> Response:
+def send(fs: FigureSet) -> Response:
     return Response(json.dumps(fs.to_dict(), allow_nan=False), media_type="application/json")
 
 
-def _conflict(msg: str) -> HTTPException:
+def conflict(msg: str) -> HTTPException:
     return HTTPException(status_code=409, detail=msg)
 
 
@@ -168,7 +140,7 @@ def _conflict(msg: str) -> HTTPException:
 
 def _motor_set(m, name: str) -> Response:
     try:
-        return _send(motor_figures(m.P, m.K, m.tau_cog, name=name))
+        return send(motor_figures(m.P, m.K, m.tau_cog, name=name))
     except ValueError as e:
         raise unprocessable(str(e)) from None
 
@@ -275,7 +247,7 @@ def waveform_figure_set(
             }
         )
     fs = waveform_figures(out, pole_pairs=motor.P, motor_name=name, validate=False)
-    return _send(fs)
+    return send(fs)
 
 
 # ----------------------------------------------------------------------------------------
@@ -309,308 +281,6 @@ def studies(name: StudyName | None = None) -> Response:
             body = json.dumps(fs.to_dict(), allow_nan=False).encode()
             _studies[key] = body
     return Response(body, media_type="application/json")
-
-
-# ----------------------------------------------------------------------------------------
-# Jobs
-
-
-def _job_files(session, settings, job_id: int) -> tuple[Any, dict[str, Any]]:
-    job = crud.get_job(session=session, job_id=job_id)
-    if job is None:
-        raise not_found("job", job_id)
-    if job.state != JobState.succeeded:
-        raise _conflict(
-            f"job {job_id} is {job.state}: figures are drawn from a succeeded job's results"
-        )
-    files, _ = crud.list_artifacts(session=session, job_id=job_id, limit=10_000)
-    return job, {a.name: a for a in files}
-
-
-def _load(settings, files: dict[str, Any], job_id: int, names, *, required=()) -> dict:
-    out: dict[str, Any] = {}
-    for n in names:
-        a = files.get(f"{n}.npy")
-        if a is None:
-            if n in required:
-                raise _conflict(f"job {job_id} has no stored array {n!r}")
-            continue
-        try:
-            out[n] = artifacts.load_array(settings.artifacts_dir, a.path)
-        except (OSError, ValueError, PermissionError):
-            raise _conflict(f"job {job_id}: the stored array {n!r} cannot be read") from None
-    return out
-
-
-def _summary(settings, files: dict[str, Any], job_id: int) -> dict[str, Any]:
-    a = files.get("summary.json")
-    if a is None:
-        raise _conflict(f"job {job_id} has no stored summary")
-    try:
-        return artifacts.load_json(settings.artifacts_dir, a.path)
-    except (OSError, ValueError, PermissionError):
-        raise _conflict(f"job {job_id}: the stored summary cannot be read") from None
-
-
-def _all_arrays(settings, files, job_id, *, skip: tuple[str, ...] = ()) -> dict[str, Any]:
-    """Every stored array of a job but those whose names start with one of ``skip``."""
-    names = [n[:-4] for n in files if n.endswith(".npy") and not n.startswith(skip)]
-    return _load(settings, files, job_id, names)
-
-
-def _pole_pairs(session, motors, params: dict[str, Any]) -> int:
-    """The pole pairs of a job's motor: a stored one (``motor_id``) or its inline
-    description (``motor``, default the cdu preset, as the rig kind takes it)."""
-    if params.get("motor_id") is not None:
-        row = session.get(MotorRow, params["motor_id"])
-        if row is not None:
-            return int(row.pole_pairs)
-    d = params.get("motor") or {"preset": "cdu"}
-    try:
-        model = MotorFromPreset if "preset" in d else MotorFromHarmonics
-        spec = model.model_validate(d)
-        m = motors.build_cached(spec_dict(spec), spec.model_dump_json())
-    except (ValueError, TypeError) as e:
-        raise _conflict(f"the job's motor cannot be rebuilt: {e}") from None
-    return int(m.P)
-
-
-def _job_set(job, files, session, settings, motors) -> FigureSet:
-    jid = job.id
-    if job.kind == "rig":
-        arrays = _load(
-            settings,
-            files,
-            jid,
-            ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "omega"),
-            required=("tau_meas", "tau_true", "i_ref", "i_fb", "i_true"),
-        )
-        metrics = crud.job_metrics(session=session, job_id=jid)
-        P = _pole_pairs(session, motors, job.params)
-        return run_figures(
-            arrays, metrics, pole_pairs=P, title=f"job {jid}, {run_label(job.params)}"
-        )
-    if job.kind == "campaign":
-        return campaign_figures(
-            _summary(settings, files, jid),
-            _all_arrays(settings, files, jid, skip=(REPLAY_PREFIX, *CALIBRATION_ARRAYS)),
-        )
-    if job.kind == "tolerance":
-        return tolerance_figures(_summary(settings, files, jid), _all_arrays(settings, files, jid))
-    if job.kind == "production":
-        return production_figures(_summary(settings, files, jid), _all_arrays(settings, files, jid))
-    if job.kind == "sensitivity":
-        return sensitivity_figures(
-            _summary(settings, files, jid), _all_arrays(settings, files, jid)
-        )
-    if job.kind == "study":
-        doc = dict(_summary(settings, files, jid))
-        doc["series"] = {k: v.tolist() for k, v in _all_arrays(settings, files, jid).items()}
-        return study_figures(doc)
-    if job.kind == "calibration":
-        s = _summary(settings, files, jid)
-        arrays = _load(
-            settings,
-            files,
-            jid,
-            ("tau_cog", "cogging_runs", *CALIBRATION_ARRAYS),
-            required=("tau_cog",),
-        )
-        return calibration_figures(
-            {
-                "alpha": s.get("alpha"),
-                "beta": s.get("beta"),
-                "epsilon": s.get("epsilon"),
-                "metrics": s,
-            },
-            arrays,
-            pole_pairs=s.get("P"),
-            run_labels=_log_run_labels(s.get("runs") or []),
-            name=str(job.params.get("name") or f"job {jid}"),
-        )
-    raise unprocessable(
-        f"job {jid} is a {job.kind!r} job, which has no figures; figures exist for "
-        + ", ".join(JOB_KINDS),
-        ("path", "job_id"),
-    )
-
-
-@router.get("/jobs/{job_id:int}", response_model=FigureSetPublic)
-def job_figures(
-    job_id: IdPath, session: SessionDep, settings: SettingsDep, motors: MotorStoreDep
-) -> Response:
-    """The figures of a succeeded job, by its kind (see the module docstring)."""
-    job, files = _job_files(session, settings, job_id)
-    try:
-        fs = _job_set(job, files, session, settings, motors)
-    except ValueError as e:  # stored results the builders cannot read
-        raise _conflict(f"job {job_id}: {e}") from None
-    return _send(fs)
-
-
-# ----------------------------------------------------------------------------------------
-# Calibrations
-
-
-def _log_run_labels(runs) -> list[str]:
-    """An uploaded log's run names (its ``run`` column) as the figures' set-point labels:
-    ``run 1``, ``run tdm-3Nm``."""
-    return [f"run {r}" for r in runs]
-
-
-def _calibration_parts(session, settings, c: Calibration) -> dict[str, Any]:
-    """The calibration as ``calibration_figures`` takes it, with the arrays it carries."""
-    arrays: dict[str, Any] = {}
-    cog = crud.get_artifact(session=session, artifact_id=c.cogging_artifact_id or 0)
-    if cog is not None:
-        try:
-            arrays["tau_cog"] = artifacts.load_array(settings.artifacts_dir, cog.path)
-        except (OSError, ValueError, PermissionError):
-            raise _conflict(f"calibration {c.id}: its cogging estimate cannot be read") from None
-    if "tau_cog" not in arrays:
-        raise _conflict(f"calibration {c.id} has no stored cogging estimate")
-    metrics = dict(c.metrics or {})
-    labels: list[str] = []
-    pole_pairs = metrics.get("P")
-    if c.job_id is not None:
-        files, _ = crud.list_artifacts(session=session, job_id=c.job_id, limit=10_000)
-        byname = {a.name: a for a in files}
-        extra = _load(
-            settings,
-            byname,
-            c.job_id,
-            ("cogging_runs", "speeds_hz", "torques") + CALIBRATION_ARRAYS,
-        )
-        arrays.update({k: v for k, v in extra.items() if k not in ("speeds_hz", "torques")})
-        if "speeds_hz" in extra and "torques" in extra:  # a campaign's set-points
-            labels = [f"{t:g} Nm, {f:g} Hz" for f in extra["speeds_hz"] for t in extra["torques"]]
-        elif isinstance(metrics.get("runs"), list):  # an uploaded log's runs
-            labels = _log_run_labels(metrics["runs"])
-        if c.source == "campaign" and "summary.json" in byname:
-            try:
-                s = artifacts.load_json(settings.artifacts_dir, byname["summary.json"].path)
-            except (OSError, ValueError, PermissionError):
-                s = {}
-            metrics.update(s.get("decoupling") or {})
-            metrics.update({f"gain_{k}": v for k, v in (s.get("gain") or {}).items()})
-            pole_pairs = pole_pairs or s.get("P")
-    return {
-        "calibration": {"alpha": c.alpha, "beta": c.beta, "epsilon": c.epsilon, "metrics": metrics},
-        "arrays": arrays,
-        "labels": labels,
-        "pole_pairs": pole_pairs if isinstance(pole_pairs, int) else None,
-    }
-
-
-@router.get("/calibrations/{calibration_id:int}", response_model=FigureSetPublic)
-def calibration_figure_set(
-    calibration_id: IdPath, session: SessionDep, settings: SettingsDep
-) -> Response:
-    """alpha, beta, epsilon and the cogging estimate of a calibration, with what its job
-    stored: the cogging of every set-point (figs 7.21, 7.22), the decoupled torque (figs
-    7.19, 7.20), H1 and its coherence (figs 7.17, 7.18)."""
-    c = session.get(Calibration, calibration_id)
-    if c is None:
-        raise not_found("calibration", calibration_id)
-    p = _calibration_parts(session, settings, c)
-    try:
-        fs = calibration_figures(
-            p["calibration"],
-            p["arrays"],
-            pole_pairs=p["pole_pairs"],
-            run_labels=p["labels"],
-            name=c.name,
-        )
-    except ValueError as e:
-        raise _conflict(f"calibration {calibration_id}: {e}") from None
-    return _send(fs)
-
-
-# ----------------------------------------------------------------------------------------
-# Compare
-
-IdList = Annotated[
-    str | None,
-    Query(
-        max_length=400,
-        pattern=r"^\s*\d{1,19}\s*(,\s*\d{1,19}\s*)*$",
-        description="Comma-separated ids, e.g. 1,2,3.",
-    ),
-]
-
-
-def _ids(text: str | None, what: str) -> list[int]:
-    if not text:
-        return []
-    ids = [int(t) for t in text.split(",")]
-    for i in ids:
-        if not 1 <= i <= 2**63 - 1:
-            raise unprocessable(f"{what}: {i} is not an id", ("query", what))
-    return list(dict.fromkeys(ids))
-
-
-@router.get("/compare", response_model=FigureSetPublic)
-def compare(
-    session: SessionDep,
-    settings: SettingsDep,
-    jobs: IdList = None,
-    calibrations: IdList = None,
-) -> Response:
-    """Two or more succeeded jobs and/or calibrations overlaid (rig runs' torque and
-    current, campaigns' fig. 7.23 means, cogging estimates), their metrics side by side."""
-    job_ids, cal_ids = _ids(jobs, "jobs"), _ids(calibrations, "calibrations")
-    if len(job_ids) + len(cal_ids) < 2:
-        raise unprocessable(
-            "compare needs at least two results: give jobs=1,2 and/or calibrations=3,4",
-            ("query", "jobs"),
-        )
-    if len(job_ids) + len(cal_ids) > MAX_COMPARE:
-        raise unprocessable(f"compare takes at most {MAX_COMPARE} results", ("query", "jobs"))
-    items = []
-    for jid in job_ids:
-        job, files = _job_files(session, settings, jid)
-        item: dict[str, Any] = {
-            "label": f"job {jid} ({job.kind})",
-            "kind": job.kind,
-            "metrics": crud.job_metrics(session=session, job_id=jid),
-            "arrays": {},
-        }
-        if job.kind == "rig":
-            item["label"] = f"job {jid} ({run_label(job.params)})"
-            item["arrays"] = _load(settings, files, jid, ("tau_meas", "tau_true", "i_ref"))
-        elif job.kind in ("campaign", "calibration"):
-            item["arrays"] = _load(settings, files, jid, ("tau_cog",))
-            if job.kind == "campaign":
-                item["summary"] = _summary(settings, files, jid)
-                item["alpha"] = item["summary"].get("alpha")
-                item["beta"] = item["summary"].get("beta")
-                item["epsilon"] = item["summary"].get("epsilon")
-        items.append(item)
-    for cid in cal_ids:
-        c = session.get(Calibration, cid)
-        if c is None:
-            raise not_found("calibration", cid)
-        p = _calibration_parts(session, settings, c)
-        items.append(
-            {
-                "label": f"calibration {cid} ({c.name})",
-                "kind": "calibration",
-                "metrics": {
-                    k: v
-                    for k, v in p["calibration"]["metrics"].items()
-                    if isinstance(v, int | float) and not isinstance(v, bool)
-                },
-                "arrays": {"tau_cog": p["arrays"]["tau_cog"]},
-                "alpha": list(c.alpha),
-                "beta": list(c.beta),
-                "epsilon": c.epsilon,
-            }
-        )
-    try:
-        fs = compare_figures(items)
-    except ValueError as e:
-        raise unprocessable(str(e), ("query",)) from None
-    return _send(fs)
 
 
 __all__ = ["router"]

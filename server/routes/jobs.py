@@ -43,6 +43,8 @@ def list_kinds() -> KindsPublic:
                 title=k.title,
                 description=k.description,
                 params_schema=k.params.model_json_schema(),
+                page=k.page.name if k.page else None,
+                figures=k.figures is not None,
             )
             for k in sorted(KINDS.values(), key=lambda k: k.name)
         ]

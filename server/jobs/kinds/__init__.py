@@ -66,7 +66,7 @@ def kinds_on_page(page: str) -> list[str]:
 
 
 def kinds_replaying(what: str) -> list[str]:
-    """The kinds whose jobs the 3D rig replays as ``what`` (``"run"`` or ``"campaign"``)."""
+    """The kinds whose jobs the 3D rig replays as ``what`` (``"run"`` or ``"runs"``)."""
     return [k.name for k in KINDS.values() if k.replay == what]
 
 

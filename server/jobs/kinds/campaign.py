@@ -222,5 +222,5 @@ KIND = JobKind(
     page=Page(name="campaign", title="Campaign"),
     figures="ripplelab.figures.campaign:job_figures",
     compare="ripplelab.figures.campaign:compare_item",
-    replay="campaign",
+    replay="runs",
 )
