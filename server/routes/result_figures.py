@@ -10,7 +10,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
-from ripplelab.figures.calibration import CALIBRATION_ARRAYS, calibration_figures
+from ripplelab.figures.calibration import calibration_figures
 from ripplelab.figures.compare import compare_figures
 
 from .. import artifacts, crud
@@ -25,6 +25,18 @@ from .figures import FigureSetPublic, conflict, send
 router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 404, 409, 413))
 
 MAX_COMPARE = 12
+CALIBRATION_ARRAYS = (
+    "gain_order",
+    "gain_H_real",
+    "gain_H_imag",
+    "gain_coherence",
+    "gain_kept",
+    "gain_powered",
+    "tau_meas",
+    "z",
+    "rest",
+    "offset",
+)
 
 
 def _stored_job(session, settings, motors, job_id: int) -> StoredJobFiles:
