@@ -126,7 +126,7 @@ def test_a_filter_with_no_match_says_so_and_the_message_goes_when_jobs_match(
 def test_integers_are_shown_in_full_and_only_other_numbers_in_exponent_form(page, web_server):
     _open(page, web_server.url, "/")
     out = page.evaluate(
-        """async () => { const { fmt } = await import('/static/js/common.js');
+        """async () => { const { fmt } = await import('/static/js/dom.js');
           return [1472345678, 223335, 12345678901, -3000000000, 0.000015, 2.5e7 + 0.5, 2.4028]
             .map(v => fmt(v)); }"""
     )

@@ -5,17 +5,9 @@ refused request and nothing fetched from outside the server, also when every req
 from __future__ import annotations
 
 import pytest
-from webkit import CHART_PAGES, PAGES, Watch, is_local, wait_ready
+from webkit import CHART_PAGES, PAGES, Watch, is_local, page_url, wait_ready
 
-
-def _url(base: str, name: str, seeded: dict[str, int]) -> str:
-    query = {
-        "compare": f"?jobs={seeded['rig_tdm']},{seeded['rig_sin']}",
-        "campaign": f"?job={seeded['campaign']}",
-        "calibration": f"?calibration={seeded['calibration']}",
-    }.get(name, "")
-    return f"{base}/{name}{query}"
-
+from ripplelab.server import webapp
 
 UNLABELLED = """() => Array.from(document.querySelectorAll('input, select, textarea, button'))
   .filter(e => e.type !== 'hidden' && e.offsetParent !== null)
@@ -66,9 +58,17 @@ def _check_page(page, url: str, name: str) -> None:
     page.set_viewport_size({"width": 1280, "height": 800})
 
 
+def test_the_pages_are_the_servers_and_the_chart_pages_are_among_them():
+    """The tests' pages are the server's navigation (its job-kind registry's), and every page
+    the tests expect to draw charts on load is one of them."""
+    assert PAGES == ("", *webapp.PAGES)
+    assert [p for p, _ in webapp.navigation()] == list(PAGES)
+    assert CHART_PAGES <= set(PAGES), CHART_PAGES - set(PAGES)
+
+
 @pytest.mark.parametrize("name", PAGES, ids=[p or "home" for p in PAGES])
 def test_every_page_draws_without_errors(page, web_server, seeded, name):
-    _check_page(page, _url(web_server.url, name, seeded), name)
+    _check_page(page, page_url(web_server.url, name, seeded), name)
     assert page.watch.problems() == []
 
 
@@ -90,7 +90,7 @@ def test_every_page_works_offline(browser, web_server, seeded, name):
     try:
         pg = ctx.new_page()
         watch = Watch(origin=web_server.url).attach(pg)
-        _check_page(pg, _url(web_server.url, name, seeded), name)
+        _check_page(pg, page_url(web_server.url, name, seeded), name)
         assert blocked == []
         assert watch.problems() == []
     finally:

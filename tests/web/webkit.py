@@ -20,6 +20,8 @@ from urllib.parse import urlparse
 import httpx
 import numpy as np
 
+from ripplelab.server.webapp import PAGES as SERVER_PAGES
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
 from srvkit import API, LiveServer  # noqa: E402
 
@@ -35,20 +37,8 @@ CHROMIUM_ARGS = [
     "--no-first-run",
 ]
 
-PAGES = (
-    "",
-    "motor",
-    "explorer",
-    "studies",
-    "jobs",
-    "run",
-    "campaign",
-    "calibration",
-    "sensitivity",
-    "production",
-    "compare",
-)
-"""The dashboard's pages (``""`` is the home page)."""
+PAGES = ("", *SERVER_PAGES)
+"""The dashboard's pages (``""`` is the home page): the server's, from its job-kind registry."""
 
 CHART_PAGES = {
     "motor",
@@ -60,7 +50,19 @@ CHART_PAGES = {
     "sensitivity",
     "production",
 }
-"""Pages that draw charts as soon as they load on a seeded server."""
+"""Pages that draw charts as soon as they load on a seeded server (the tests' expectation;
+``test_web_pages`` checks that each is one of :data:`PAGES`)."""
+
+
+def page_url(base: str, name: str, seeded: dict[str, int]) -> str:
+    """The address of page ``name`` showing seeded results (each other page opens on its
+    newest result)."""
+    query = {
+        "compare": f"?jobs={seeded['rig_tdm']},{seeded['rig_sin']}",
+        "campaign": f"?job={seeded['campaign']}",
+        "calibration": f"?calibration={seeded['calibration']}",
+    }.get(name, "")
+    return f"{base}/{name}{query}"
 
 
 def chromium_path() -> str | None:

@@ -1,32 +1,25 @@
-// The pages that show one finished job's figures (Run, Campaign, Sensitivity): a picker of
-// the succeeded jobs of their kinds (?job=ID in the URL) and GET /figures/jobs/{id}.
+// The pages that show one finished job's figures (Run, Campaign, Sensitivity, Production): a
+// picker of the succeeded jobs of the page's kinds (PAGE_KINDS of the server's registry;
+// ?job=ID in the URL) and GET /figures/jobs/{id}.
 
-import {
-  $, Board, RESULT_PAGE, api, busy, fillSelect, fmt, frame, h, jobLabel, list, params, ready, say,
-  setParams,
-} from "./common.js";
+import { api, list } from "./api.js";
+import { Board } from "./board.js";
+import { $, fillSelect, fmt, h, say } from "./dom.js";
+import { busy, frame, pageLabel, ready } from "./frame.js";
+import { jobLabel, kindName, kindWords } from "./jobs.js";
+import { PAGE_KINDS, RESULT_PAGE } from "./site.js";
+import { params, setParams } from "./url.js";
 
-/** A job kind in words ("a campaign", "a rig run"). */
-const KIND_WORDS = {
-  rig: "a rig run",
-  campaign: "a campaign",
-  tolerance: "a tolerance study",
-  sensitivity: "a sensitivity sweep",
-  production: "a production line",
-  calibration: "a calibration",
-  study: "a chapter 4 study",
-  selftest: "a self-test",
-};
-const kindWords = (k) => KIND_WORDS[k] || `a ${k} job`;
-
-/** Wire a job page: `kinds` it shows, `page` its nav name, `newKind` the form to link;
- * `onShow(id)` is called with the job shown (the Run page replays it in the 3D view). */
-export function jobPage({ page, kinds, newKind, groups = {}, onShow = null }) {
+/** Wire the job page `page` (its nav name): it shows the jobs of the kinds the registry puts
+ * on it, and its "New job" link opens the form of the first of them; `onShow(id, job)` is
+ * called with the job shown (the Run and Campaign pages replay it in the 3D view). */
+export function jobPage({ page, groups = {}, onShow = null }) {
+  const kinds = PAGE_KINDS[page] || [];
   frame(page);
   const board = new Board($("#board"), { groups });
   const select = $("#job");
   const msg = $("#msg");
-  $("#new-link").href = `/jobs?new=${newKind}`;
+  if (kinds.length) $("#new-link").href = `/jobs?new=${kinds[0]}`;
 
   function describe(job) {
     const p = job.params || {};
@@ -47,7 +40,8 @@ export function jobPage({ page, kinds, newKind, groups = {}, onShow = null }) {
 
   async function show(id) {
     if (!id) {
-      board.clear(`No finished ${kinds.join(" or ")} job yet: start one from the Jobs page.`);
+      const what = kinds.map(kindName).join(" or ");
+      board.clear(`No finished ${what} yet: start one from the Jobs page.`);
       return;
     }
     setParams({ job: id });
@@ -58,7 +52,7 @@ export function jobPage({ page, kinds, newKind, groups = {}, onShow = null }) {
         wrongKind(job);
         return;
       }
-      if (onShow) onShow(id);
+      if (onShow) onShow(id, job);
       const set = await busy(api(`/figures/jobs/${id}`));
       describe(job);
       say(msg, "");
@@ -75,8 +69,7 @@ export function jobPage({ page, kinds, newKind, groups = {}, onShow = null }) {
     const other = RESULT_PAGE[job.kind];
     say(msg, `Job ${job.id} is ${kindWords(job.kind)}, not ${here}.`, "error");
     if (other && other !== page) {
-      const name = other[0].toUpperCase() + other.slice(1);
-      msg.append(" ", h("a", { href: `/${other}?job=${job.id}` }, `Open it on the ${name} page`), ".");
+      msg.append(" ", h("a", { href: `/${other}?job=${job.id}` }, `Open it on the ${pageLabel(other)} page`), ".");
     }
     $("#job-info").replaceChildren();
     const opt = Array.from(select.options).find((o) => o.value === String(job.id));

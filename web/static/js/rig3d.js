@@ -3,7 +3,8 @@
 // (?run=ID&compare=ID), so the iframe is reloaded when the page's selection changes.
 // GET /api/v1/health says whether the viewer runs and on which port it really got.
 
-import { API, h } from "./common.js";
+import { API } from "./api.js";
+import { h } from "./dom.js";
 
 let status = null;
 

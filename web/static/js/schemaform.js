@@ -1,7 +1,7 @@
 // A form generated from a job kind's JSON schema (GET /api/v1/jobs/kinds): one labelled
 // control per parameter, read back into the parameters object the API validates.
 
-import { h } from "./common.js";
+import { h } from "./dom.js";
 
 function resolve(schema, root) {
   if (schema && schema.$ref) {

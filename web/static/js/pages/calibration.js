@@ -1,12 +1,17 @@
 // Calibration: a stored calibration's alpha, beta, epsilon and figures (figs 7.17-7.22 as far
 // as stored), its exports, and the upload of rig logs that runs a calibration job.
 
-import {
-  $, Board, api, busy, csvList, fillSelect, fmt, follow, frame, h, list, params,
-  progressBar, ready, say, setParams, simpleTable, updateBar,
-} from "../common.js";
+import { api, list } from "../api.js";
+import { Board } from "../board.js";
+import { $, fillSelect, fmt, h, say } from "../dom.js";
+import { busy, frame, ready } from "../frame.js";
+import { follow, progressBar, updateBar } from "../jobs.js";
+import { RESULT_PAGE } from "../site.js";
+import { simpleTable } from "../tables.js";
+import { csvList, params, setParams } from "../url.js";
 
-frame("calibration");
+const PAGE = "calibration";
+frame(PAGE);
 
 const board = new Board($("#board"));
 const select = $("#calibration");
@@ -27,6 +32,17 @@ async function exportFormats() {
   return ["calibration"];
 }
 
+/** A link to the job that made a calibration: the page of its results when that is another
+ * page (a campaign's), else the Jobs list of its kind. */
+function jobLink(id) {
+  const a = h("a", { href: "/jobs" }, `job #${id}`);
+  api(`/jobs/${id}`).then((job) => {
+    const page = RESULT_PAGE[job.kind];
+    a.href = page && page !== PAGE && job.state === "succeeded" ? `/${page}?job=${id}` : `/jobs?kind=${job.kind}`;
+  }).catch(() => {});
+  return a;
+}
+
 function info(c) {
   // A dynamic sensor's α and β are referred to it (eqs 5.1-5.2); the calibration file and
   // the exports carry them divided by ε (eq. 5.24): both are shown.
@@ -42,7 +58,7 @@ function info(c) {
     : ["", "α (eq. 5.1)", "β (A, eq. 5.2)"];
   const parts = [
     h("p", { class: "small" }, `#${c.id} ${c.name}, from ${c.source}`,
-      c.job_id ? [" (", h("a", { href: `/jobs?kind=${c.source === "campaign" ? "campaign" : "calibration"}` }, `job #${c.job_id}`), ")"] : null),
+      c.job_id ? [" (", jobLink(c.job_id), ")"] : null),
     simpleTable(head, rows),
     h("p", { class: "small", style: "margin-top:.4rem" }, `ε (eq. 5.24): ${fmt(c.epsilon)}`,
       trueUnits ? ". The calibration file and every export hand α, β and the cogging on in true units, divided by ε." : null),
@@ -96,7 +112,7 @@ $("#upload").addEventListener("submit", async (ev) => {
   data.append("log", log);
   if ($("#u-emf").files[0]) data.append("emf", $("#u-emf").files[0]);
   if ($("#u-motor").value) data.append("motor_id", $("#u-motor").value);
-  data.append("name", $("#u-name").value || "calibration");
+  if ($("#u-name").value) data.append("name", $("#u-name").value); // else the server's default
   for (const [id, key] of [["#u-pp", "pole_pairs"], ["#u-states", "encoder_states"], ["#u-eps", "epsilon"]]) {
     if ($(id).value) data.append(key, $(id).value);
   }

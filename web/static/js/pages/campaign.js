@@ -1,10 +1,14 @@
-// Campaign: the figures of a succeeded campaign or tolerance job (GET /figures/jobs/{id}),
-// and the 3D replay of the runs a campaign keeps (its summary's `replay.runs`: the last
-// revolution of every run at one speed; the viewer's key of run K of job J is "J-K").
+// Campaign: the figures of a succeeded job of the page's kinds (a campaign, a tolerance
+// study: GET /figures/jobs/{id}), and for a kind the 3D rig replays the replay of the runs
+// it keeps (its summary's `replay.runs`: the last revolution of every run at one
+// speed; the viewer's key of run K of job J is "J-K").
 
-import { $, api, fillSelect, h, params, setParams } from "../common.js";
+import { api } from "../api.js";
+import { $, fillSelect, h } from "../dom.js";
+import { params, setParams } from "../url.js";
 import { jobPage } from "../jobview.js";
 import { rig3dPanel } from "../rig3d.js";
+import { KINDS } from "../site.js";
 
 const initial = params(); // read before the job picker rewrites the URL
 const slot = $("#rig3d");
@@ -24,13 +28,15 @@ function defaults(runs) {
   return [a >= 0 ? a : 0, b >= 0 ? b : -1];
 }
 
-async function showReplay(id) {
+async function showReplay(id, job) {
   let runs = [];
-  try {
-    const res = await api(`/results/${id}`);
-    runs = ((res.summary || {}).replay || {}).runs || [];
-  } catch {
-    runs = [];
+  if (KINDS[job.kind].replay) {
+    try {
+      const res = await api(`/results/${id}`);
+      runs = ((res.summary || {}).replay || {}).runs || [];
+    } catch {
+      runs = [];
+    }
   }
   if (!runs.length) {
     pick.hidden = true;
@@ -65,8 +71,6 @@ async function showReplay(id) {
 
 jobPage({
   page: "campaign",
-  kinds: ["campaign", "tolerance"],
-  newKind: "campaign",
   // the speed x torque surfaces (one WebGL chart), the harmonic comparisons and the
   // currents of fig. 7.26 each share a card with a chooser
   groups: {
@@ -74,5 +78,5 @@ jobPage({
     harmonics_: "Configuration",
     currents_: "Set-point",
   },
-  onShow: (id) => showReplay(id),
+  onShow: (id, job) => showReplay(id, job),
 });

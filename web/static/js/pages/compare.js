@@ -1,13 +1,19 @@
 // Compare: GET /figures/compare?jobs=..&calibrations=.. for the results ticked (in the URL).
 
-import { $, $$, Board, api, busy, csvList, frame, h, jobLabel, list, params, ready, say, setParams } from "../common.js";
+import { api, list } from "../api.js";
+import { Board } from "../board.js";
+import { $, $$, h, say } from "../dom.js";
+import { busy, frame, ready } from "../frame.js";
+import { jobLabel } from "../jobs.js";
+import { csvList, params, setParams } from "../url.js";
 import { rig3dPanel } from "../rig3d.js";
+import { KINDS } from "../site.js";
 
 frame("compare");
 const slot = $("#rig3d");
 const rig3d = rig3dPanel(slot);
-slot.hidden = true; // shown while a rig run is ticked
-let rigJobs = new Set();
+slot.hidden = true; // shown while a job that replays as one run is ticked
+let runJobs = new Set(); // the jobs the 3D rig replays as one run (rig runs)
 
 const TMAX = "% of T_max";
 /** The metrics' code names (server/figures: the rig run's, the calibration's and the
@@ -94,7 +100,8 @@ function labelMetrics(set) {
 
 const board = new Board($("#board"));
 const msg = $("#msg");
-const KINDS = ["rig", "campaign", "calibration"];
+/** The kinds whose results compare (the registry's `compare`). */
+const COMPARED = Object.keys(KINDS).filter((k) => KINDS[k].compare);
 
 function boxes(root, items, chosen, name) {
   root.replaceChildren(...items.map(([id, label]) => {
@@ -111,8 +118,8 @@ async function draw() {
   const jobs = ticked("jobs");
   const cals = ticked("calibrations");
   setParams({ jobs, calibrations: cals });
-  // The first two rig runs ticked replay side by side in the 3D view.
-  const runs = jobs.filter((id) => rigJobs.has(id));
+  // The first two runs ticked replay side by side in the 3D view.
+  const runs = jobs.filter((id) => runJobs.has(id));
   slot.hidden = !runs.length; // no empty 3D panel beside calibrations or campaigns
   if (runs.length) rig3d.show(runs[0], runs[1]);
   if (jobs.length + cals.length < 2) {
@@ -136,11 +143,11 @@ async function draw() {
   const q = params();
   try {
     const [byKind, cals] = await Promise.all([
-      Promise.all(KINDS.map((k) => list(`/jobs?kind=${k}&state=succeeded`))),
+      Promise.all(COMPARED.map((k) => list(`/jobs?kind=${k}&state=succeeded`))),
       list("/calibrations"),
     ]);
     const jobs = byKind.flat().sort((a, b) => b.id - a.id);
-    rigJobs = new Set(jobs.filter((j) => j.kind === "rig").map((j) => String(j.id)));
+    runJobs = new Set(jobs.filter((j) => KINDS[j.kind].replay === "run").map((j) => String(j.id)));
     boxes($("#jobs-list"), jobs.map((j) => [j.id, jobLabel(j, false)]), new Set(csvList(q.jobs)), "jobs");
     boxes($("#cals-list"), cals.sort((a, b) => b.id - a.id).map((c) => [c.id, `#${c.id} ${c.name} (${c.source})`]),
       new Set(csvList(q.calibrations)), "calibrations");

@@ -1,10 +1,11 @@
 // Method explorer: POST /figures/waveform on every input change (debounced while typing),
 // the per-phase current and torque output (figs 4.1, 4.2, 4.6) and the metrics table.
 
-import {
-  $, Board, api, busy, csvList, debounce, fillSelect, frame, h, list, motorBody, params,
-  ready, say, setParams,
-} from "../common.js";
+import { api, list, motorBody } from "../api.js";
+import { Board } from "../board.js";
+import { $, debounce, fillSelect, h, say } from "../dom.js";
+import { busy, frame, ready } from "../frame.js";
+import { csvList, params, setParams } from "../url.js";
 
 frame("explorer");
 

@@ -1,6 +1,11 @@
 // Home: the workflow's pages, the latest jobs and the server's health.
 
-import { $, RESULT_PAGE, api, duration, frame, h, ready, simpleTable } from "../common.js";
+import { api } from "../api.js";
+import { $, h } from "../dom.js";
+import { frame, ready } from "../frame.js";
+import { duration } from "../jobs.js";
+import { RESULT_PAGE } from "../site.js";
+import { simpleTable } from "../tables.js";
 
 frame("");
 

@@ -1,10 +1,12 @@
 // Jobs: the list (state, kind, progress, duration, cancel) with filters, and a form per job
 // kind generated from GET /jobs/kinds. Active jobs follow their server-sent events.
 
-import {
-  $, FINAL, RESULT_PAGE, api, csvList, duration, fillSelect, follow, frame, h, params,
-  progressBar, ready, say, setParams, updateBar, when,
-} from "../common.js";
+import { api } from "../api.js";
+import { $, fillSelect, h, say } from "../dom.js";
+import { frame, ready } from "../frame.js";
+import { FINAL, duration, follow, progressBar, updateBar, when } from "../jobs.js";
+import { PAGES, PAGE_KINDS, RESULT_PAGE } from "../site.js";
+import { csvList, params, setParams } from "../url.js";
 import { buildForm, clearFieldError, errorWords, showFieldError } from "../schemaform.js";
 
 frame("jobs");
@@ -255,6 +257,14 @@ function refusal(e) {
   return `${head} ${[...shown, ...unmatched].join("; ")}`;
 }
 
+/** The form shown first: the kind submitted by the first result page after Jobs in the
+ * navigation (the workflow's next step), else the first kind. */
+function firstKind() {
+  const here = PAGES.findIndex(([p]) => p === "jobs");
+  const next = PAGES.slice(here + 1).find(([p]) => (PAGE_KINDS[p] || []).length);
+  return next ? PAGE_KINDS[next[0]][0] : (kinds[0] || {}).name;
+}
+
 async function start() {
   try {
     kinds = (await api("/jobs/kinds")).data;
@@ -267,7 +277,7 @@ async function start() {
   // the help line below it
   fillSelect($("#kind"), kinds.map((k) => [k.name, k.title]));
   fillSelect($("#kind-filter"), [["", "all kinds"], ...kinds.map((k) => [k.name, k.name])], filter.kind);
-  showKind(q.new || (kinds.find((k) => k.name === "rig") || kinds[0]).name);
+  showKind(q.new || firstKind());
   await refresh(true);
   ready();
   setInterval(() => refresh(), 2000);

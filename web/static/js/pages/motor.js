@@ -1,9 +1,12 @@
 // Motor: the back EMF and cogging of a preset, a stored motor or a harmonic description
 // (figs 7.3, 7.10, 7.12, 7.13, 7.16), and the forms that create motors.
 
-import {
-  $, $$, Board, api, busy, fillSelect, frame, h, list, params, ready, say, setParams, simpleTable,
-} from "../common.js";
+import { api, list } from "../api.js";
+import { Board } from "../board.js";
+import { $, $$, fillSelect, h, say } from "../dom.js";
+import { busy, frame, ready } from "../frame.js";
+import { simpleTable } from "../tables.js";
+import { params, setParams } from "../url.js";
 
 frame("motor");
 

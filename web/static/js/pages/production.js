@@ -2,4 +2,4 @@
 
 import { jobPage } from "../jobview.js";
 
-jobPage({ page: "production", kinds: ["production"], newKind: "production" });
+jobPage({ page: "production" });

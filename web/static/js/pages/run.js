@@ -1,18 +1,17 @@
-// Run: the figures of a succeeded rig job (GET /figures/jobs/{id}).
+// Run: the figures of a succeeded rig run (GET /figures/jobs/{id}), replayed in the 3D view.
 
-import { $ } from "../common.js";
+import { $ } from "../dom.js";
 import { jobPage } from "../jobview.js";
 import { rig3dPanel } from "../rig3d.js";
+import { KINDS } from "../site.js";
 
 const slot = $("#rig3d");
 const rig3d = rig3dPanel(slot);
-slot.hidden = true; // until a rig run is shown (not for a job of another kind)
+slot.hidden = true; // until a job the 3D rig replays as one run is shown
 jobPage({
   page: "run",
-  kinds: ["rig"],
-  newKind: "rig",
-  onShow: (id) => {
-    slot.hidden = false;
-    rig3d.show(id);
+  onShow: (id, job) => {
+    slot.hidden = KINDS[job.kind].replay !== "run";
+    if (!slot.hidden) rig3d.show(id);
   },
 });

@@ -2,4 +2,4 @@
 
 import { jobPage } from "../jobview.js";
 
-jobPage({ page: "sensitivity", kinds: ["sensitivity"], newKind: "sensitivity" });
+jobPage({ page: "sensitivity" });

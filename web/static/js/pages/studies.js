@@ -1,7 +1,11 @@
 // Studies: GET /figures/studies, grouped by study (its tables with the thesis's numbers,
 // then its charts).
 
-import { $, Board, api, busy, frame, h, params, ready, say, setParams } from "../common.js";
+import { api } from "../api.js";
+import { Board } from "../board.js";
+import { $, h, say } from "../dom.js";
+import { busy, frame, ready } from "../frame.js";
+import { params, setParams } from "../url.js";
 
 frame("studies");
 
@@ -16,7 +20,7 @@ const TITLES = {
 };
 
 const study = (key) => (key.match(/^(table|fig)-\d+\.\d+/) || [key])[0];
-const select = $("#study");
+const select = $("#study-select");
 let boards = [];
 
 async function load() {

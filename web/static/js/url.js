@@ -1,0 +1,22 @@
+// URL state: the view of a page in its query string, so that a link reproduces it.
+
+/** The query string as an object of strings. */
+export function params() {
+  return Object.fromEntries(new URLSearchParams(location.search));
+}
+
+/** Put `state` in the query string (empty values dropped), so a link reproduces the view. */
+export function setParams(state, { push = false } = {}) {
+  const q = new URLSearchParams();
+  for (const [k, v] of Object.entries(state)) {
+    if (v === undefined || v === null || v === "" || (Array.isArray(v) && !v.length)) continue;
+    q.set(k, Array.isArray(v) ? v.join(",") : String(v));
+  }
+  const s = q.toString();
+  const url = `${location.pathname}${s ? `?${s}` : ""}`;
+  if (url === `${location.pathname}${location.search}`) return;
+  if (push) history.pushState(null, "", url);
+  else history.replaceState(null, "", url);
+}
+
+export const csvList = (s) => (s ? String(s).split(",").map((x) => x.trim()).filter(Boolean) : []);
