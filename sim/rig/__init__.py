@@ -6,6 +6,7 @@ method, pick an :class:`OperatingPoint`, :func:`run` (or :func:`run_many`), anal
 position-based logs of the returned :class:`RigRun`.
 """
 
+from .checks import F_HZ_MAX
 from .experiments import (
     EXPERIMENTS,
     SPEEDS_HZ,
@@ -54,7 +55,7 @@ from .params import (
 )
 from .results import OperatingPoint, RigRun, Trace
 from .run import RIG_FDM_OPTIONS, run, run_locked, run_many, run_method, run_open_circuit
-from .startup import F_HZ_MAX, reference_counts
+from .startup import reference_counts
 
 __all__ = [
     "DAQ",

@@ -1,10 +1,10 @@
 """What the rig can measure with a given motor: the checks a request passes before it runs.
 
 The rig simulates whatever it is given within its hard limits (one encoder state per
-control sample, the brake's torque, the ADC's range: :mod:`sim.rig.startup`). A request
-for a rig run or a campaign is also refused when its numbers would not mean what they
-say. Each refusal names the request's field, the reason (with its thesis section) and
-what to change:
+control sample, the brake's torque, the ADC's range: :mod:`sim.rig.checks`,
+:mod:`sim.rig.startup`). A request for a rig run or a campaign is also refused when its
+numbers would not mean what they say. Each refusal names the request's field, the
+reason (with its thesis section) and what to change:
 
 - **Speed against the housing's resonance** (§6.3.2). The torque sensor's gain is
   linear within 5 % only at frequencies at least five times below the first natural
@@ -19,7 +19,7 @@ what to change:
   9th electrical (eqs 6.1–6.3: 0.97 Hz with its 140 Hz); :func:`harmonic_limit_hz`
   gives it for reports.
 - **Speed against the encoder** (§6.5.1): the kernel takes one state change per control
-  sample, ``f n_enc t_s < 1``; and at most :data:`~sim.rig.startup.F_HZ_MAX`.
+  sample, ``f n_enc t_s < 1``; and at most :data:`~sim.rig.checks.F_HZ_MAX`.
 - **Torque against the brake** (§7.3, eq. B.1): the set-point must exceed the bearing
   friction at the speed and be within what the brake at full strength plus friction
   holds there.
@@ -44,8 +44,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from ..thesis import FDM_L
-from .params import ENCODER_STATES_MAX, Rig, cdu_rig
-from .startup import F_HZ_MAX
+from .checks import F_HZ_MAX
+from .params import Rig, cdu_rig
+from .sensors import ENCODER_STATES_MAX
 
 RESONANCE_FACTOR = 5.0
 """§6.3.2: measure at least five times below the first natural frequency (linearity

@@ -18,14 +18,11 @@ from ..dispatch import current_mapper
 from ..methods import reference_current
 from ..motor import Motor
 from ..thesis import FDM_L
+from .checks import check_revs, check_rig_motor, check_seed, check_speed
 from .params import Rig, cdu_rig, check_loop_stable, rig_for
 from .results import OperatingPoint, RigRun, Trace, run_from_records, trace_from_records
 from .startup import (
     Progress,
-    check_revs,
-    check_rig_motor,
-    check_seed,
-    check_speed,
     locked_start,
     make_batch,
     open_circuit_decay,

@@ -6,8 +6,9 @@ and :func:`locked_start` give the :data:`~sim.rig.records.INIT` record (and the 
 per-point parameters) of each kind of run: every powered or driven run starts from its
 steady state (speed, currents and integrators at their settled values), so that only a
 short prefix for the loops' own settling is simulated and discarded. A :class:`Batch`
-holds every input of one compiled call; :func:`simulate` runs it. Every input is checked
-here before anything is simulated.
+holds every input of one compiled call; :func:`simulate` runs it, in the groups of
+:func:`~sim.rig.schedule.lane_groups`. Every input is checked before anything is
+simulated (:mod:`sim.rig.checks`, whose names this module re-exports).
 """
 
 from __future__ import annotations
@@ -23,7 +24,16 @@ import numpy as np
 
 from ..motor import Motor
 from . import kernel as kn
-from .params import Rig, check_loop_stable
+from .checks import (
+    EXACT_INT,
+    F_HZ_MAX,
+    check_pi_exact,
+    check_revs,
+    check_rig_motor,
+    check_seed,
+    check_speed,
+)
+from .params import Rig
 from .records import (
     INIT,
     LOG,
@@ -38,57 +48,35 @@ from .records import (
     TRACE,
 )
 from .results import OperatingPoint
+from .schedule import N_LANES, lane_groups
 
-F_HZ_MAX = 20.0
-"""Highest speed the rig simulates (Hz). The kernel takes at most one encoder state
-change per control sample; :func:`check_speed` also holds every speed under that
-(4096 states at 100 kHz: 24.4 Hz)."""
+__all__ = [
+    "EXACT_INT",
+    "F_HZ_MAX",
+    "N_LANES",
+    "PROGRESS_POLL_S",
+    "PWM_SHIFT",
+    "Batch",
+    "Progress",
+    "batch_fraction",
+    "check_pi_exact",
+    "check_revs",
+    "check_rig_motor",
+    "check_seed",
+    "check_speed",
+    "lane_groups",
+    "locked_start",
+    "make_batch",
+    "open_circuit_decay",
+    "open_circuit_start",
+    "powered_start",
+    "reference_counts",
+    "rig_params",
+    "simulate",
+    "tables",
+]
 
-# ---- checks -----------------------------------------------------------------------------
-
-
-def check_rig_motor(motor: Motor, rig: Rig) -> None:
-    """Raise ValueError unless ``motor`` fits ``rig``'s encoder and its loops are stable."""
-    if not isinstance(motor, Motor):
-        raise ValueError("motor must be a sim.motor.Motor")
-    if not isinstance(rig, Rig):
-        raise ValueError("rig must be a sim.rig.Rig")
-    if motor.n_enc != rig.encoder.n_enc:
-        raise ValueError(
-            f"motor tables have {motor.n_enc} encoder states but the rig's encoder has "
-            f"{rig.encoder.n_enc}: give the rig an encoder of the motor's states "
-            "(sim.rig.rig_for(motor, rig))"
-        )
-    check_loop_stable(rig)
-
-
-def check_revs(revs) -> int:
-    """The number of logged revolutions as an int; ValueError unless positive."""
-    if isinstance(revs, bool) or int(revs) != revs or revs < 1:
-        raise ValueError(f"revs must be a positive integer, got {revs!r}")
-    return int(revs)
-
-
-def check_seed(seed) -> int:
-    """A noise seed as an int; ValueError unless in 0 .. 2**53 - 1."""
-    if isinstance(seed, bool) or int(seed) != seed or not 0 <= seed < 2**53:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    return int(seed)
-
-
-def check_speed(f_hz: float, rig: Rig) -> None:
-    """ValueError unless ``0 < f_hz <= F_HZ_MAX`` and the encoder moves by less than
-    one state per control sample at ``f_hz``."""
-    if not (math.isfinite(f_hz) and f_hz > 0):
-        raise ValueError(f"speed must be positive, got {f_hz!r} Hz")
-    if f_hz > F_HZ_MAX:
-        raise ValueError(f"speed {f_hz} Hz is above the rig's limit of {F_HZ_MAX} Hz")
-    per_sample = f_hz * rig.encoder.n_enc * rig.controller.ts
-    if per_sample >= 1.0:
-        raise ValueError(
-            f"speed {f_hz} Hz moves the {rig.encoder.n_enc}-state encoder by "
-            f"{per_sample:.2f} states per control sample: the rig logs one state at a time"
-        )
+# ---- packing ----------------------------------------------------------------------------
 
 
 def reference_counts(I_ref: np.ndarray, rig: Rig, n_enc: int) -> np.ndarray:
@@ -109,9 +97,6 @@ def reference_counts(I_ref: np.ndarray, rig: Rig, n_enc: int) -> np.ndarray:
             f"outside the current sensor's ADC range ({i_lo:.1f} .. {i_hi:.1f} A)"
         )
     return n.astype(np.int64)
-
-
-# ---- packing ----------------------------------------------------------------------------
 
 
 def tables(motor: Motor) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -222,6 +207,25 @@ def _window(init: np.ndarray, n: int, n_settle: int, revs: int, t_total: float, 
     init["n_expect"] = max(1, int(t_total / ts))
 
 
+def _brake_strength(op: OperatingPoint, rig: Rig) -> float:
+    """Brake strength (0–1) that holds ``op.f_hz`` at ``op.tau_ref`` (eq. B.1, §7.3);
+    ValueError when the brake at full strength, or the bearings alone, cannot."""
+    w_set = op.omega
+    t_max = rig.max_torque(op.f_hz)
+    fric_set = rig.mechanics.friction(w_set)
+    if op.tau_ref > t_max:
+        raise ValueError(
+            f"the brake cannot hold {op.tau_ref:g} Nm at {op.f_hz:g} Hz: at full strength "
+            f"its torque there plus friction is {t_max:.3f} Nm (eq. B.1, §7.3)"
+        )
+    if op.tau_ref <= fric_set:
+        raise ValueError(
+            f"the torque set-point {op.tau_ref:g} Nm does not exceed the bearing friction "
+            f"at {op.f_hz:g} Hz ({fric_set:.3f} Nm): the brake cannot set that speed"
+        )
+    return (op.tau_ref - fric_set) / (rig.brake.c * w_set)  # eq. B.1
+
+
 def powered_start(
     motor: Motor,
     ref_c: np.ndarray,
@@ -251,20 +255,7 @@ def powered_start(
     n = motor.n_enc
     cs, pl, mech, tsn = rig.current_sensor, rig.plant, rig.mechanics, rig.torque_sensor
     check_speed(op.f_hz, rig)
-    w_set = op.omega
-    t_max = rig.max_torque(op.f_hz)
-    fric_set = mech.friction(w_set)
-    if op.tau_ref > t_max:
-        raise ValueError(
-            f"the brake cannot hold {op.tau_ref:g} Nm at {op.f_hz:g} Hz: at full strength "
-            f"its torque there plus friction is {t_max:.3f} Nm (eq. B.1, §7.3)"
-        )
-    if op.tau_ref <= fric_set:
-        raise ValueError(
-            f"the torque set-point {op.tau_ref:g} Nm does not exceed the bearing friction "
-            f"at {op.f_hz:g} Hz ({fric_set:.3f} Nm): the brake cannot set that speed"
-        )
-    strength = (op.tau_ref - fric_set) / (rig.brake.c * w_set)  # eq. B.1
+    strength = _brake_strength(op, rig)
     cb = strength * rig.brake.c
     # steady state from the true currents the sensor chains make of the reference
     i_tab = (ref_c - cs.o) / cs.G  # alpha i_ref + beta, eqs 5.1-5.2
@@ -397,38 +388,6 @@ class Batch:
     n_trace: int = 0
 
 
-EXACT_INT = 2**53
-"""Whole numbers below this are exact in float64, in which the kernel holds the DSP's
-fixed-point integers (:func:`~sim.rig.kernel._pi_fixed`)."""
-
-
-def check_pi_exact(prm: np.ndarray, init: np.ndarray) -> None:
-    """Raise ValueError unless every integer of the fixed-point PI stays below
-    :data:`EXACT_INT` in magnitude, so that float64 holds it exactly (eqs 7.8–7.11).
-
-    With a count error ``|e| <= n_max`` (reference and reading are both ADC counts), an
-    unlimited step leaves ``|uq| <= (up_max + 1) 2^pwm_s / pwm_m`` and so the integral
-    within that plus ``Kp_dsp n_max 2^q_shift``; a limited step keeps the integral it had.
-    The largest product, ``uq pwm_m``, is bounded from there and from the start."""
-    for p, ini in zip(np.atleast_1d(prm), np.atleast_1d(init), strict=True):
-        if not p["fixed_point"]:
-            continue
-        a0 = ini["acc_q"]
-        e = float(p["n_max"])
-        kp_e = float(p["Kp_dsp"]) * e * 2.0 ** float(p["q_shift"])
-        ki_e = float(p["Ki_dsp"]) * e
-        up_max = math.floor(p["duty_max"] * p["pwm_bias"])
-        uq_free = (up_max + 1) * 2.0 ** float(p["pwm_s"]) / float(p["pwm_m"])
-        acc = max(float(np.max(np.abs(a0))), uq_free + kp_e)
-        worst = (acc + ki_e + kp_e) * float(p["pwm_m"])
-        if not worst < EXACT_INT:
-            raise ValueError(
-                "the fixed-point current controller's gains are too large for the rig's "
-                f"kernel: its products reach {worst:.3g}, beyond 2^53 (Kp_dsp "
-                f"{int(p['Kp_dsp'])}, Ki_dsp {int(p['Ki_dsp'])}, PWM scale {int(p['pwm_m'])})"
-            )
-
-
 def make_batch(prm, init, refs, tabs, inj=None, *, trace: bool = False) -> Batch:
     """A :class:`Batch` of the per-point records ``prm`` and ``init`` (sequences or
     arrays) and reference tables; with ``trace``, room for every sample of the longest
@@ -455,45 +414,6 @@ def batch_fraction(init: np.ndarray, stats: np.ndarray) -> float:
     part = np.minimum(stats["n_samples"] / expect, 0.99)
     part = np.where(stats["done"], 1.0, part)
     return float(np.mean(part))
-
-
-N_LANES = 16
-"""Operating points one core runs side by side (:mod:`~sim.rig.kernel`'s lanes)."""
-
-_PER_POINT = ("c_brake", "omega_set")
-"""The :data:`~sim.rig.records.PARAMS` fields that may differ between the points of one
-compiled call: each point's brake and drive set-point."""
-
-
-def lane_groups(prm: np.ndarray, init: np.ndarray, n_groups: int = 1) -> list[np.ndarray]:
-    """The points of a batch as the kernel runs them: the points that share every
-    :data:`~sim.rig.records.PARAMS` field but :data:`_PER_POINT` go into one group,
-    longest runs first (so that the lanes' tail is short); each group is dealt out to
-    ``n_groups`` cores, longest run to the least loaded. Returns ``orders``: for each
-    compiled call, an ``(n_groups, m)`` array of point indices padded with -1."""
-    key = prm.copy()
-    for f in _PER_POINT:
-        key[f] = 0
-    raw = [key[o].tobytes() for o in range(prm.shape[0])]
-    groups: dict[bytes, list[int]] = {}
-    for o, kb in enumerate(raw):
-        groups.setdefault(kb, []).append(o)
-    out = []
-    for members in groups.values():
-        steps = init["n_steps"][members]
-        ranked = [members[q] for q in np.argsort(-steps, kind="stable")]
-        cores: list[list[int]] = [[] for _ in range(max(1, min(n_groups, len(ranked))))]
-        load = [0] * len(cores)
-        for o in ranked:
-            q = load.index(min(load))
-            cores[q].append(o)
-            load[q] += int(init["n_steps"][o])
-        m = max(len(cq) for cq in cores)
-        orders = np.full((len(cores), m), -1, np.int64)
-        for q, cq in enumerate(cores):
-            orders[q, : len(cq)] = cq
-        out.append(orders)
-    return out
 
 
 def simulate(

@@ -36,7 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import KO_IDENTIFIED, CurrentSensor, Rig, _non_negative, winding_gain
+from ._fields import _non_negative
+from .params import Rig
+from .plant import KO_IDENTIFIED, winding_gain
+from .sensors import CurrentSensor
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -1,39 +1,10 @@
-"""The compiled inner loop of the simulated rig: one fixed 100 kHz step at a time.
+"""The lane loop, compiled: up to :data:`LANES` operating points side by side on one core.
 
-Per control sample, for each of the three independent phase loops (§6.4.1):
-
-1. :func:`_adc` converts the true current through the phase's true sensor chain, with
-   noise and 12-bit quantisation (eqs 7.12–7.16);
-2. the PI controller compares it with the reference table entry of the current encoder
-   state, both in ADC counts (§6.4.3), in the DSP's fixed-point form
-   (:func:`_pi_fixed`, eqs 7.8–7.11) or in floating point (:func:`_pi_float`, eqs
-   7.4–7.7), and saturates the duty;
-3. the winding (:func:`_winding`) advances by the exact step of its first-order lag
-   driven by the duty held by the PWM and delayed by the transport delay
-   (:func:`_delayed_duty`: whole samples from a ring buffer, the fraction as the exact
-   split of the step between two held duties), less the dead time and the back EMF
-   (eqs 7.1–7.3).
-
-Then the shaft (:func:`_shaft`): motor, cogging, brake (eq. B.1) and friction torques
-(or the external drive's belt), semi-implicit Euler; the housing on its piezos
-(:func:`_housing`): an exactly discretised resonator and high-pass (appendix B.2,
-§6.5.2). When the encoder state changes, a Gray-code encoder's state goes to Gray code
-and back (§6.5.2; an encoder of another resolution passes its state on,
-:func:`_decode`), the controller's reference moves on, and one row of each
-position-based log is written (:func:`_close_state`, :func:`_open_row`, §6.5.1). No
-Python runs per sample and no memory is allocated in the loop. The kernel releases the
-GIL and writes its sample and log counters every
-:data:`~sim.rig.records.PROGRESS_STRIDE` samples, so another thread can report a long
-run's progress.
-
-Up to :data:`LANES` operating points run side by side on one core (:func:`_run_lanes`):
-each stage of the step is a loop over the lanes on one state array per type (a row per
-quantity, a column per lane), which the compiler vectorises; a point's numbers are the
-same in any lane and beside any other points. The DSP's fixed-point integers are held in
-float64, exactly (:func:`_pi_fixed`).
-
-Inputs and outputs are the structured records of :mod:`sim.rig.records`, one per
-operating point; :mod:`sim.rig.startup` builds them from the dataclasses.
+:func:`simulate_batch` runs a batch's points on one core, :func:`simulate_batch_parallel`
+one list of points per core; both go through :func:`_run_lanes`, which steps every
+running point (a lane) through the stages of one control sample (the phase loops of
+:mod:`.phase`, the mechanics of :mod:`.shaft`) and writes its logs at its encoder edges
+(:mod:`.logs`). The overview is in :mod:`sim.rig.kernel`.
 """
 
 from __future__ import annotations
@@ -41,261 +12,70 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .gray import from_gray, to_gray
-from .records import (
-    DELAY_RING,
-    LOOP_CLOSED,
-    LOOP_OFF,
-    MECH_DRIVE,
-    MECH_FREE,
-    PROGRESS_STRIDE,
+from ..records import DELAY_RING, LOOP_CLOSED, LOOP_OFF, PROGRESS_STRIDE
+from .lane_state import (
+    _ACC,
+    _ACCQ,
+    _C,
+    _CB,
+    _COGS,
+    _D,
+    _DCOGS,
+    _DD,
+    _DKS,
+    _DSEEN,
+    _DSUM,
+    _EEMF,
+    _EMECH,
+    _EV,
+    _FRIC,
+    _HP,
+    _I,
+    _K,
+    _KS,
+    _KV,
+    _NF,
+    _NI,
+    _NLOG,
+    _NLOGR,
+    _NSAT,
+    _NSTEPS,
+    _NSUM,
+    _NU,
+    _OP,
+    _PHI,
+    _R,
+    _RNG,
+    _RNGS,
+    _S,
+    _SABS,
+    _SLOG0,
+    _TAU,
+    _TCOG,
+    _TEM,
+    _TSUM,
+    _VS,
+    _VSUM,
+    _W,
+    _WD,
+    _WS,
+    _X,
+    _XOLD,
+    _Y,
+    _YD,
+    _adc_pi_fixed,
+    _enter_state,
+    _finish,
+    _hold_duty,
+    _phase_winding,
+    _read_adc,
 )
+from .logs import _close_state, _decode, _open_row
+from .noise import _seed
+from .phase import _delayed_duty, _injected, _pi_float, _ring_slots
+from .shaft import _housing, _shaft
 
-_RING_MASK = DELAY_RING - 1  # k & _RING_MASK is k modulo DELAY_RING
 _PROGRESS_MASK = PROGRESS_STRIDE - 1
-_IH_SCALE = 1.0 / 37837.22824601  # 1 / std of the sum of four 16-bit uniforms
-
-
-# ---- noise ------------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def _seed(seed):
-    """splitmix64 of the seed: the start of one xorshift64 stream (never 0)."""
-    z = np.uint64(seed) + np.uint64(0x9E3779B97F4A7C15)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    z = z ^ (z >> np.uint64(31))
-    if z == np.uint64(0):
-        z = np.uint64(1)
-    return z
-
-
-@njit(inline="always")
-def _next(s):
-    """One xorshift64 step."""
-    s ^= s >> np.uint64(12)
-    s ^= s << np.uint64(25)
-    s ^= s >> np.uint64(27)
-    return s
-
-
-@njit(inline="always")
-def _normal(s):
-    """Unit-variance noise from one xorshift64* output: Irwin–Hall sum of four uniforms."""
-    r = s * np.uint64(2685821657736338717)
-    m = np.uint64(0xFFFF)
-    t = (r & m) + ((r >> np.uint64(16)) & m) + ((r >> np.uint64(32)) & m) + (r >> np.uint64(48))
-    return (np.float64(t) - 131070.0) * _IH_SCALE
-
-
-@njit(cache=True)
-def _quantise(v, lsb):
-    """Round to the resolution ``lsb`` of a converter (none when ``lsb`` is 0)."""
-    if lsb > 0.0:
-        return np.floor(v / lsb + 0.5) * lsb
-    return v
-
-
-# ---- one equation group each ------------------------------------------------------------
-
-
-@njit(inline="always")
-def _adc(i, G, o, noise, n_max, z):
-    """ADC reading of current ``i`` through the true chain ``G i + o`` with noise ``z``,
-    rounded and clipped to the converter's range (eqs 7.12–7.16, §6.4.3); a whole number
-    of counts held in floating point."""
-    cc = np.floor(o + G * i + noise * _normal(z) + 0.5)
-    cc = 0.0 if cc < 0.0 else cc
-    cc = n_max if cc > n_max else cc
-    return cc
-
-
-@njit(inline="always")
-def _pi_fixed(e, acc_q, Kp_q, Ki_dsp, pwm_k, up_max, bias_inv):
-    """The DSP's fixed-point PI on the count error ``e`` (fig. 6.5, eqs 7.8–7.11).
-
-    The integral ``sum Ki_dsp e`` is held in Q(i_shift), the proportional path
-    ``Kp_dsp e`` in Q(p_shift) is shifted up to it (``Kp_q = Kp_dsp 2^(i_shift -
-    p_shift)``); the sum in current-equivalent counts is scaled to PWM compare counts
-    (``pwm_k = pwm_m 2^-pwm_s``, the right shift rounding down) and limited, the
-    integral held back while limited (anti-windup). Returns ``(duty, integrator,
-    saturated)``.
-
-    The DSP's integers are held in floating point: every value is a whole number under
-    2^53 (:func:`~sim.rig.startup.check_pi_exact`) and the scalings are powers of two,
-    so each product, sum and floor is exact and equals the integer arithmetic."""
-    ki_e = Ki_dsp * e
-    acc_q += ki_e
-    uq = Kp_q * e + acc_q
-    up = np.floor(uq * pwm_k)
-    hi = up > up_max
-    lo = up < -up_max
-    sat = hi or lo
-    up = up_max if hi else up
-    up = -up_max if lo else up
-    acc_q = acc_q - ki_e if sat else acc_q
-    return up * bias_inv, acc_q, sat
-
-
-@njit(inline="always")
-def _pi_float(e, acc, w_star, Kp, Ki_ts, duty_max):
-    """Floating-point PI ``Kp (e + ts/Ti sum e)`` on the error in A (``e w*``), limited
-    to the duty range with the integral held back (eqs 7.4–7.7). Returns
-    ``(duty, integrator, saturated)``."""
-    ea = e * w_star
-    acc += Ki_ts * ea
-    u = Kp * ea + acc
-    sat = False
-    if u > duty_max:
-        u = duty_max
-        acc -= Ki_ts * ea
-        sat = True
-    elif u < -duty_max:
-        u = -duty_max
-        acc -= Ki_ts * ea
-        sat = True
-    return u, acc, sat
-
-
-@njit(inline="always")
-def _injected(inj, k, p, duty_max):
-    """Injected duty of sample ``k`` (the last one held), limited (§7.2.1)."""
-    ninj = inj.shape[0]
-    dp = 0.0
-    if ninj > 0:
-        dp = inj[k if k < ninj else ninj - 1, p]
-    if dp > duty_max:
-        dp = duty_max
-    elif dp < -duty_max:
-        dp = -duty_max
-    return dp
-
-
-@njit(inline="always")
-def _delayed_duty(buf, p, l, ia, ib, w1, w2):
-    """Duty seen by lane ``l``'s phase ``p`` winding: the transport delay of ``D`` whole
-    samples and a fraction behind the PWM hold (eq. 7.2), the step split over the two
-    held duties ``D + 1`` and ``D`` samples back with weights ``w1`` and ``w2``, at ring
-    slots ``ia`` and ``ib`` (:func:`_ring_slots`). The ring ``buf[p, :, l]`` must hold
-    ``D + 2`` duties (:data:`~sim.rig.records.DELAY_MAX`)."""
-    return w1 * buf[p, ia, l] + w2 * buf[p, ib, l]
-
-
-@njit(inline="always")
-def _ring_slots(g, D):
-    """Slots of the delay ring in sample ``g`` (the ring's clock): this sample's duty, and
-    the duties ``D + 1`` and ``D`` samples back (:func:`_delayed_duty`)."""
-    return g & _RING_MASK, (g - D - 1) & _RING_MASK, (g - D) & _RING_MASK
-
-
-@njit(inline="always")
-def _winding(i, dd, d_dead, idz_inv, k_e, omega, a_o, bk, vinv):
-    """Exact step of one phase's winding, ``nu_o di/dt = Ko (d - e/V_bus) - i``
-    (eqs 7.1, 7.3), on the delayed duty ``dd`` less the dead-time error against the
-    current (§6.4.2) and the back EMF ``e = k_e omega`` (eq. 2.2). Returns the new
-    current, the applied duty and the back EMF."""
-    sg = i * idz_inv
-    if sg > 1.0:
-        sg = 1.0
-    elif sg < -1.0:
-        sg = -1.0
-    da = dd - d_dead * sg
-    emf = k_e * omega  # eq. 2.2
-    inew = a_o * i + bk * (da - emf * vinv)  # eqs 7.1 and 7.3
-    return inew, da, emf
-
-
-@njit(inline="always")
-def _friction(omega, T_c, b):
-    """Bearing friction (Nm): Coulomb plus viscous, opposing the motion (§6.3.1)."""
-    return (T_c if omega > 0.0 else -T_c if omega < 0.0 else 0.0) + b * omega
-
-
-@njit(inline="always")
-def _shaft(mech, tau, omega, omega_d, phi, ts, J_inv, T_c, b, c_brake, drive):
-    """One semi-implicit Euler step of the shaft under the motor's torque ``tau``
-    (electromagnetic plus cogging, eq. 2.3): on the bearings and the eddy-current brake
-    (§6.3.1, eq. B.1), or turned by the external drive through its belt (§7.1.1), or
-    locked. ``drive`` is ``(J_d_inv, B_d, K_belt, C_belt, omega_set)``. Returns speed,
-    drive speed, belt stretch and the friction torque."""
-    if mech == MECH_FREE:
-        fric = _friction(omega, T_c, b)
-        omega += ts * J_inv * (tau - fric - c_brake * omega)  # eq. B.1 brake
-    elif mech == MECH_DRIVE:
-        J_d_inv, B_d, K_belt, C_belt, omega_set = drive
-        fric = _friction(omega, T_c, b)
-        tb = K_belt * phi + C_belt * (omega_d - omega)
-        omega += ts * J_inv * (tau + tb - fric)
-        omega_d += ts * J_d_inv * (B_d * (omega_set - omega_d) - tb)
-        phi += ts * (omega_d - omega)
-    else:
-        fric = 0.0
-    return omega, omega_d, phi, fric
-
-
-@njit(inline="always")
-def _housing(th, y, y_dot, hp, res, a_hp, gain_V):
-    """The housing on its piezos under the reaction torque ``th`` (eq. 3.3): the exactly
-    discretised first mode (appendix B.2), the piezos' DC loss (first-order high-pass)
-    and the sensors' gain (§6.5.2). ``res`` is the mode's transition matrix and input
-    column, ``(Phi00, Phi01, Phi10, Phi11, Gamma0, Gamma1)``. Returns the new state and
-    the sensor voltage."""
-    r00, r01, r10, r11, g0, g1 = res
-    y_new = r00 * y + r01 * y_dot + g0 * th
-    y_dot = r10 * y + r11 * y_dot + g1 * th
-    y = y_new
-    hp += a_hp * (y - hp)
-    return y, y_dot, hp, (y - hp) * gain_V
-
-
-@njit(inline="always")
-def _decode(s, gray):
-    """The state the controller and the logs see: an encoder of 2^n states outputs its
-    Gray code and the interface PCB's XOR chain turns it back to binary (§6.5.2); any
-    other encoder outputs its state (:class:`~sim.rig.Encoder`)."""
-    if gray:
-        return from_gray(to_gray(s))
-    return s
-
-
-@njit(inline="always")
-def _close_state(log, j, n_log, tsum, nsum, dsum, vsum, l, powered):
-    """Averages over the encoder state lane ``l`` just left go to its log row ``j - 1``
-    (§6.5.1); the lane's per-phase sums restart."""
-    if j >= 1 and j <= n_log:
-        row = log[j - 1]
-        row["tau_true"] = tsum / nsum
-        if powered:
-            for p in range(3):
-                row["duty"][p] = dsum[p, l] / nsum
-                row["v"][p] = vsum[p, l] / nsum
-    for p in range(3):
-        dsum[p, l] = 0.0
-        vsum[p, l] = 0.0
-
-
-@njit(inline="always")
-def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, l, powered):
-    """Log row of the encoder state lane ``l`` just entered, at its edge (§6.5.1): time, speed, the
-    torque the DAQ measures through the datasheet gain (eq. 7.24), the controller's
-    reference and feedback (eq. 7.18), the true currents, and in open circuit the
-    measured back EMF (§7.1.1). Returns the noise stream's state."""
-    row["t"] = t
-    row["omega"] = omega
-    rng = _next(rng)
-    vm = _quantise(vs + prm["noise_V"] * _normal(rng), prm["V_lsb"])
-    row["tau_meas"] = prm["u_star"] * vm  # eq. 7.24
-    o_star, w_star = prm["o_star"], prm["w_star"]
-    for p in range(3):
-        row["i_ref"][p] = (r[p, l] - o_star) * w_star
-        row["i_fb"][p] = (c[p, l] - o_star) * w_star
-        row["i_true"][p] = i[p, l]
-        if not powered:
-            rng = _next(rng)
-            ke = K[s, p] + fr * dK[s, p]
-            row["v"][p] = _quantise(ke * omega + prm["v_noise"] * _normal(rng), prm["v_lsb"])
-    return rng
 
 
 # ---- operating points in lanes ----------------------------------------------------------
@@ -309,10 +89,10 @@ def _open_row(row, t, omega, vs, rng, prm, r, c, i, K, dK, s, fr, l, powered):
 # or its neighbours. A lane whose run ends takes the next operating point; when none is
 # left, the last lane moves into its place.
 #
-# What makes the loops fast (each checked on a tolerance draw's batches, same sha256):
+# What makes the loops fast:
 # - the stage loops run over whole vectors of lanes (``nv``, a multiple of 4): a lane past
 #   the running ones holds a finished run's state, which it advances to no effect, so no
-#   lane is left to a scalar remainder loop (12 % of the time before);
+#   lane is left to a scalar remainder loop;
 # - the three phases' ADC and PI share one loop, and so do the three windings: three
 #   independent chains in each vector iteration;
 # - the fixed-point PI's integers are held in float64 (exact, see _pi_fixed): float
@@ -329,109 +109,12 @@ _VEC = 4
 """Lanes per vector instruction (256-bit vectors of float64): the stage loops run over
 whole vectors."""
 
-# rows of the lane state: one column per lane. Float rows (_XOLD: the position before
-# this sample's step):
-_X, _W, _Y, _YD, _HP, _PHI, _WD, _TSUM, _XOLD, _TCOG, _TEM, _VS, _DSEEN, _EEMF, _EMECH = range(15)
-_CB, _WS, _TAU, _FRIC = 15, 16, 17, 18
-_I, _ACC, _D, _KV, _DSUM, _VSUM, _DD = 19, 22, 25, 28, 31, 34, 37  # three rows each
-_KS, _DKS = 40, 43  # the back EMF table's row of the lane's state and its step (three each)
-_COGS, _DCOGS = 46, 47  # the cogging table's entry of the lane's state and its step
-_ACCQ, _C, _R = 48, 51, 54  # fixed-point integral, ADC reading, reference (whole counts)
-_NF = 57
-# integer rows
-_OP, _K, _SABS, _S, _NSUM, _NSAT, _NLOG, _NSTEPS, _NLOGR, _SLOG0 = range(10)
-_EV = 10  # the lane has per-lane work this sample
-_NI = 11
-# noise stream rows: the log's, then one per phase's ADC
-_RNG, _RNGS = 0, 1
-_NU = 4
-
-
-@njit(inline="always")
-def _enter_state(F, l, s, K, dK, cog, dcog):
-    """Lane ``l`` enters encoder state ``s``: its rows of the back EMF and cogging tables
-    and their steps to the next state, which the interpolation within the state uses."""
-    for p in range(3):
-        F[_KS + p, l] = K[s, p]
-        F[_DKS + p, l] = dK[s, p]
-    F[_COGS, l] = cog[s]
-    F[_DCOGS, l] = dcog[s]
-
-
-@njit(inline="always")
-def _read_adc(F, U, p, l, G, o, noise, n_max):
-    """Lane ``l``'s phase ``p`` ADC reading (:func:`_adc`) on the next value of its noise
-    stream, kept as the controller's feedback; returns it."""
-    z = _next(U[_RNGS + p, l])
-    U[_RNGS + p, l] = z
-    cc = _adc(F[_I + p, l], G, o, noise, n_max, z)
-    F[_C + p, l] = cc
-    return cc
-
-
-@njit(inline="always")
-def _adc_pi_fixed(F, U, p, l, Gp, Op, noise_adc, n_max, pic, seen):
-    """Lane ``l``'s phase ``p`` in the fixed-point closed loop: ADC reading
-    (:func:`_read_adc`), PI (:func:`_pi_fixed`, ``pic`` its constants) and duty held;
-    returns 1 if the duty was limited (else 0) and the largest duty magnitude of ``seen``
-    and this one."""
-    Kp_q, Ki_dsp, pwm_k, up_max, bias_inv = pic
-    cc = _read_adc(F, U, p, l, Gp, Op, noise_adc, n_max)
-    dp, aq, sat = _pi_fixed(
-        F[_R + p, l] - cc, F[_ACCQ + p, l], Kp_q, Ki_dsp, pwm_k, up_max, bias_inv
-    )
-    F[_ACCQ + p, l] = aq
-    F[_D + p, l] = dp
-    ad = abs(dp)
-    return np.int64(sat), ad if ad > seen else seen
-
-
-@njit(inline="always")
-def _phase_winding(F, p, l, wc, eemf, tem):
-    """Lane ``l``'s phase ``p`` winding (:func:`_winding`) on its delayed duty, with ``wc``
-    the winding's constants; returns the sums over the phases so far of the back EMF's
-    energy (J) and of the electromagnetic torque (Nm, eq. 2.3) with this phase's added."""
-    d_dead, idz_inv, a_o, bk, vinv, ts, vbus = wc
-    d = F[_D + p, l]
-    dd = F[_DD + p, l]
-    ip = F[_I + p, l]
-    kvp = F[_KV + p, l]
-    inew, da, emf = _winding(ip, dd, d_dead, idz_inv, kvp, F[_W, l], a_o, bk, vinv)
-    imid = 0.5 * (ip + inew)
-    eemf += emf * imid * ts
-    tem += kvp * imid  # eq. 2.3
-    F[_I + p, l] = inew
-    F[_DSUM + p, l] += d
-    F[_VSUM + p, l] += da * vbus
-    return eemf, tem
-
-
-@njit(inline="always")
-def _hold_duty(F, p, l, dp):
-    """Lane ``l``'s phase ``p`` duty command for this sample, and the largest seen."""
-    F[_D + p, l] = dp
-    ad = abs(dp)
-    ds = F[_DSEEN, l]
-    F[_DSEEN, l] = ad if ad > ds else ds
-
-
-@njit(inline="always")
-def _finish(st, k, nlogged, duty_seen, nsat, e_emf, e_mech, done, n_log):
-    """The counters of a finished run (:data:`~sim.rig.records.STATS`)."""
-    st["n_samples"] = k
-    st["n_logged"] = nlogged
-    st["duty_max"] = duty_seen
-    st["n_saturated"] = nsat
-    st["e_emf"] = e_emf
-    st["e_mech"] = e_mech
-    st["done"] = done or n_log == 0
-
 
 @njit(cache=True, nogil=True)
 def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, order, n_lanes):
     """Run the operating points ``order`` (row indices of ``prm``, ``init``, ``refs``,
     ``logs``, ``traces``, ``stats``) in up to ``n_lanes`` (at most :data:`LANES`) lanes;
-    see the module docstring.
+    see the notes above.
 
     The points share every :data:`~sim.rig.records.PARAMS` field but the brake's
     ``c_brake`` and the drive's ``omega_set`` (:func:`~sim.rig.startup.simulate` groups
@@ -587,7 +270,7 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
                         dp = _injected(inj, I[_K, l], p, dmax)
                         _hold_duty(F, p, l, dp)
             # the PWM hold and transport delay (eq. 7.2), the windings (eqs 7.1, 7.3) and
-            # the electromagnetic torque (eq. 2.3)
+            # the electromagnetic torque (eq. 2.2)
             slot, ia, ib = _ring_slots(g, D)
             for p in range(3):
                 for l in range(nv):

@@ -5,10 +5,11 @@ DSP's integer arithmetic and check the range guard."""
 import numpy as np
 import pytest
 
-import ripplelab.sim.rig.kernel as kn
+import ripplelab.sim.rig.kernel.phase as kn
 from ripplelab.sim.rig import cdu_rig
+from ripplelab.sim.rig.checks import EXACT_INT, check_pi_exact
 from ripplelab.sim.rig.records import INIT
-from ripplelab.sim.rig.startup import EXACT_INT, check_pi_exact, rig_params
+from ripplelab.sim.rig.startup import rig_params
 
 
 def _pi_int(e, acc_q, Kp_dsp, Ki_dsp, q_shift, pwm_m, pwm_s, up_max):
