@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import math
 import os
 import shutil
 import tempfile
@@ -22,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ripplelab.jsonable import jsonable
 
 TMP_SUFFIX = ".part"
 
@@ -98,23 +99,6 @@ def write_array(root: Path, rel_dir: str, name: str, array: np.ndarray) -> Store
         dtype=a.dtype.str,
         shape=tuple(int(n) for n in a.shape),
     )
-
-
-def jsonable(obj: Any) -> Any:
-    """``obj`` with numpy types turned into Python ones and NaN/inf into ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return jsonable(obj.item())
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if obj is None or isinstance(obj, str | int | bool):
-        return obj
-    return str(obj)
 
 
 def write_json(root: Path, rel_dir: str, name: str, obj: Any) -> StoredFile:

@@ -34,7 +34,7 @@ def write_plot(fs, path: Path | None, title: str) -> None:
     """Write the FigureSet to ``path`` (if given); say so on stderr (stdout may be JSON)."""
     if path is None:
         return
-    from ripplelab.server.figures import write_html
+    from ripplelab.figures import write_html
 
     write_html(fs, path, title)
     print(f"figures written to {path}", file=sys.stderr)

@@ -165,8 +165,8 @@ def _figures(res, log):
     """The calibration page's figures from the arrays a calibration job stores: H1 at every
     order (figs 7.17, 7.18), the cogging per set-point (7.21, 7.22), the decoupled torque
     (7.19, 7.20)."""
-    from ripplelab.server.figures.calibration import calibration_figures
-    from ripplelab.server.jobs.kinds.common import decoupled_arrays, gain_arrays
+    from ripplelab.figures.calibration import calibration_figures
+    from ripplelab.figures.calibration_arrays import decoupled_arrays, gain_arrays
 
     d, cal = res.decoupling, res.calibration
     arrays = {"tau_cog": cal.tau_cog, **decoupled_arrays(log.tau_meas, d)}

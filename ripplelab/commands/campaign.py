@@ -129,7 +129,7 @@ def run(args) -> int:
         except OSError as e:
             raise ValueError(f"--out: cannot write {args.out}: {e.strerror or e}") from None
     if plot is not None:
-        from ripplelab.server.figures.campaign import campaign_figures
+        from ripplelab.figures.campaign import campaign_figures
 
         arrays = {**res.arrays(), "tau_cog": res.calibrated.tau_cog}
         fs = campaign_figures(_plain_json(res.to_dict()), arrays)
@@ -196,7 +196,7 @@ def _grid(args) -> dict:
 
 def _plain_json(d: dict) -> dict:
     """The document as the server stores it (numpy to Python, NaN to null)."""
-    from ripplelab.server.artifacts import jsonable
+    from ripplelab.jsonable import jsonable
 
     return json.loads(json.dumps(jsonable(d)))
 
@@ -230,7 +230,7 @@ def _tolerance(args, plot=None, motor=None, rig=None) -> int:
     finally:
         bar.close()
     if plot is not None:
-        from ripplelab.server.figures.campaign import tolerance_figures
+        from ripplelab.figures.tolerance import tolerance_figures
 
         arrays = {
             k: getattr(st, k)

@@ -78,7 +78,7 @@ def run(args) -> int:
     finally:
         bar.close()
     if plot is not None:
-        from ripplelab.server.figures.production import production_figures
+        from ripplelab.figures.production import production_figures
 
         fs = production_figures(_plain_json(st.to_dict()), st.arrays())
         write_plot(fs, plot, f"ripplelab production --motors {args.motors}")

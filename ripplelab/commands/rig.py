@@ -152,7 +152,7 @@ def _run(args) -> int:
         _write_log(args.log_out, log)
     label = describe(info.name, star)
     if plot is not None:  # the first set-point's run
-        from ripplelab.server.figures.run import run_figures, run_label
+        from ripplelab.figures.run import run_figures, run_label
 
         m0, res0 = out[0]
         names = ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "omega")

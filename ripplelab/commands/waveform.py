@@ -58,8 +58,8 @@ def run(args) -> int:
     )
     m = w.metrics()
     if plot is not None:
-        from ripplelab.server.figures.explorer import label, waveform_figures
-        from ripplelab.server.figures.motor import motor_figures
+        from ripplelab.figures.explorer import label, waveform_figures
+        from ripplelab.figures.motor import motor_figures
 
         wd = {"method": w.method, "star": w.star, "I_ref": w.I_ref, "tau": w.tau, "metrics": m}
         fs = waveform_figures([wd], pole_pairs=motor.P, motor_name=motor.name)

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import plotly.graph_objects as go
 
 from ._common import METHOD_COLOURS, PHASES, FigureSet, angle_deg, axis_title, figure, line
 
@@ -38,6 +39,52 @@ def label(method: str, star: bool) -> str:
     return m + ("*" if star and m in STARRED else "")
 
 
+def _arrays(w: Mapping[str, Any], n: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """A waveform's current table and torque, checked against the first one's states."""
+    I = np.asarray(w["I_ref"], dtype=float)
+    tau = np.asarray(w["tau"], dtype=float)
+    if I.ndim != 2 or I.shape[1] != 3 or tau.shape != (I.shape[0],):
+        raise ValueError(f"I_ref must be (n_enc, 3) and tau (n_enc,), got {I.shape}")
+    if n is not None and I.shape[0] != n:
+        raise ValueError("overlaid waveforms must have the same encoder states")
+    return I, tau
+
+
+def _traces(lab: str, theta: np.ndarray, I: np.ndarray, tau: np.ndarray) -> tuple[list, dict]:
+    """A method's three phase currents and its torque, in its colour."""
+    colour = METHOD_COLOURS.get(lab, None)
+    angle = {"x_label": "mechanical angle", "x_unit": "deg", "colour": colour}
+    cur = [
+        line(
+            theta,
+            I[:, p],
+            f"{lab} i_{ph}",
+            **angle,
+            y_label="current",
+            y_unit="A",
+            dash=DASHES[p],
+            legendgroup=lab,
+        )
+        for p, ph in enumerate(PHASES)
+    ]
+    tor = line(theta, tau, f"{lab} torque", **angle, y_label="torque", y_unit="Nm", legendgroup=lab)
+    return cur, tor
+
+
+def _angle_figure(traces, title: str, y: str, pole_pairs: int, validate: bool) -> go.Figure:
+    """A chart against the mechanical angle, ticked every electrical revolution."""
+    xt = axis_title("mechanical angle", "deg")
+    electrical = {"tickmode": "linear", "tick0": 0, "dtick": 360.0 / pole_pairs}
+    return figure(
+        traces,
+        title=title,
+        x=xt,
+        y=y,
+        xaxis=dict(title={"text": xt + ", ticks every electrical revolution"}, **electrical),
+        validate=validate,
+    )
+
+
 def waveform_figures(
     waveforms: Sequence[Mapping[str, Any]],
     *,
@@ -61,49 +108,15 @@ def waveform_figures(
     """
     if not waveforms:
         raise ValueError("no waveform to draw")
-    fs = FigureSet()
     cur, tor, rows = [], [], []
     n = None
     for w in waveforms:
-        I = np.asarray(w["I_ref"], dtype=float)
-        tau = np.asarray(w["tau"], dtype=float)
-        if I.ndim != 2 or I.shape[1] != 3 or tau.shape != (I.shape[0],):
-            raise ValueError(f"I_ref must be (n_enc, 3) and tau (n_enc,), got {I.shape}")
-        if n is None:
-            n = I.shape[0]
-            theta = angle_deg(n)
-        elif I.shape[0] != n:
-            raise ValueError("overlaid waveforms must have the same encoder states")
+        I, tau = _arrays(w, n)
+        n = I.shape[0]
         lab = label(str(w["method"]), bool(w["star"]))
-        colour = METHOD_COLOURS.get(lab, None)
-        for p, ph in enumerate(PHASES):
-            cur.append(
-                line(
-                    theta,
-                    I[:, p],
-                    f"{lab} i_{ph}",
-                    x_label="mechanical angle",
-                    x_unit="deg",
-                    y_label="current",
-                    y_unit="A",
-                    colour=colour,
-                    dash=DASHES[p],
-                    legendgroup=lab,
-                )
-            )
-        tor.append(
-            line(
-                theta,
-                tau,
-                f"{lab} torque",
-                x_label="mechanical angle",
-                x_unit="deg",
-                y_label="torque",
-                y_unit="Nm",
-                colour=colour,
-                legendgroup=lab,
-            )
-        )
+        c, t = _traces(lab, angle_deg(n), I, tau)
+        cur += c
+        tor.append(t)
         m = w.get("metrics") or {}
         rows.append([lab] + [m.get(k) for k, _ in METRIC_COLUMNS])
     # the angles are uniform: sent as x0, dx (plotly's own form of an evenly spaced x) and
@@ -112,32 +125,13 @@ def waveform_figures(
         del tr["x"]
         tr["x0"], tr["dx"] = 0.0, 360.0 / n
     labels = ", ".join(r[0] for r in rows)
-    xt = axis_title("mechanical angle", "deg")
-    electrical = {"tickmode": "linear", "tick0": 0, "dtick": 360.0 / pole_pairs}
-    fs.add(
-        "current",
-        "figs 4.1, 4.2, 4.6",
-        figure(
-            cur,
-            title=f"Phase currents, {labels} on {motor_name} (figs 4.1, 4.2, 4.6)",
-            x=xt,
-            y=axis_title("reference current", "A"),
-            xaxis=dict(title={"text": xt + ", ticks every electrical revolution"}, **electrical),
-            validate=validate,
-        ),
-    )
-    fs.add(
-        "torque",
-        "figs 4.1, 4.2",
-        figure(
-            tor,
-            title=f"Torque output (eq. 2.3), {labels} on {motor_name} (figs 4.1, 4.2)",
-            x=xt,
-            y=axis_title("torque", "Nm"),
-            xaxis=dict(title={"text": xt + ", ticks every electrical revolution"}, **electrical),
-            validate=validate,
-        ),
-    )
+    fs = FigureSet()
+    title = f"Phase currents, {labels} on {motor_name} (figs 4.1, 4.2, 4.6)"
+    y = axis_title("reference current", "A")
+    fs.add("current", "figs 4.1, 4.2, 4.6", _angle_figure(cur, title, y, pole_pairs, validate))
+    title = f"Torque output (eq. 2.3), {labels} on {motor_name} (figs 4.1, 4.2)"
+    y = axis_title("torque", "Nm")
+    fs.add("torque", "figs 4.1, 4.2", _angle_figure(tor, title, y, pole_pairs, validate))
     fs.table(
         "metrics",
         f"Metrics on {motor_name} (Tables 4.1, 4.2)",

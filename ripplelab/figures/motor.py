@@ -9,6 +9,7 @@ in Nm (eq. 2.3), indexed by mechanical encoder state.
 from __future__ import annotations
 
 import numpy as np
+import plotly.graph_objects as go
 
 from ripplelab.sim.evaluate import spectrum
 
@@ -27,6 +28,181 @@ from ._common import (
 
 SPECTRUM_ORDERS = 50
 """Highest harmonic order drawn in the spectra."""
+
+
+XM = ("mechanical angle", "deg")
+XE = ("electrical angle", "deg")
+EMF = ("k", "V·s/rad")
+
+
+def _phase_lines(theta: np.ndarray, K: np.ndarray, x: tuple[str, str]) -> list[dict]:
+    """The back EMF of each phase against ``theta``."""
+    return [
+        line(
+            theta,
+            K[:, p],
+            f"k_{ph}",
+            x_label=x[0],
+            x_unit=x[1],
+            y_label=EMF[0],
+            y_unit=EMF[1],
+            colour=PHASE_COLOURS[p],
+        )
+        for p, ph in enumerate(PHASES)
+    ]
+
+
+def _emf_figures(fs: FigureSet, K: np.ndarray, P: int, name: str) -> None:
+    """Fig. 7.3: the back EMF over the first electrical and over one mechanical
+    revolution."""
+    n = K.shape[0]
+    n_e = n // P
+    for key, theta, k, x, span in (
+        ("emf_electrical", angle_deg(n_e), K[:n_e], XE, "first electrical revolution"),
+        ("emf_mechanical", angle_deg(n), K, XM, "one mechanical revolution"),
+    ):
+        fs.add(
+            key,
+            "fig. 7.3",
+            figure(
+                _phase_lines(theta, k, x),
+                title=f"Normalised back EMF per phase, {span}, {name} (cf. fig. 7.3)",
+                x=axis_title(*x),
+                y=axis_title("normalised back EMF k_p", EMF[1]),
+            ),
+        )
+
+
+def _cogging_figures(fs: FigureSet, tau_cog: np.ndarray, P: int, name: str) -> None:
+    """Figs 7.12, 7.13: the cogging over a mechanical revolution and over each
+    electrical one."""
+    n = tau_cog.size
+    n_e = n // P
+    cog = {"y_label": "cogging", "y_unit": "Nm"}
+    fs.add(
+        "cogging_mechanical",
+        "fig. 7.12",
+        figure(
+            [
+                line(
+                    angle_deg(n),
+                    tau_cog,
+                    "tau_cog",
+                    x_label=XM[0],
+                    x_unit=XM[1],
+                    **cog,
+                    colour="#444",
+                )
+            ],
+            title=f"Cogging torque, one mechanical revolution, {name} (cf. fig. 7.12)",
+            x=axis_title(*XM),
+            y=axis_title("cogging torque", "Nm"),
+        ),
+    )
+    fs.add(
+        "cogging_electrical",
+        "fig. 7.13",
+        figure(
+            [
+                line(
+                    angle_deg(n_e),
+                    tau_cog[r * n_e : (r + 1) * n_e],
+                    f"electrical revolution {r + 1}",
+                    x_label=XE[0],
+                    x_unit=XE[1],
+                    **cog,
+                )
+                for r in range(P)
+            ],
+            title=f"Cogging torque over each electrical revolution, {name} (cf. fig. 7.13)",
+            x=axis_title(*XE),
+            y=axis_title("cogging torque", "Nm"),
+        ),
+    )
+
+
+def _emf_spectrum(order, amp, orders: str, name: str) -> go.Figure:
+    """Fig. 7.10: the back EMF's harmonics per phase, on a log axis."""
+    return figure(
+        [
+            bars(
+                order,
+                amp[:, p],
+                f"k_{ph}",
+                x_label=f"{orders} order",
+                x_unit="",
+                y_label="amplitude",
+                y_unit="V·s/rad",
+                marker_color=PHASE_COLOURS[p],
+            )
+            for p, ph in enumerate(PHASES)
+        ],
+        title=f"Back-EMF harmonics in {orders} orders, {name} (cf. fig. 7.10)",
+        x=axis_title(f"{orders} harmonic order", f"× {orders} frequency"),
+        y=axis_title("peak amplitude", "V·s/rad"),
+        yaxis=log_axis(amp),
+        xaxis=orders_axis(order, amp),
+        barmode="group",
+    )
+
+
+def _cogging_spectrum(order, amp, orders: str, name: str) -> go.Figure:
+    """Fig. 7.16: the cogging's harmonics."""
+    return figure(
+        [
+            bars(
+                order,
+                amp,
+                "tau_cog",
+                x_label=f"{orders} order",
+                x_unit="",
+                y_label="amplitude",
+                y_unit="Nm",
+                marker_color="#444",
+            )
+        ],
+        title=f"Cogging harmonics in {orders} orders, {name} (cf. fig. 7.16)",
+        x=axis_title(f"{orders} harmonic order", f"× {orders} frequency"),
+        y=axis_title("peak amplitude", "Nm"),
+        xaxis=orders_axis(order, amp, floor=1e-3),
+    )
+
+
+def _spectra(K: np.ndarray, tau_cog: np.ndarray, P: int) -> dict[str, tuple]:
+    """The drawn orders and amplitudes of the back EMF and the cogging, electrical and
+    mechanical (up to :data:`SPECTRUM_ORDERS` electrical orders)."""
+    order_e, amp_k = spectrum(K, P, orders="electrical")
+    _, amp_ce = spectrum(tau_cog, P, orders="electrical")
+    order_m, amp_cm = spectrum(tau_cog, P, orders="mechanical")
+    _, amp_km = spectrum(K, P, orders="mechanical")
+    ke = slice(1, min(SPECTRUM_ORDERS + 1, order_e.size))
+    km = slice(1, min(SPECTRUM_ORDERS * P + 1, order_m.size))
+    return {
+        "emf_electrical": (order_e[ke], amp_k[ke]),
+        "emf_mechanical": (order_m[km], amp_km[km]),
+        "cogging_electrical": (order_e[ke], amp_ce[ke]),
+        "cogging_mechanical": (order_m[km], amp_cm[km]),
+        "fundamental": amp_k[1, 0] if amp_k.shape[0] > 1 else None,
+    }
+
+
+def _spectrum_figures(fs: FigureSet, sp: dict[str, tuple], name: str) -> None:
+    fs.add("emf_spectrum", "fig. 7.10", _emf_spectrum(*sp["emf_electrical"], "electrical", name))
+    fs.add(
+        "emf_spectrum_mechanical",
+        "fig. 7.10",
+        _emf_spectrum(*sp["emf_mechanical"], "mechanical", name),
+    )
+    fs.add(
+        "cogging_spectrum",
+        "fig. 7.16",
+        _cogging_spectrum(*sp["cogging_electrical"], "electrical", name),
+    )
+    fs.add(
+        "cogging_spectrum_mechanical",
+        "fig. 7.16",
+        _cogging_spectrum(*sp["cogging_mechanical"], "mechanical", name),
+    )
 
 
 def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "motor") -> FigureSet:
@@ -54,201 +230,11 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
     if P < 1 or n % P:
         raise ValueError(f"pole pairs {P} must divide the {n} encoder states")
     fs = FigureSet()
-    theta = angle_deg(n)
-    n_e = n // P
-    theta_e = angle_deg(n_e)
-    xm = ("mechanical angle", "deg")
-    xe = ("electrical angle", "deg")
-    emf = ("k", "V·s/rad")
-
-    fs.add(
-        "emf_electrical",
-        "fig. 7.3",
-        figure(
-            [
-                line(
-                    theta_e,
-                    K[:n_e, p],
-                    f"k_{ph}",
-                    x_label=xe[0],
-                    x_unit=xe[1],
-                    y_label=emf[0],
-                    y_unit=emf[1],
-                    colour=PHASE_COLOURS[p],
-                )
-                for p, ph in enumerate(PHASES)
-            ],
-            title=f"Normalised back EMF per phase, first electrical revolution, {name} "
-            "(cf. fig. 7.3)",
-            x=axis_title(*xe),
-            y=axis_title("normalised back EMF k_p", emf[1]),
-        ),
-    )
-    fs.add(
-        "emf_mechanical",
-        "fig. 7.3",
-        figure(
-            [
-                line(
-                    theta,
-                    K[:, p],
-                    f"k_{ph}",
-                    x_label=xm[0],
-                    x_unit=xm[1],
-                    y_label=emf[0],
-                    y_unit=emf[1],
-                    colour=PHASE_COLOURS[p],
-                )
-                for p, ph in enumerate(PHASES)
-            ],
-            title=f"Normalised back EMF per phase, one mechanical revolution, {name} "
-            "(cf. fig. 7.3)",
-            x=axis_title(*xm),
-            y=axis_title("normalised back EMF k_p", emf[1]),
-        ),
-    )
-    fs.add(
-        "cogging_mechanical",
-        "fig. 7.12",
-        figure(
-            [
-                line(
-                    theta,
-                    tau_cog,
-                    "tau_cog",
-                    x_label=xm[0],
-                    x_unit=xm[1],
-                    y_label="cogging",
-                    y_unit="Nm",
-                    colour="#444",
-                )
-            ],
-            title=f"Cogging torque, one mechanical revolution, {name} (cf. fig. 7.12)",
-            x=axis_title(*xm),
-            y=axis_title("cogging torque", "Nm"),
-        ),
-    )
-    fs.add(
-        "cogging_electrical",
-        "fig. 7.13",
-        figure(
-            [
-                line(
-                    theta_e,
-                    tau_cog[r * n_e : (r + 1) * n_e],
-                    f"electrical revolution {r + 1}",
-                    x_label=xe[0],
-                    x_unit=xe[1],
-                    y_label="cogging",
-                    y_unit="Nm",
-                )
-                for r in range(P)
-            ],
-            title=f"Cogging torque over each electrical revolution, {name} (cf. fig. 7.13)",
-            x=axis_title(*xe),
-            y=axis_title("cogging torque", "Nm"),
-        ),
-    )
-    order_e, amp_k = spectrum(K, P, orders="electrical")
-    _, amp_ce = spectrum(tau_cog, P, orders="electrical")
-    order_m, amp_cm = spectrum(tau_cog, P, orders="mechanical")
-    _, amp_km = spectrum(K, P, orders="mechanical")
-    ke = slice(1, min(SPECTRUM_ORDERS + 1, order_e.size))
-    km = slice(1, min(SPECTRUM_ORDERS * P + 1, order_m.size))
-    fs.add(
-        "emf_spectrum",
-        "fig. 7.10",
-        figure(
-            [
-                bars(
-                    order_e[ke],
-                    amp_k[ke, p],
-                    f"k_{ph}",
-                    x_label="electrical order",
-                    x_unit="",
-                    y_label="amplitude",
-                    y_unit="V·s/rad",
-                    marker_color=PHASE_COLOURS[p],
-                )
-                for p, ph in enumerate(PHASES)
-            ],
-            title=f"Back-EMF harmonics in electrical orders, {name} (cf. fig. 7.10)",
-            x=axis_title("electrical harmonic order", "× electrical frequency"),
-            y=axis_title("peak amplitude", "V·s/rad"),
-            yaxis=log_axis(amp_k[ke]),
-            xaxis=orders_axis(order_e[ke], amp_k[ke]),
-            barmode="group",
-        ),
-    )
-    fs.add(
-        "emf_spectrum_mechanical",
-        "fig. 7.10",
-        figure(
-            [
-                bars(
-                    order_m[km],
-                    amp_km[km, p],
-                    f"k_{ph}",
-                    x_label="mechanical order",
-                    x_unit="",
-                    y_label="amplitude",
-                    y_unit="V·s/rad",
-                    marker_color=PHASE_COLOURS[p],
-                )
-                for p, ph in enumerate(PHASES)
-            ],
-            title=f"Back-EMF harmonics in mechanical orders, {name} (cf. fig. 7.10)",
-            x=axis_title("mechanical harmonic order", "× mechanical frequency"),
-            y=axis_title("peak amplitude", "V·s/rad"),
-            yaxis=log_axis(amp_km[km]),
-            xaxis=orders_axis(order_m[km], amp_km[km]),
-            barmode="group",
-        ),
-    )
-    fs.add(
-        "cogging_spectrum",
-        "fig. 7.16",
-        figure(
-            [
-                bars(
-                    order_e[ke],
-                    amp_ce[ke],
-                    "tau_cog",
-                    x_label="electrical order",
-                    x_unit="",
-                    y_label="amplitude",
-                    y_unit="Nm",
-                    marker_color="#444",
-                )
-            ],
-            title=f"Cogging harmonics in electrical orders, {name} (cf. fig. 7.16)",
-            x=axis_title("electrical harmonic order", "× electrical frequency"),
-            y=axis_title("peak amplitude", "Nm"),
-            xaxis=orders_axis(order_e[ke], amp_ce[ke], floor=1e-3),
-        ),
-    )
-    fs.add(
-        "cogging_spectrum_mechanical",
-        "fig. 7.16",
-        figure(
-            [
-                bars(
-                    order_m[km],
-                    amp_cm[km],
-                    "tau_cog",
-                    x_label="mechanical order",
-                    x_unit="",
-                    y_label="amplitude",
-                    y_unit="Nm",
-                    marker_color="#444",
-                )
-            ],
-            title=f"Cogging harmonics in mechanical orders, {name} (cf. fig. 7.16)",
-            x=axis_title("mechanical harmonic order", "× mechanical frequency"),
-            y=axis_title("peak amplitude", "Nm"),
-            xaxis=orders_axis(order_m[km], amp_cm[km], floor=1e-3),
-        ),
-    )
+    _emf_figures(fs, K, P, name)
+    _cogging_figures(fs, tau_cog, P, name)
+    sp = _spectra(K, tau_cog, P)
+    _spectrum_figures(fs, sp, name)
+    fundamental = sp["fundamental"]
     fs.table(
         "motor",
         f"Motor {name}",
@@ -260,7 +246,7 @@ def motor_figures(P: int, K: np.ndarray, tau_cog: np.ndarray, *, name: str = "mo
             ["peak back EMF, phase a", float(np.max(np.abs(K[:, 0]))), "V·s/rad"],
             [
                 "back-EMF fundamental, phase a",
-                float(amp_k[1, 0]) if amp_k.shape[0] > 1 else None,
+                None if fundamental is None else float(fundamental),
                 "V·s/rad",
             ],
             ["cogging RMS", float(np.sqrt(np.mean(tau_cog**2))), "Nm"],

@@ -12,14 +12,19 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+import plotly.graph_objects as go
 
 from ripplelab.sim.evaluate import T_MAX_RIG, spectrum
 
 from ._common import PHASE_COLOURS, PHASES, FigureSet, axis_title, bars, figure, line
+from .stored import StoredJob
 
 SPECTRUM_ORDERS = 40
 """Electrical orders drawn in the torque spectrum."""
 RIG_ARRAYS = ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true")
+"""The logs a rig run's figures need."""
+POS = ("encoder position", "rev")
+POS_TITLE = axis_title("encoder position", "mechanical revolutions")
 
 
 def _check(arrays: Mapping[str, Any]) -> tuple[int, int]:
@@ -31,6 +36,133 @@ def _check(arrays: Mapping[str, Any]) -> tuple[int, int]:
         if np.shape(arrays[k]) != (revs, n, 3):
             raise ValueError(f"{k} must have shape (revs, n_enc, 3) = {(revs, n, 3)}")
     return revs, n
+
+
+def _along(pos: np.ndarray, y: np.ndarray, name: str, y_label: str, y_unit: str, **kw) -> dict:
+    """A trace against the encoder position (revolutions)."""
+    return line(pos, y, name, x_label=POS[0], x_unit=POS[1], y_label=y_label, y_unit=y_unit, **kw)
+
+
+def _torque_figure(pos, tau_meas, tau_true, title: str) -> go.Figure:
+    """§6.5: the measured and the true torque against encoder position."""
+    return figure(
+        [
+            _along(
+                pos,
+                tau_meas.reshape(-1),
+                "measured torque (piezo sensor: pulsating part only, datasheet gain)",
+                "torque",
+                "Nm",
+                colour="#d62728",
+            ),
+            _along(
+                pos, tau_true.reshape(-1), "true motor torque", "torque", "Nm", colour="#1f77b4"
+            ),
+        ],
+        title=f"Measured and true torque against encoder position, {title} (§6.5)",
+        x=POS_TITLE,
+        y=axis_title("torque", "Nm"),
+    )
+
+
+def _currents_figure(pos, i_ref, i_fb, i_true, title: str) -> go.Figure:
+    """Fig. 7.8: reference, feedback and true current of every phase."""
+    cur = []
+    for p, ph in enumerate(PHASES):
+        for arr, what, dash in (
+            (i_ref, "reference", "solid"),
+            (i_fb, "feedback", "dash"),
+            (i_true, "true", "dot"),
+        ):
+            cur.append(
+                _along(
+                    pos,
+                    arr[..., p].reshape(-1),
+                    f"i_{ph} {what}",
+                    "current",
+                    "A",
+                    colour=PHASE_COLOURS[p],
+                    dash=dash,
+                    legendgroup=ph,
+                )
+            )
+    return figure(
+        cur,
+        title=f"Reference, feedback and true currents, {title} (fig. 7.8)",
+        x=POS_TITLE,
+        y=axis_title("phase current", "A"),
+    )
+
+
+def _tracking_figure(pos, i_ref, i_fb, title: str) -> go.Figure:
+    """Fig. 7.9: feedback minus reference, % of the reference's peak."""
+    peak = float(np.max(np.abs(i_ref))) or 1.0
+    err = 100.0 * (i_fb - i_ref) / peak
+    return figure(
+        [
+            _along(
+                pos,
+                err[..., p].reshape(-1),
+                f"i_{ph} feedback − reference",
+                "error",
+                "% of peak",
+                colour=PHASE_COLOURS[p],
+            )
+            for p, ph in enumerate(PHASES)
+        ],
+        title=f"Current tracking error in % of the reference's peak ({peak:.3g} A), "
+        f"{title} (fig. 7.9)",
+        x=POS_TITLE,
+        y=axis_title("tracking error", "% of i_ref peak"),
+    )
+
+
+def _spectrum_figure(avg_meas, avg_true, pole_pairs: int, orders: str, title: str) -> go.Figure:
+    """The revolution-averaged torques' harmonics in ``orders`` (cf. figs C.10, C.11)."""
+    unit = f"{orders} order"
+    o, a_m = spectrum(avg_meas, pole_pairs, orders=orders)
+    _, a_t = spectrum(avg_true, pole_pairs, orders=orders)
+    top = SPECTRUM_ORDERS if orders == "electrical" else SPECTRUM_ORDERS * pole_pairs
+    sel = slice(1, min(top + 1, o.size))
+    spec = {"x_label": "order", "x_unit": unit, "y_label": "amplitude", "y_unit": "Nm"}
+    return figure(
+        [
+            bars(o[sel], a_m[sel], "measured torque", **spec, marker_color="#d62728"),
+            bars(o[sel], a_t[sel], "true torque", **spec, marker_color="#1f77b4"),
+        ],
+        title=f"Torque harmonics in {orders} orders (revolution average), {title} "
+        "(cf. figs C.10, C.11)",
+        x=axis_title("harmonic order", unit),
+        y=axis_title("peak amplitude", "Nm"),
+        barmode="group",
+    )
+
+
+def _speed_figure(pos, omega: np.ndarray, title: str) -> go.Figure:
+    """§6.5: the true shaft speed against encoder position."""
+    return figure(
+        [_along(pos, omega / (2 * np.pi), "true speed", "speed", "Hz", colour="#444")],
+        title=f"Shaft speed against encoder position, {title} (§6.5)",
+        x=POS_TITLE,
+        y=axis_title("speed", "Hz"),
+    )
+
+
+def _metric_rows(metrics: Mapping[str, Any], revs: int) -> list[list[Any]]:
+    pct = f"% of T_max = {T_MAX_RIG:g} Nm"
+    return [
+        ["pulsating torque, measured", metrics.get("pulsating_pct"), pct],
+        ["pulsating torque, true", metrics.get("pulsating_pct_true"), pct],
+        ["RMS current", metrics.get("rms_current"), "A"],
+        ["tracking error", metrics.get("tracking_error_pct"), "% of peak"],
+        ["mean speed", metrics.get("f_hz_mean"), "Hz"],
+        ["torque set-point", metrics.get("tau_ref"), "Nm"],
+        ["set speed", metrics.get("f_hz_set"), "Hz"],
+        ["largest duty (state average)", metrics.get("duty_max_state"), ""],
+        ["largest duty (PWM period)", metrics.get("duty_max"), ""],
+        ["brake strength", metrics.get("brake_strength"), ""],
+        ["revolutions", revs, "rev"],
+    ]
 
 
 def run_figures(
@@ -58,188 +190,23 @@ def run_figures(
     tau_true = np.asarray(arrays["tau_true"], dtype=float)
     i_ref, i_fb, i_true = (np.asarray(arrays[k], dtype=float) for k in ("i_ref", "i_fb", "i_true"))
     pos = np.arange(revs * n) / n  # encoder position in revolutions
-    xl, xu = "encoder position", "rev"
-    xt = axis_title("encoder position", "mechanical revolutions")
     fs = FigureSet()
-    fs.add(
-        "torque",
-        "§6.5, fig. 7.23",
-        figure(
-            [
-                line(
-                    pos,
-                    tau_meas.reshape(-1),
-                    "measured torque (piezo sensor: pulsating part only, datasheet gain)",
-                    x_label=xl,
-                    x_unit=xu,
-                    y_label="torque",
-                    y_unit="Nm",
-                    colour="#d62728",
-                ),
-                line(
-                    pos,
-                    tau_true.reshape(-1),
-                    "true motor torque",
-                    x_label=xl,
-                    x_unit=xu,
-                    y_label="torque",
-                    y_unit="Nm",
-                    colour="#1f77b4",
-                ),
-            ],
-            title=f"Measured and true torque against encoder position, {title} (§6.5)",
-            x=xt,
-            y=axis_title("torque", "Nm"),
-        ),
-    )
-    cur = []
-    for p, ph in enumerate(PHASES):
-        for arr, what, dash in (
-            (i_ref, "reference", "solid"),
-            (i_fb, "feedback", "dash"),
-            (i_true, "true", "dot"),
-        ):
-            cur.append(
-                line(
-                    pos,
-                    arr[..., p].reshape(-1),
-                    f"i_{ph} {what}",
-                    x_label=xl,
-                    x_unit=xu,
-                    y_label="current",
-                    y_unit="A",
-                    colour=PHASE_COLOURS[p],
-                    dash=dash,
-                    legendgroup=ph,
-                )
-            )
-    fs.add(
-        "currents",
-        "fig. 7.8",
-        figure(
-            cur,
-            title=f"Reference, feedback and true currents, {title} (fig. 7.8)",
-            x=xt,
-            y=axis_title("phase current", "A"),
-        ),
-    )
-    peak = float(np.max(np.abs(i_ref))) or 1.0
-    err = 100.0 * (i_fb - i_ref) / peak
-    fs.add(
-        "tracking",
-        "fig. 7.9",
-        figure(
-            [
-                line(
-                    pos,
-                    err[..., p].reshape(-1),
-                    f"i_{ph} feedback − reference",
-                    x_label=xl,
-                    x_unit=xu,
-                    y_label="error",
-                    y_unit="% of peak",
-                    colour=PHASE_COLOURS[p],
-                )
-                for p, ph in enumerate(PHASES)
-            ],
-            title=f"Current tracking error in % of the reference's peak ({peak:.3g} A), "
-            f"{title} (fig. 7.9)",
-            x=xt,
-            y=axis_title("tracking error", "% of i_ref peak"),
-        ),
-    )
+    fs.add("torque", "§6.5, fig. 7.23", _torque_figure(pos, tau_meas, tau_true, title))
+    fs.add("currents", "fig. 7.8", _currents_figure(pos, i_ref, i_fb, i_true, title))
+    fs.add("tracking", "fig. 7.9", _tracking_figure(pos, i_ref, i_fb, title))
     avg_meas, avg_true = tau_meas.mean(axis=0), tau_true.mean(axis=0)
-    for orders, key, unit in (
-        ("electrical", "spectrum_electrical", "electrical order"),
-        ("mechanical", "spectrum_mechanical", "mechanical order"),
-    ):
-        o, a_m = spectrum(avg_meas, pole_pairs, orders=orders)
-        _, a_t = spectrum(avg_true, pole_pairs, orders=orders)
-        top = SPECTRUM_ORDERS if orders == "electrical" else SPECTRUM_ORDERS * pole_pairs
-        sel = slice(1, min(top + 1, o.size))
-        fs.add(
-            key,
-            "figs C.10, C.11",
-            figure(
-                [
-                    bars(
-                        o[sel],
-                        a_m[sel],
-                        "measured torque",
-                        x_label="order",
-                        x_unit=unit,
-                        y_label="amplitude",
-                        y_unit="Nm",
-                        marker_color="#d62728",
-                    ),
-                    bars(
-                        o[sel],
-                        a_t[sel],
-                        "true torque",
-                        x_label="order",
-                        x_unit=unit,
-                        y_label="amplitude",
-                        y_unit="Nm",
-                        marker_color="#1f77b4",
-                    ),
-                ],
-                title=f"Torque harmonics in {orders} orders (revolution average), {title} "
-                "(cf. figs C.10, C.11)",
-                x=axis_title("harmonic order", unit),
-                y=axis_title("peak amplitude", "Nm"),
-                barmode="group",
-            ),
-        )
+    for orders in ("electrical", "mechanical"):
+        fig = _spectrum_figure(avg_meas, avg_true, pole_pairs, orders, title)
+        fs.add(f"spectrum_{orders}", "figs C.10, C.11", fig)
     if "omega" in arrays:
         omega = np.asarray(arrays["omega"], dtype=float).reshape(-1)
-        fs.add(
-            "speed",
-            "§6.5",
-            figure(
-                [
-                    line(
-                        pos,
-                        omega / (2 * np.pi),
-                        "true speed",
-                        x_label=xl,
-                        x_unit=xu,
-                        y_label="speed",
-                        y_unit="Hz",
-                        colour="#444",
-                    )
-                ],
-                title=f"Shaft speed against encoder position, {title} (§6.5)",
-                x=xt,
-                y=axis_title("speed", "Hz"),
-            ),
-        )
-    rows = [
-        [
-            "pulsating torque, measured",
-            metrics.get("pulsating_pct"),
-            f"% of T_max = {T_MAX_RIG:g} Nm",
-        ],
-        [
-            "pulsating torque, true",
-            metrics.get("pulsating_pct_true"),
-            f"% of T_max = {T_MAX_RIG:g} Nm",
-        ],
-        ["RMS current", metrics.get("rms_current"), "A"],
-        ["tracking error", metrics.get("tracking_error_pct"), "% of peak"],
-        ["mean speed", metrics.get("f_hz_mean"), "Hz"],
-        ["torque set-point", metrics.get("tau_ref"), "Nm"],
-        ["set speed", metrics.get("f_hz_set"), "Hz"],
-        ["largest duty (state average)", metrics.get("duty_max_state"), ""],
-        ["largest duty (PWM period)", metrics.get("duty_max"), ""],
-        ["brake strength", metrics.get("brake_strength"), ""],
-        ["revolutions", revs, "rev"],
-    ]
+        fs.add("speed", "§6.5", _speed_figure(pos, omega, title))
     fs.table(
         "metrics",
         f"Rig run metrics, {title}",
         "§6.5, figs 7.8, 7.9, 7.23",
         ["quantity", "value", "unit"],
-        rows,
+        _metric_rows(metrics, revs),
     )
     return fs
 
@@ -253,3 +220,28 @@ def run_label(params: Mapping[str, Any]) -> str:
     if isinstance(tau, int | float) and isinstance(f, int | float):
         return f"{m} at {tau:g} Nm, {f:g} Hz"
     return m
+
+
+def job_figures(job: StoredJob) -> FigureSet:
+    """A ``rig`` job's figures: its logs (the five of :data:`RIG_ARRAYS` required, the
+    speed where stored), its metrics and its motor's pole pairs."""
+    arrays = job.arrays((*RIG_ARRAYS, "omega"), required=RIG_ARRAYS)
+    metrics = job.metrics()
+    P = job.pole_pairs()
+    return run_figures(
+        arrays, metrics, pole_pairs=P, title=f"job {job.id}, {run_label(job.params)}"
+    )
+
+
+def compare_item(job: StoredJob) -> dict[str, Any]:
+    """A rig run in the Compare view (:mod:`.compare`'s item): its metrics and its logs'
+    measured and true torque and reference current, where stored."""
+    item: dict[str, Any] = {
+        "label": f"job {job.id} ({run_label(job.params)})",
+        "kind": "rig",
+        "metrics": job.metrics(),
+    }
+    runs = job.arrays(("tau_meas", "tau_true", "i_ref"))
+    if "tau_meas" in runs:
+        item["runs"] = runs
+    return item

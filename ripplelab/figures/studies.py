@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ._common import METHOD_COLOURS, FigureSet, axis_title, bars, figure, line
+from .stored import StoredJob
 
 METHODS = ("fdm", "tdm", "plm", "sin", "mcm")
 PRCW = ("fdm", "tdm", "plm")
@@ -321,3 +322,11 @@ def studies_figures(docs: Mapping[str, Mapping[str, Any]]) -> FigureSet:
         if name in docs:
             fs.extend(study_figures(docs[name]))
     return fs
+
+
+def job_figures(job: StoredJob) -> FigureSet:
+    """A ``study`` job's figures: its summary, with every array it stores as the
+    document's ``series``."""
+    doc = dict(job.summary())
+    doc["series"] = {k: v.tolist() for k, v in job.all_arrays().items()}
+    return study_figures(doc)

@@ -20,9 +20,9 @@ from srvkit import API, make_settings, wait_job
 from test_figures_builders import _campaign
 from test_figures_kit import check_figure_set, figure_of, table_of, trace
 
+from ripplelab.figures import FigureSet, Table, values
 from ripplelab.server import artifacts
 from ripplelab.server.db import writing
-from ripplelab.server.figures import FigureSet, Table, values
 from ripplelab.server.main import create_app
 from ripplelab.server.models import Artifact, Calibration, Job, JobState, Metric
 

@@ -8,15 +8,16 @@ import pytest
 from numpy.testing import assert_allclose
 from test_figures_kit import check_figure_set, figure_of, table_of, trace
 
-from ripplelab.server.figures import values
-from ripplelab.server.figures.calibration import calibration_figures
-from ripplelab.server.figures.campaign import campaign_figures, tolerance_figures
-from ripplelab.server.figures.compare import compare_figures
-from ripplelab.server.figures.explorer import waveform_figures
-from ripplelab.server.figures.motor import motor_figures
-from ripplelab.server.figures.run import run_figures
-from ripplelab.server.figures.sensitivity import sensitivity_figures
-from ripplelab.server.figures.studies import study_figures
+from ripplelab.figures import values
+from ripplelab.figures.calibration import calibration_figures
+from ripplelab.figures.campaign import campaign_figures
+from ripplelab.figures.compare import compare_figures
+from ripplelab.figures.explorer import waveform_figures
+from ripplelab.figures.motor import motor_figures
+from ripplelab.figures.run import run_figures
+from ripplelab.figures.sensitivity import sensitivity_figures
+from ripplelab.figures.studies import study_figures
+from ripplelab.figures.tolerance import tolerance_figures
 from ripplelab.sim.evaluate import spectrum, waveform
 from ripplelab.sim.motor import cdu_motor, cogging_from_harmonics, sinusoidal, trapezoidal
 
@@ -517,13 +518,13 @@ def test_compare_overlays_and_metrics_side_by_side():
     a, b = _rig_arrays(), _rig_arrays()
     b["tau_meas"] = b["tau_meas"] * 1.1
     items = [
-        {"label": "job 1", "kind": "rig", "metrics": {"pulsating_pct": 1.0}, "arrays": a},
-        {"label": "job 2", "kind": "rig", "metrics": {"pulsating_pct": 2.0, "x": 3.0}, "arrays": b},
+        {"label": "job 1", "kind": "rig", "metrics": {"pulsating_pct": 1.0}, "runs": a},
+        {"label": "job 2", "kind": "rig", "metrics": {"pulsating_pct": 2.0, "x": 3.0}, "runs": b},
         {
             "label": "cal 3",
             "kind": "calibration",
             "metrics": {},
-            "arrays": {"tau_cog": np.ones(8)},
+            "cogging": np.ones(8),
             "alpha": [1, 1, 1],
             "beta": [0, 0, 0],
             "epsilon": 0.8,
@@ -543,8 +544,8 @@ def test_compare_overlays_and_metrics_side_by_side():
 
 def test_the_chart_checks_reject_a_chart_without_units_or_thesis_figure():
     """The checks above can fail: an axis without its unit, a title without its figure."""
-    from ripplelab.server.figures import FigureSet
-    from ripplelab.server.figures._common import figure, line
+    from ripplelab.figures import FigureSet
+    from ripplelab.figures._common import figure, line
 
     for title, x in (("Torque (fig. 4.1)", "angle"), ("Torque", "angle (deg)")):
         fs = FigureSet()
@@ -569,8 +570,8 @@ def test_the_chart_checks_reject_a_chart_without_units_or_thesis_figure():
 def test_histograms_of_a_few_motors_count_in_whole_numbers():
     """A count axis (motors, rigs) ticks at whole numbers from 0, however few the counts,
     and its step grows with the largest count; the bins' largest count is numpy's."""
-    from ripplelab.server.figures._common import count_axis, histogram_bins
-    from ripplelab.server.figures.production import production_figures
+    from ripplelab.figures._common import count_axis, histogram_bins
+    from ripplelab.figures.production import production_figures
 
     before, after = np.array([1.9, 2.5, 4.2]), np.array([0.11, 0.13, 0.15])
     d = check_figure_set(

@@ -8,7 +8,7 @@ import re
 import numpy as np
 import plotly.graph_objects as go
 
-from ripplelab.server.figures import FigureSet, values
+from ripplelab.figures import FigureSet, values
 
 THESIS_REF = re.compile(r"(fig\.|figs|Table|Tables|§|eq\.|appendix)")
 UNIT = re.compile(r"\(.+\)")

@@ -13,8 +13,8 @@ from pydantic import ValidationError
 from test_figures_api import FIG, checked, client, stored_job  # noqa: F401 (fixture)
 from test_figures_kit import check_figure_set, figure_of, table_of, trace
 
-from ripplelab.server.figures import values
-from ripplelab.server.figures.production import production_figures
+from ripplelab.figures import values
+from ripplelab.figures.production import production_figures
 from ripplelab.server.jobs.kinds import get_kind
 from ripplelab.server.jobs.kinds.production import ProductionParams
 

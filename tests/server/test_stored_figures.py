@@ -18,7 +18,7 @@ from numpy.testing import assert_allclose
 from srvkit import API, make_settings, wait_job
 from test_figures_kit import check_figure_set, figure_of, trace
 
-from ripplelab.server.figures import FigureSet, Table, values
+from ripplelab.figures import FigureSet, Table, values
 from ripplelab.server.main import create_app
 from ripplelab.server.rig3d.catalog import DbRunCatalog
 from ripplelab.server.rig3d.replay import parse_key

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from pydantic import ConfigDict, Field, model_serializer, model_validator
 
+from ripplelab.figures.calibration_arrays import decoupled_arrays, gain_arrays  # noqa: F401
 from ripplelab.sim.motor import Motor
 from ripplelab.sim.spec import motor_from_spec
 
@@ -176,35 +177,3 @@ def no_repeats(p: Params, names: tuple[str, ...] = ("speeds_hz", "torques", "con
         v = getattr(p, name)
         if len(set(v)) != len(v):
             raise ValueError(f"{name}: values repeat: {v}")
-
-
-def gain_arrays(g: Any) -> dict[str, np.ndarray]:
-    """The arrays of figs 7.17, 7.18 from a ``sim.ptd.SystemGain``: H1 (eq. 5.29) and
-    the coherence (eq. 5.30) at every mechanical order, which orders carried commanded
-    torque and which of them gave epsilon (§5.4, §7.5.1)."""
-    order = np.asarray(g.order_all, dtype=np.int32)
-    H = np.asarray(g.H_all, dtype=complex)
-    powered = g.powered if g.powered is not None else np.isfinite(H)
-    return {
-        "gain_order": order,
-        "gain_H_real": np.nan_to_num(H.real).astype(np.float32),
-        "gain_H_imag": np.nan_to_num(H.imag).astype(np.float32),
-        "gain_coherence": np.nan_to_num(np.asarray(g.coherence_all)).astype(np.float32),
-        "gain_kept": np.isin(order, np.asarray(g.order)),
-        "gain_powered": np.asarray(powered, dtype=bool),
-    }
-
-
-def decoupled_arrays(tau_meas: np.ndarray, d: Any) -> dict[str, np.ndarray]:
-    """The arrays of figs 7.19, 7.20 from a ``sim.ptd.Decoupling``: per set-point the
-    measured torque, the residual ``z = tau_meas - X y - offset`` (eq. 5.11), its part
-    outside the cogging orders (``rest``) and the removed average (``offset``), Nm."""
-    tau = np.atleast_2d(np.asarray(tau_meas, dtype=float))
-    if tau.shape != np.shape(d.z):
-        raise ValueError(f"tau_meas {tau.shape} and the residual {np.shape(d.z)} differ")
-    return {
-        "tau_meas": tau.astype(np.float32),
-        "z": np.asarray(d.z, dtype=np.float32),
-        "rest": np.asarray(d.rest, dtype=np.float32),
-        "offset": np.asarray(d.offset, dtype=np.float32),
-    }
