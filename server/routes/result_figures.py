@@ -10,7 +10,12 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
-from ripplelab.figures.calibration import calibration_figures
+from ripplelab.figures.calibration import (
+    CALIBRATION_ARRAYS,
+    calibration_compare_item,
+    calibration_figures,
+    log_run_labels,
+)
 from ripplelab.figures.compare import compare_figures
 
 from .. import artifacts, crud
@@ -25,18 +30,6 @@ from .figures import FigureSetPublic, conflict, send
 router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 404, 409, 413))
 
 MAX_COMPARE = 12
-CALIBRATION_ARRAYS = (
-    "gain_order",
-    "gain_H_real",
-    "gain_H_imag",
-    "gain_coherence",
-    "gain_kept",
-    "gain_powered",
-    "tau_meas",
-    "z",
-    "rest",
-    "offset",
-)
 
 
 def _stored_job(session, settings, motors, job_id: int) -> StoredJobFiles:
@@ -85,12 +78,6 @@ def job_figures(
 # Calibrations
 
 
-def _log_run_labels(runs) -> list[str]:
-    """An uploaded log's run names (its ``run`` column) as the figures' set-point labels:
-    ``run 1``, ``run tdm-3Nm``."""
-    return [f"run {r}" for r in runs]
-
-
 def _cogging_estimate(session, settings, c: Calibration) -> Any:
     cog = crud.get_artifact(session=session, artifact_id=c.cogging_artifact_id or 0)
     if cog is None:
@@ -120,7 +107,7 @@ def _job_parts(session, settings, motors, c: Calibration, metrics: dict) -> tupl
     if "speeds_hz" in extra and "torques" in extra:  # a job's grid of set-points
         labels = [f"{t:g} Nm, {f:g} Hz" for f in extra["speeds_hz"] for t in extra["torques"]]
     elif isinstance(metrics.get("runs"), list):  # an uploaded log's runs
-        labels = _log_run_labels(metrics["runs"])
+        labels = log_run_labels(metrics["runs"])
     if c.source != "upload" and "summary.json" in stored.files:
         try:
             s = stored.summary()
@@ -198,21 +185,20 @@ def _ids(text: str | None, what: str) -> list[int]:
 
 
 def _job_item(stored: StoredJobFiles) -> dict[str, Any]:
-    """A job in the Compare view: its metrics, and what its kind's ``compare`` adds."""
+    """A job in the Compare view: what its kind's ``compare`` gives, or else its label,
+    kind and metrics (:mod:`ripplelab.figures.compare`'s item)."""
     kind = KINDS.get(stored.job.kind)
-    item: dict[str, Any] = {
-        "label": f"job {stored.id} ({stored.job.kind})",
-        "kind": stored.job.kind,
-        "metrics": stored.metrics(),
-        "arrays": {},
-    }
-    extra = kind.resolve("compare") if kind is not None else None
-    if extra is not None:
-        try:
-            item.update(extra(stored))
-        except StoredResultError as e:
-            raise conflict(str(e)) from None
-    return item
+    item = kind.resolve("compare") if kind is not None else None
+    if item is None:
+        return {
+            "label": f"job {stored.id} ({stored.job.kind})",
+            "kind": stored.job.kind,
+            "metrics": stored.metrics(),
+        }
+    try:
+        return item(stored)
+    except StoredResultError as e:
+        raise conflict(str(e)) from None
 
 
 def _calibration_item(session, settings, motors, cid: int) -> dict[str, Any]:
@@ -221,20 +207,8 @@ def _calibration_item(session, settings, motors, cid: int) -> dict[str, Any]:
     if c is None:
         raise not_found("calibration", cid)
     p = _calibration_parts(session, settings, motors, c)
-    metrics = p["calibration"]["metrics"]
-    return {
-        "label": f"calibration {cid} ({c.name})",
-        "kind": "calibration",
-        "metrics": {
-            k: v
-            for k, v in metrics.items()
-            if isinstance(v, int | float) and not isinstance(v, bool)
-        },
-        "arrays": {"tau_cog": p["arrays"]["tau_cog"]},
-        "alpha": list(c.alpha),
-        "beta": list(c.beta),
-        "epsilon": c.epsilon,
-    }
+    label = f"calibration {cid} ({c.name})"
+    return calibration_compare_item(label, p["calibration"], p["arrays"]["tau_cog"])
 
 
 @router.get("/compare", response_model=FigureSetPublic)
