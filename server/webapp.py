@@ -120,7 +120,14 @@ def mount_web(app: FastAPI) -> None:
     The app must be created with ``docs_url=None, redoc_url=None`` (FastAPI's own docs
     load their assets from a CDN).
     """
-    static = WEB_DIR / "static"
+    _add_pages(app)
+    _add_scripts(app)
+    _add_apidocs(app, apidocs_dir())  # before /static: its assets are under /static/apidocs
+    app.mount("/static", StaticFiles(directory=WEB_DIR / "static"), name="static")
+
+
+def _add_pages(app: FastAPI) -> None:
+    """``/`` and ``/<page>``: the HTML pages, revalidated on every load."""
 
     def page(name: str):
         path = WEB_DIR / f"{name}.html"
@@ -135,6 +142,9 @@ def mount_web(app: FastAPI) -> None:
     for name in PAGES:
         app.add_api_route(f"/{name}", page(name), methods=["GET"], include_in_schema=False)
 
+
+def _add_scripts(app: FastAPI) -> None:
+    """The generated ``site.js`` and the installed plotly's bundle."""
     site = site_js().encode()
 
     @app.get("/static/js/site.js", include_in_schema=False)
@@ -148,7 +158,9 @@ def mount_web(app: FastAPI) -> None:
             raise HTTPException(status_code=404, detail="the plotly package is not installed")
         return FileResponse(path, media_type="text/javascript", headers=_CACHE)
 
-    docs = apidocs_dir()
+
+def _add_apidocs(app: FastAPI, docs: Path | None) -> None:
+    """Swagger UI at ``/docs`` and ReDoc at ``/redoc`` from the local ``docs`` assets."""
     redoc_js: list[bytes] = []
 
     @app.get("/static/apidocs/redoc.standalone.js", include_in_schema=False)
@@ -162,7 +174,6 @@ def mount_web(app: FastAPI) -> None:
 
     if docs is not None:
         app.mount("/static/apidocs", StaticFiles(directory=docs), name="apidocs")
-    app.mount("/static", StaticFiles(directory=static), name="static")
 
     openapi_url = app.openapi_url or "/openapi.json"
     redirect_url = app.swagger_ui_oauth2_redirect_url or "/docs/oauth2-redirect"
