@@ -33,7 +33,7 @@ def main() -> None:
 
     import importlib
 
-    from ripplelab.sim.campaign.production import ProductionSettings, production_study, run_motor
+    from ripplelab.sim.campaign import ProductionSettings, production_study, run_motor
 
     rig_run = importlib.import_module("ripplelab.sim.rig.run")  # the module (sim.rig.run is a function)
     kernel = {"s": 0.0, "samples": 0, "calls": 0}

@@ -3,7 +3,7 @@
 Times, after a warm-up that compiles (or loads) the rig kernel and fills the per-process
 caches, ``--draws`` tolerance draws (:func:`sim.campaign.tolerance.run_draw` on the
 study's reduced grid, each batch over the cores) and ``--motors`` production motors
-(:func:`sim.campaign.production.run_motor`, each batch on one core as in a worker
+(:func:`sim.campaign.motor_test.run_motor`, each batch on one core as in a worker
 process), and splits each into the compiled rig kernel (``sim.rig.startup.simulate``)
 and the Python around it. ``--profile`` prints the cProfile of one draw and of one motor
 (by internal time). The last lines are ``draw_python_s: X`` and ``motor_python_ms: Y``:
@@ -11,7 +11,7 @@ the Python's CPU time (this thread, outside the kernel), which a busy machine in
 less than its wall time.
 
 ``--save FILE`` stores the full outputs of two drawn chains' campaigns (every array of
-:class:`~sim.campaign.campaign.CampaignResult` and :func:`run_draw`'s dict), of the
+:class:`~sim.campaign.result.CampaignResult` and :func:`run_draw`'s dict), of the
 open-circuit tests, of a full-configuration reduced campaign with the induced-error check
 and of three production motors (with the shortest-test search); ``--compare FILE`` computes
 them again and checks every value bit for bit (``numpy.array_equal``), so that a change
@@ -55,8 +55,13 @@ def _leaves(x, prefix: str, out: dict) -> None:
 
 def outputs() -> dict:
     """Every output the identity check compares, flattened."""
-    from ripplelab.sim.campaign import CampaignSettings, run_campaign
-    from ripplelab.sim.campaign.production import DEFAULT_SEARCH, ProductionSettings, run_motor
+    from ripplelab.sim.campaign import (
+        DEFAULT_SEARCH,
+        CampaignSettings,
+        ProductionSettings,
+        run_campaign,
+        run_motor,
+    )
     from ripplelab.sim.campaign.tolerance import STUDY_SEED, run_draw, study_settings
     from ripplelab.sim.motor import cdu_motor
     from ripplelab.sim.rig import cdu_rig, open_circuit_tests
@@ -177,7 +182,7 @@ def main() -> None:
             sys.exit(1 if bad else 0)
         return
 
-    from ripplelab.sim.campaign.production import ProductionSettings, run_motor
+    from ripplelab.sim.campaign import ProductionSettings, run_motor
     from ripplelab.sim.campaign.tolerance import STUDY_SEED, run_draw
     from ripplelab.sim.rig.tolerance import PartTolerances
 

@@ -180,7 +180,7 @@ def main() -> None:
 
     # the production line of docs/production.md over one process per core (its own
     # benchmark, benchmarks/production.py, profiles it)
-    from ripplelab.sim.campaign.production import ProductionSettings, production_study
+    from ripplelab.sim.campaign import ProductionSettings, production_study
 
     _, t_prod = _timed(
         lambda: production_study(args.motors, ProductionSettings(seed=1), workers=cores)

@@ -13,9 +13,9 @@ from .evaluate import (
     torque,
     waveform,
 )
+from .harmonics import Harmonic
 from .methods import METHODS, alignment, get_method, park, reference_current
 from .motor import (
-    Harmonic,
     Motor,
     cdu_motor,
     cogging_from_harmonics,

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .methods import describe, fdm_limits, get_method, label, reference_current
+from .harmonic_limits import fdm_limits
+from .methods import describe, get_method, label, reference_current
 from .motor import Motor
 
 T_MAX_RIG = 5.0

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .harmonics import Harmonic, check_order, fourier_series, harmonic_terms
 from .memo import Memo, content_key
 
 PHASE_SHIFT = np.array([0.0, 2.0 * np.pi / 3.0, -2.0 * np.pi / 3.0])
@@ -125,84 +126,7 @@ def encoder_angle(n_enc: int) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------------------
-# Harmonic synthesis
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class Harmonic:
-    """One term ``amplitude * sin(order * angle + phase)`` of a Fourier series.
-
-    Parameters
-    ----------
-    order : int
-        Harmonic number (electrical or mechanical, as the caller states).
-    amplitude : float
-        Peak amplitude (V·s/rad for back EMF, Nm for cogging).
-    phase_deg : float
-        Phase of the term (degrees of the harmonic's own period).
-    """
-
-    order: int
-    amplitude: float
-    phase_deg: float = 0.0
-
-
-def _number(v, what: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-        raise ValueError(f"{what} must be a number, got {v!r}")
-    if not np.isfinite(v):
-        raise ValueError(f"{what} must be finite, got {v!r}")
-    return float(v)
-
-
-def _order(v, what: str) -> int:
-    x = _number(v, what)
-    if x != int(x) or x < 0:
-        raise ValueError(f"{what} must be a non-negative integer, got {v!r}")
-    return int(x)
-
-
-HARMONIC_KEYS = {"order", "amplitude", "phase_deg"}
-
-
-def _harmonics(terms: Iterable[Harmonic | Sequence[float] | dict], name: str) -> list[Harmonic]:
-    if isinstance(terms, str | bytes | dict) or not isinstance(terms, Iterable):
-        raise ValueError(f"{name}: expected a list of harmonics, got {terms!r}")
-    out = []
-    for i, t in enumerate(terms):
-        if isinstance(t, Harmonic):
-            raw = (t.order, t.amplitude, t.phase_deg)
-        elif isinstance(t, dict):
-            unknown = set(t) - HARMONIC_KEYS
-            if unknown:
-                raise ValueError(
-                    f"{name}[{i}]: unknown key(s) {sorted(unknown)}; use {sorted(HARMONIC_KEYS)}"
-                )
-            try:
-                raw = (t["order"], t["amplitude"], t.get("phase_deg", 0.0))
-            except KeyError as e:
-                raise ValueError(f"{name}[{i}]: missing key {e.args[0]!r}") from None
-        elif isinstance(t, Sequence) and not isinstance(t, str) and len(t) in (2, 3):
-            raw = (t[0], t[1], t[2] if len(t) == 3 else 0.0)
-        else:
-            raise ValueError(f"{name}[{i}]: expected (order, amplitude[, phase_deg]), got {t!r}")
-        out.append(
-            Harmonic(
-                order=_order(raw[0], f"{name}[{i}].order"),
-                amplitude=_number(raw[1], f"{name}[{i}].amplitude"),
-                phase_deg=_number(raw[2], f"{name}[{i}].phase_deg"),
-            )
-        )
-    if not out:
-        raise ValueError(f"{name}: at least one harmonic is needed")
-    return out
-
-
-def _series(angle: np.ndarray, terms: list[Harmonic]) -> np.ndarray:
-    x = np.zeros_like(angle)
-    for h in terms:
-        x += h.amplitude * np.sin(h.order * angle + np.deg2rad(h.phase_deg))
-    return x
+# Tables synthesised from harmonics (sim.harmonics reads and sums the series)
 
 
 def _per_phase(value, name: str, default: float) -> np.ndarray:
@@ -250,10 +174,10 @@ def emf_from_harmonics(
     -------
     ndarray, shape (n_enc, 3)
     """
-    terms = _harmonics(harmonics, "harmonics")
-    if _order(P, "P (pole pairs)") <= 0:
+    terms = harmonic_terms(harmonics, "harmonics")
+    if check_order(P, "P (pole pairs)") <= 0:
         raise ValueError(f"P (pole pairs) must be a positive integer, got {P!r}")
-    if _order(n_enc, "n_enc") < 8:
+    if check_order(n_enc, "n_enc") < 8:
         raise ValueError(f"n_enc must be an integer of at least 8, got {n_enc!r}")
     P, n_enc = int(P), int(n_enc)
     nyq = n_enc // (2 * P)
@@ -268,7 +192,7 @@ def emf_from_harmonics(
     theta_e = P * encoder_angle(int(n_enc))
     K = np.empty((int(n_enc), 3))
     for p in range(3):
-        K[:, p] = sc[p] * _series(theta_e - PHASE_SHIFT[p] + sh[p], terms)
+        K[:, p] = sc[p] * fourier_series(theta_e - PHASE_SHIFT[p] + sh[p], terms)
     return K
 
 
@@ -284,7 +208,7 @@ def trapezoid_harmonics(
     """
     if not 0.01 <= rise_deg <= 90.0:
         raise ValueError(f"rise_deg must be in [0.01, 90] electrical degrees, got {rise_deg}")
-    if not 1 <= _order(n_max, "n_max") <= 199:
+    if not 1 <= check_order(n_max, "n_max") <= 199:
         raise ValueError(f"n_max must be an integer in 1..199, got {n_max!r}")
     a = np.deg2rad(rise_deg)
     return [
@@ -315,8 +239,8 @@ def cogging_from_harmonics(
     With ``orders="electrical"`` the term of order n has ``n P`` periods per mechanical
     revolution (§3.2.1: the test motor's fundamental is the 6th electrical, 48th mechanical).
     """
-    terms = _harmonics(harmonics, "cogging harmonics")
-    if _order(P, "P (pole pairs)") <= 0:
+    terms = harmonic_terms(harmonics, "cogging harmonics")
+    if check_order(P, "P (pole pairs)") <= 0:
         raise ValueError(f"P (pole pairs) must be a positive integer, got {P!r}")
     if orders not in ("electrical", "mechanical"):
         raise ValueError(f"orders must be 'electrical' or 'mechanical', got {orders!r}")
@@ -328,7 +252,7 @@ def cogging_from_harmonics(
             f"cogging harmonics: {orders} orders {too_high[:5]} are at or above the encoder's "
             f"limit {limit}"
         )
-    return _series(angle, terms)
+    return fourier_series(angle, terms)
 
 
 # ----------------------------------------------------------------------------------------
@@ -442,11 +366,70 @@ deliver 1/epsilon of the set-point, so the cogging current is the cogging *as me
 against the torque) gives 0.59 Nm true; the ratio of the operating range's average RMS
 currents gives 0.66 Nm. Either puts the measured cogging's peak (0.75 Nm or more) well
 outside fig. 7.12's ±0.6 Nm axis, which this reading alone respects.
-:func:`cogging_rms_for_current_increase` recomputes it (0.4744, rounded down)."""
+:func:`sim.studies.cogging_rms_for_current_increase` recomputes it (0.4744, rounded down)."""
 CDU_COGGING_MINOR = 0.68
 """Common scale of the preset's harmonics other than the 6th (in steps of 0.01): the
 largest that keeps the cogging as measured (0.8 of the truth, §7.5.1) inside fig. 7.12's
 ±0.6 Nm at the identified RMS."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class CduPreset:
+    """The cdu preset's series in physical units: what :func:`cdu_motor` synthesises and
+    what a production line varies motor by motor (:mod:`sim.campaign.production_spread`).
+
+    Parameters
+    ----------
+    P : int
+        Pole pairs (8).
+    emf : tuple of (int, float, float)
+        Back-EMF harmonics ``(electrical order, V·s/rad, phase_deg)`` of peak ``k_peak``.
+    scale, shift_deg : tuple of 3 floats
+        The winding's per-phase imbalance (§4.3.3): magnitude factor and shift
+        (electrical degrees).
+    cogging_shape : tuple of (int, float, float)
+        Cogging harmonics ``(electrical order, relative amplitude, phase_deg)``, those
+        other than the 6th scaled by ``cog_minor``.
+    cogging_gain : float
+        Nm per unit of ``cogging_shape``: the true RMS ``cog_rms``.
+    """
+
+    P: int
+    emf: tuple[tuple[int, float, float], ...]
+    scale: tuple[float, float, float]
+    shift_deg: tuple[float, float, float]
+    cogging_shape: tuple[tuple[int, float, float], ...]
+    cogging_gain: float
+
+    @property
+    def cogging(self) -> tuple[tuple[int, float, float], ...]:
+        """Cogging harmonics ``(electrical order, Nm, phase_deg)``."""
+        return tuple((n, float(a * self.cogging_gain), ph) for n, a, ph in self.cogging_shape)
+
+
+def cdu_preset(
+    *,
+    k_peak: float = 0.13,
+    cog_rms: float = CDU_COGGING_RMS,
+    cog_minor: float = CDU_COGGING_MINOR,
+) -> CduPreset:
+    """The cdu preset's series (:func:`cdu_motor` describes them), their peak and RMS
+    found on a fixed fine grid of 8192 states, so every resolution has the same motor."""
+    P, fine = 8, 8192
+    raw = emf_from_harmonics(P=P, harmonics=CDU_EMF_HARMONICS, n_enc=fine)
+    amp = k_peak / np.max(np.abs(raw[:, 0]))
+    if not (math.isfinite(cog_rms) and cog_rms >= 0 and math.isfinite(cog_minor)):
+        raise ValueError(f"cdu_motor: cog_rms must be >= 0 and finite, got {cog_rms!r}")
+    ch = tuple((n, a if n == 6 else cog_minor * a, ph) for n, a, ph in CDU_COGGING_HARMONICS)
+    fine_cog = cogging_from_harmonics(P=P, harmonics=ch, n_enc=fine)
+    return CduPreset(
+        P=P,
+        emf=tuple((n, float(a * amp), ph) for n, a, ph in CDU_EMF_HARMONICS),
+        scale=(1.0, 0.996, 1.003),
+        shift_deg=(0.0, 0.25, -0.15),
+        cogging_shape=ch,
+        cogging_gain=float(cog_rms / np.std(fine_cog)),
+    )
 
 
 def cdu_motor(
@@ -465,7 +448,8 @@ def cdu_motor(
     7.16), of true RMS ``cog_rms`` (Table 7.2, :data:`CDU_COGGING_RMS`): 0.75 Nm peak, just
     inside fig. 7.12's ±0.6 Nm axis as the 0.8 torque sensor measures it. ``cog_minor``
     scales the harmonics other than the 6th
-    (:data:`CDU_COGGING_MINOR`). ``k_peak`` (V·s/rad) sets the back EMF's peak.
+    (:data:`CDU_COGGING_MINOR`). ``k_peak`` (V·s/rad) sets the back EMF's peak
+    (:func:`cdu_preset` gives the series).
 
     A Motor is immutable (read-only tables), so each process builds each preset once and
     hands out the same object.
@@ -478,58 +462,13 @@ _CDU: Memo[Motor] = Memo("cdu_motor", 8)
 
 
 def _cdu_motor(n_enc: int, k_peak: float, cog_rms: float, cog_minor: float) -> Motor:
-    P = 8
-    fine = 8192  # peaks found on a fixed fine grid, so every resolution has the same motor
-    raw = emf_from_harmonics(P=P, harmonics=CDU_EMF_HARMONICS, n_enc=fine)
-    amp = k_peak / np.max(np.abs(raw[:, 0]))
-    harmonics = [(n, a * amp, ph) for n, a, ph in CDU_EMF_HARMONICS]
+    pre = cdu_preset(k_peak=k_peak, cog_rms=cog_rms, cog_minor=cog_minor)
     K = emf_from_harmonics(
-        P=P,
-        harmonics=harmonics,
-        n_enc=n_enc,
-        scale=(1.0, 0.996, 1.003),
-        shift_deg=(0.0, 0.25, -0.15),
+        P=pre.P, harmonics=pre.emf, n_enc=n_enc, scale=pre.scale, shift_deg=pre.shift_deg
     )
-    if not (math.isfinite(cog_rms) and cog_rms >= 0 and math.isfinite(cog_minor)):
-        raise ValueError(f"cdu_motor: cog_rms must be >= 0 and finite, got {cog_rms!r}")
-    ch = [(n, a if n == 6 else cog_minor * a, ph) for n, a, ph in CDU_COGGING_HARMONICS]
-    tau_cog = cogging_from_harmonics(P=P, harmonics=ch, n_enc=n_enc)
-    fine_cog = cogging_from_harmonics(P=P, harmonics=ch, n_enc=fine)
-    tau_cog *= cog_rms / np.std(fine_cog)
-    return Motor(P=P, K=K, tau_cog=tau_cog, name="cdu")
-
-
-def cogging_rms_for_current_increase(
-    increase_pct: float = 2.8,
-    *,
-    method: str = "tdm",
-    star: bool = False,
-    torques: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0),
-    cog_minor: float = CDU_COGGING_MINOR,
-) -> float:
-    """The cdu preset's cogging RMS (Nm, true) at which ``method``'s RMS current exceeds
-    SIN's by ``increase_pct`` on average over ``torques`` (Table 7.2: TDM 2.8 %)."""
-    from scipy.optimize import brentq
-
-    from .methods import reference_current
-
-    base = cdu_motor(cog_rms=1.0, cog_minor=cog_minor)
-
-    def excess(r: float) -> float:
-        m = base.with_cogging(r * base.tau_cog)
-        out = []
-        for t in torques:
-            i_m = reference_current(m, method, t, star=star)
-            i_s = reference_current(m, "sin", t)
-            out.append(np.sqrt(np.sum(i_m**2) / np.sum(i_s**2)) - 1.0)
-        return 100.0 * float(np.mean(out)) - increase_pct
-
-    if excess(0.0) >= 0.0:
-        raise ValueError(
-            f"{method} already uses {excess(0.0) + increase_pct:.2f} % more current than SIN "
-            f"without cogging: no cogging gives {increase_pct} %"
-        )
-    return float(brentq(excess, 0.0, 5.0, xtol=1e-5))
+    tau_cog = cogging_from_harmonics(P=pre.P, harmonics=pre.cogging_shape, n_enc=n_enc)
+    tau_cog *= pre.cogging_gain
+    return Motor(P=pre.P, K=K, tau_cog=tau_cog, name="cdu")
 
 
 PRESETS = {

@@ -58,7 +58,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ripplelab.sim.campaign.production import DEFAULT_SEARCH, ProductionSettings, production_study
+    from ripplelab.sim.campaign import DEFAULT_SEARCH, ProductionSettings, production_study
 
     from .campaign import _Bar, _plain_json
 

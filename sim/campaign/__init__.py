@@ -10,24 +10,20 @@ with its manufacturing spread, by PTD from a brief test run (§8.2.2). Every res
 ``to_dict()`` (JSON-ready) and ``arrays()`` (named arrays).
 """
 
-from .campaign import (
-    STAGES,
-    CampaignResult,
-    CampaignSettings,
-    InducedCheck,
-    Progress,
-    StageEstimates,
-    run_campaign,
-    stage_tables,
-)
-from .induced import estimate_error_ripple, induced_error_check
+from .campaign import run_campaign
+from .induced import InducedCheck, estimate_error_ripple, induced_error_check
+from .motor_test import MotorResult, run_motor
 from .production import (
-    ProductionSettings,
-    ProductionSpread,
+    DEFAULT_SEARCH,
+    LIMITS_PCT,
+    TARGET_SHARE,
     ProductionStudy,
     production_study,
-    run_motor,
 )
+from .production_settings import ProductionSettings
+from .production_spread import ProductionSpread
+from .progress import Progress
+from .result import CampaignResult
 from .sensitivity import (
     FLOOR_STEPS,
     FloorResult,
@@ -39,6 +35,7 @@ from .sensitivity import (
     rig_sensitivity,
     ripple_floor,
 )
+from .settings import CampaignSettings
 from .setup import (
     CONFIGURATIONS,
     FDM_L,
@@ -48,14 +45,18 @@ from .setup import (
     Configuration,
     fdm_harmonic_limit,
 )
+from .stages import STAGES, StageEstimates, stage_tables
 from .tolerance import ToleranceStudy, study_settings, tolerance_study
 
 __all__ = [
     "CONFIGURATIONS",
+    "DEFAULT_SEARCH",
     "FDM_L",
     "FLOOR_STEPS",
+    "LIMITS_PCT",
     "SPEEDS_HZ",
     "STAGES",
+    "TARGET_SHARE",
     "THESIS",
     "TORQUES_NM",
     "CampaignResult",
@@ -63,6 +64,7 @@ __all__ = [
     "Configuration",
     "FloorResult",
     "InducedCheck",
+    "MotorResult",
     "ProductionSettings",
     "ProductionSpread",
     "ProductionStudy",

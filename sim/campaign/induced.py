@@ -40,18 +40,71 @@ over the check's own operating points.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from ..evaluate import T_MAX_RIG, pulsating_pct
 from ..methods import reference_current
 from ..motor import Motor
+from ..plain import plain as _plain
 from ..ptd import decouple
+from ..ptd.decouple import Decoupling
 from ..rig import OperatingPoint, Rig, run_many
 from .setup import THESIS
 
 INDUCED_ALPHA = THESIS["table_7_1"]["induced_alpha"]
 INDUCED_BETA = THESIS["table_7_1"]["induced_beta"]
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class InducedCheck:
+    """The induced-error check of Table 7.1 (§7.5.2).
+
+    Parameters
+    ----------
+    induced_alpha, induced_beta : ndarray (3,)
+        Errors induced in the commanded current (beta in A).
+    calculated_alpha, calculated_beta : ndarray (3,)
+        What the PTD decoupling found, referred to the current (alpha / epsilon,
+        beta / epsilon in A), as the thesis's column 2.
+    expected_alpha, expected_beta : ndarray (3,)
+        What the rig really delivered against the current the tables were meant to give
+        (the induced errors and whatever of the rig's own errors the tables left), alpha
+        about its torque-weighted mean (whose level a dynamic sensor leaves to epsilon,
+        eq. 5.27) and beta referred to epsilon as the calculated one is.
+    alpha_error_pct : ndarray (3,)
+        ``calculated / induced - 1`` in % (the thesis's column 3 for alpha).
+    beta_error_pct : ndarray (3,)
+        ``|calculated - induced| / |induced|`` in % (the thesis's column 3 for beta, which
+        it prints unsigned); NaN for a phase with no induced offset.
+    beta_error_A : ndarray (3,)
+        ``calculated - induced`` (A), defined for every phase.
+    alpha_error_true_pct, beta_error_true_A : ndarray (3,)
+        The decoupling's own error, against the expected values.
+    alpha_ripple_pct, beta_ripple_pct : ndarray (3,)
+        RMS pulsating torque (% of T_max, mean over the check's operating points) that
+        each phase's estimate error would leave if used (eq. 5.5 with eq. 5.15; column 4).
+    """
+
+    induced_alpha: np.ndarray
+    induced_beta: np.ndarray
+    calculated_alpha: np.ndarray
+    calculated_beta: np.ndarray
+    expected_alpha: np.ndarray
+    expected_beta: np.ndarray
+    alpha_error_pct: np.ndarray
+    beta_error_pct: np.ndarray
+    beta_error_A: np.ndarray
+    alpha_error_true_pct: np.ndarray
+    beta_error_true_A: np.ndarray
+    alpha_ripple_pct: np.ndarray
+    beta_ripple_pct: np.ndarray
+
+    def to_dict(self) -> dict:
+        out = {f.name: _plain(getattr(self, f.name)) for f in fields(self)}
+        out["thesis"] = THESIS["table_7_1"]
+        return out
 
 
 def estimate_error_ripple(
@@ -123,7 +176,7 @@ def induced_error_check(
     tables: Sequence[np.ndarray] | None = None,
     intended: Sequence[np.ndarray] | None = None,
     progress: Callable[[float, str], None] | None = None,
-):
+) -> InducedCheck:
     """Induce Table 7.1's errors on the rig and decouple them (§7.5.2).
 
     Parameters
@@ -151,38 +204,40 @@ def induced_error_check(
     -------
     InducedCheck
     """
-    from .campaign import InducedCheck
-
     a_ind = np.asarray(alpha, dtype=float)
     b_ind = np.asarray(beta, dtype=float)
     ops = list(ops)
-    if tables is None:
-        I0 = [reference_current(estimate, method, o.tau_ref) for o in ops]
-    else:
-        I0 = [np.asarray(t, dtype=float) for t in tables]
-    I_x = I0 if intended is None else [np.asarray(t, dtype=float) for t in intended]
-    if len(I0) != len(ops) or len(I_x) != len(ops):
-        raise ValueError(
-            "induced_error_check: one table (and intended current) per operating point"
-        )
-    found, expected = {}, {}
-    for k, (name, cmd) in enumerate(
-        (("alpha", [I * a_ind for I in I0]), ("beta", [I + b_ind for I in I0]))
-    ):
-        runs = run_many(
-            motor,
-            cmd,
-            ops,
-            rig,
-            revs=revs,
-            seeds=seed + 1000 * k,
-            parallel=parallel,
-            progress=None if progress is None else _half(progress, k),
-        )
-        T = np.stack([r.tau_meas_avg for r in runs])
-        d = decouple(np.stack(I_x), T, estimate.K, P=motor.P, sensor="dynamic", epsilon=epsilon)
-        found[name] = d
-        expected[name] = _delivered_vs_intended(rig, [r.i_ref[0] for r in runs], I_x)
+    I0, I_x = _held_and_intended(estimate, ops, method, tables, intended)
+    found, expected = _induced_series(
+        motor,
+        rig,
+        {"alpha": [I * a_ind for I in I0], "beta": [I + b_ind for I in I0]},
+        I_x,
+        ops,
+        estimate=estimate,
+        epsilon=epsilon,
+        revs=revs,
+        seed=seed,
+        parallel=parallel,
+        progress=progress,
+    )
+    torques = [o.tau_ref for o in ops]  # column 4 over the check's own set-points
+    return _found_vs_induced(motor, rig, found, expected, a_ind, b_ind, epsilon, torques)
+
+
+def _found_vs_induced(
+    motor: Motor,
+    rig: Rig,
+    found: dict[str, Decoupling],
+    expected: dict[str, tuple[np.ndarray, np.ndarray]],
+    a_ind: np.ndarray,
+    b_ind: np.ndarray,
+    epsilon: float,
+    torques: list[float],
+) -> InducedCheck:
+    """Table 7.1's columns from the two series' decouplings (``found``) and what the rig
+    really delivered (``expected``): calculated against induced, and the ripple each
+    estimate error would leave."""
     calc_a = found["alpha"].alpha / epsilon  # referred to the current (eq. 5.1)
     calc_b = found["beta"].beta / epsilon  # A (eq. 5.2)
     # A dynamic sensor sees the current's common gain only through epsilon: eq. 5.27 fixes
@@ -196,19 +251,7 @@ def induced_error_check(
     a_err = 100.0 * (calc_a / a_ind - 1.0)  # Table 7.1, column 3 for alpha (signed)
     b_err_A = calc_b - b_ind
     b_err = _share_pct(b_err_A, b_ind)  # Table 7.1, column 3 for beta (unsigned)
-    torques = [o.tau_ref for o in ops]  # column 4 over the check's own set-points
-    a_rip = np.array(
-        [
-            estimate_error_ripple(motor, phase=p, alpha_error=a_err[p] / 100.0, torques=torques)
-            for p in range(3)
-        ]
-    )
-    b_rip = np.array(
-        [
-            estimate_error_ripple(motor, phase=p, beta_error=b_err_A[p], torques=torques)
-            for p in range(3)
-        ]
-    )
+    a_rip, b_rip = _ripple_columns(motor, a_err, b_err_A, torques)
     return InducedCheck(
         induced_alpha=a_ind,
         induced_beta=b_ind,
@@ -224,3 +267,82 @@ def induced_error_check(
         alpha_ripple_pct=a_rip,
         beta_ripple_pct=b_rip,
     )
+
+
+def _held_and_intended(
+    estimate: Motor,
+    ops: list[OperatingPoint],
+    method: str,
+    tables: Sequence[np.ndarray] | None,
+    intended: Sequence[np.ndarray] | None,
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The tables the errors are induced on and the current they are meant to deliver,
+    one of each per operating point (:func:`induced_error_check`'s defaults)."""
+    if tables is None:
+        I0 = [reference_current(estimate, method, o.tau_ref) for o in ops]
+    else:
+        I0 = [np.asarray(t, dtype=float) for t in tables]
+    I_x = I0 if intended is None else [np.asarray(t, dtype=float) for t in intended]
+    if len(I0) != len(ops) or len(I_x) != len(ops):
+        raise ValueError(
+            "induced_error_check: one table (and intended current) per operating point"
+        )
+    return I0, I_x
+
+
+def _induced_series(
+    motor: Motor,
+    rig: Rig,
+    commanded: dict[str, list[np.ndarray]],
+    intended: list[np.ndarray],
+    ops: list[OperatingPoint],
+    *,
+    estimate: Motor,
+    epsilon: float,
+    revs: int,
+    seed: int,
+    parallel: bool,
+    progress: Callable[[float, str], None] | None,
+) -> tuple[dict[str, Decoupling], dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The series with an induced error, one per entry of ``commanded`` (series k seeded
+    ``seed + 1000 k``): the rig runs the commanded tables, the decoupling is given the
+    ``intended`` current (dynamic sensor, the measured epsilon, §7.5.2). Per series, the
+    decoupling and what the rig really delivered against the intended current."""
+    found, expected = {}, {}
+    for k, (name, cmd) in enumerate(commanded.items()):
+        runs = run_many(
+            motor,
+            cmd,
+            ops,
+            rig,
+            revs=revs,
+            seeds=seed + 1000 * k,
+            parallel=parallel,
+            progress=None if progress is None else _half(progress, k),
+        )
+        T = np.stack([r.tau_meas_avg for r in runs])
+        found[name] = decouple(
+            np.stack(intended), T, estimate.K, P=motor.P, sensor="dynamic", epsilon=epsilon
+        )
+        expected[name] = _delivered_vs_intended(rig, [r.i_ref[0] for r in runs], intended)
+    return found, expected
+
+
+def _ripple_columns(
+    motor: Motor, a_err: np.ndarray, b_err_A: np.ndarray, torques: list[float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Table 7.1's column 4 over the check's own set-points: the ripple each phase's alpha
+    and beta estimate errors would leave (:func:`estimate_error_ripple`)."""
+    a_rip = np.array(
+        [
+            estimate_error_ripple(motor, phase=p, alpha_error=a_err[p] / 100.0, torques=torques)
+            for p in range(3)
+        ]
+    )
+    b_rip = np.array(
+        [
+            estimate_error_ripple(motor, phase=p, beta_error=b_err_A[p], torques=torques)
+            for p in range(3)
+        ]
+    )
+    return a_rip, b_rip

@@ -16,7 +16,7 @@ calibrated ripple.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,8 +25,12 @@ from ..motor import Motor, cdu_motor
 from ..ptd import decouple
 from ..ptd.sensitivity import RANGES, ripple_with_errors, tolerance_band
 from ..rig import OperatingPoint, Rig, rig_for, run_many
-from .campaign import CampaignResult, CampaignSettings, Progress, run_campaign, stage_tables
+from .campaign import run_campaign
+from .progress import Progress
+from .result import CampaignResult
+from .settings import CampaignSettings
 from .setup import THESIS, TORQUES_NM, Configuration
+from .stages import StageEstimates, stage_tables
 
 PARAMETERS = ("alpha_a", "beta_a", "cog_scale", "epsilon")
 DEFAULT_VALUES = {
@@ -172,80 +176,32 @@ def rig_sensitivity(
     for k in vals:
         if k not in PARAMETERS:
             raise ValueError(f"values: unknown parameter {k!r}; choose from {PARAMETERS}")
-    cal = campaign.calibrated
-    P, L = campaign.P, campaign.settings.L
-    ops = [OperatingPoint(tau_ref=float(t), f_hz=float(f)) for f in speeds_hz for t in torques]
-    nt = len(torques)
+    bench = _Bench(
+        motor=motor,
+        rig=rig,
+        cfg=cfg,
+        ops=[OperatingPoint(tau_ref=float(t), f_hz=float(f)) for f in speeds_hz for t in torques],
+        torques=torques,
+        P=campaign.P,
+        L=campaign.settings.L,
+        revs=revs,
+        parallel=parallel,
+    )
     total = sum(v.size for v in vals.values()) + 1
     done = 0
 
-    def run_est(est, seed_k):
-        tabs = stage_tables(est, cfg, torques, P=P, L=L)
-        I = [tabs[j % nt] for j in range(len(ops))]
-        runs = run_many(motor, I, ops, rig, revs=revs, seeds=seed_k, parallel=parallel)
-        return (
-            np.array([r.pulsating_pct for r in runs]),
-            np.array([r.pulsating_pct_true for r in runs]),
-        )
+    def tick(message: str) -> None:
+        nonlocal done
+        done += 1
+        if progress:
+            progress(done / total, message)
 
-    nominal = float(np.mean(run_est(cal, seed)[0]))
-    done += 1
-    if progress:
-        progress(done / total, f"rig sensitivity: nominal {nominal:.3f} %")
-    curves = {}
-    for name, v in vals.items():
-        meas, true = [], []
-        for j, x in enumerate(v):
-            if name == "alpha_a":
-                ratio = np.array([x, x**-0.5, x**-0.5])  # plant / estimate (§5.5)
-                est = dataclasses.replace(cal, alpha=cal.alpha / ratio)
-            elif name == "beta_a":
-                est = dataclasses.replace(
-                    cal, beta=cal.beta - cal.epsilon * np.array([x, 0.0, 0.0])
-                )
-            elif name == "cog_scale":
-                est = dataclasses.replace(cal, tau_cog=cal.tau_cog * x)
-            else:  # a wrong system gain used for the decoupling and the reference (§5.3)
-                eps = campaign.epsilon * x
-                d = decouple(
-                    campaign.decouple_I,
-                    campaign.decouple_tau,
-                    cal.K,
-                    P=P,
-                    sensor="dynamic",
-                    epsilon=eps,
-                )
-                est = dataclasses.replace(
-                    cal, alpha=d.alpha, beta=d.beta, tau_cog=d.tau_cog, epsilon=eps
-                )
-            m, t = run_est(est, seed + 100 * (j + 1))
-            meas.append(m)
-            true.append(t)
-            done += 1
-            if progress:
-                progress(done / total, f"rig sensitivity: {name} = {x:g}")
-        meas, true = np.array(meas), np.array(true)
-        kw = {"alpha_a": 1.0, "beta_a": 0.0, "cog_scale": 1.0, "epsilon": 1.0}
-        theo = []
-        for x in v:
-            kw2 = dict(kw)
-            kw2[name] = float(x)
-            theo.append(
-                ripple_with_errors(
-                    motor, method=cfg.method, star=cfg.star, tau_ref=tuple(torques), **kw2
-                )
-            )
-        mm, tm = meas.mean(axis=1), true.mean(axis=1)
-        curves[name] = RigCurve(
-            parameter=name,
-            values=v,
-            ripple_pct=mm,
-            ripple_true_pct=tm,
-            ripple_pct_by_op=meas,
-            theoretical_pct=np.array(theo),
-            band=tolerance_band(v, mm, NOMINAL[name], threshold_pct),
-            band_true=tolerance_band(v, tm, NOMINAL[name], threshold_pct),
-        )
+    nominal = float(np.mean(bench.run(campaign.calibrated, seed)[0]))
+    tick(f"rig sensitivity: nominal {nominal:.3f} %")
+    curves = {
+        name: _curve(bench, campaign, name, v, seed=seed, threshold_pct=threshold_pct, tick=tick)
+        for name, v in vals.items()
+    }
     return RigSensitivity(
         method=cfg.name,
         threshold_pct=float(threshold_pct),
@@ -254,6 +210,102 @@ def rig_sensitivity(
         speeds_hz=tuple(float(f) for f in speeds_hz),
         torques=tuple(float(t) for t in torques),
     )
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class _Bench:
+    """The runs of the sensitivity study: one configuration's calibrated tables at every
+    operating point (speeds x torques, torques innermost) on the campaign's motor and rig."""
+
+    motor: Motor
+    rig: Rig
+    cfg: Configuration
+    ops: list[OperatingPoint]
+    torques: Sequence[float]
+    P: int
+    L: int
+    revs: int
+    parallel: bool
+
+    def run(self, est: StageEstimates, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """Measured and true ripple (% of T_max) at each operating point with ``est``."""
+        tabs = stage_tables(est, self.cfg, self.torques, P=self.P, L=self.L)
+        I = [tabs[j % len(self.torques)] for j in range(len(self.ops))]
+        runs = run_many(
+            self.motor, I, self.ops, self.rig, revs=self.revs, seeds=seed, parallel=self.parallel
+        )
+        return (
+            np.array([r.pulsating_pct for r in runs]),
+            np.array([r.pulsating_pct_true for r in runs]),
+        )
+
+
+def _curve(
+    bench: _Bench,
+    campaign: CampaignResult,
+    name: str,
+    v: np.ndarray,
+    *,
+    seed: int,
+    threshold_pct: float,
+    tick: Callable[[str], None],
+) -> RigCurve:
+    """One figure of figs 7.28–7.31: the rig's ripple at each value of parameter
+    ``name`` (value j seeded ``seed + 100 (j + 1)``), the theoretical curve beside it."""
+    meas, true = [], []
+    for j, x in enumerate(v):
+        m, t = bench.run(_wrong_estimate(campaign, name, x), seed + 100 * (j + 1))
+        meas.append(m)
+        true.append(t)
+        tick(f"rig sensitivity: {name} = {x:g}")
+    meas, true = np.array(meas), np.array(true)
+    theo = []
+    for x in v:
+        kw = dict(NOMINAL)
+        kw[name] = float(x)
+        theo.append(
+            ripple_with_errors(
+                bench.motor,
+                method=bench.cfg.method,
+                star=bench.cfg.star,
+                tau_ref=tuple(bench.torques),
+                **kw,
+            )
+        )
+    mm, tm = meas.mean(axis=1), true.mean(axis=1)
+    return RigCurve(
+        parameter=name,
+        values=v,
+        ripple_pct=mm,
+        ripple_true_pct=tm,
+        ripple_pct_by_op=meas,
+        theoretical_pct=np.array(theo),
+        band=tolerance_band(v, mm, NOMINAL[name], threshold_pct),
+        band_true=tolerance_band(v, tm, NOMINAL[name], threshold_pct),
+    )
+
+
+def _wrong_estimate(campaign: CampaignResult, name: str, x: float) -> StageEstimates:
+    """The campaign's calibrated estimates with parameter ``name`` wrong by ``x``."""
+    cal = campaign.calibrated
+    if name == "alpha_a":
+        ratio = np.array([x, x**-0.5, x**-0.5])  # plant / estimate (§5.5)
+        return dataclasses.replace(cal, alpha=cal.alpha / ratio)
+    if name == "beta_a":
+        return dataclasses.replace(cal, beta=cal.beta - cal.epsilon * np.array([x, 0.0, 0.0]))
+    if name == "cog_scale":
+        return dataclasses.replace(cal, tau_cog=cal.tau_cog * x)
+    # a wrong system gain used for the decoupling and the reference (§5.3)
+    eps = campaign.epsilon * x
+    d = decouple(
+        campaign.decouple_I,
+        campaign.decouple_tau,
+        cal.K,
+        P=campaign.P,
+        sensor="dynamic",
+        epsilon=eps,
+    )
+    return dataclasses.replace(cal, alpha=d.alpha, beta=d.beta, tau_cog=d.tau_cog, epsilon=eps)
 
 
 # ----------------------------------------------------------------------------------------

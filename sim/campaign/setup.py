@@ -16,8 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..harmonic_limits import fdm_limits
 from ..memo import Memo, content_key
-from ..methods import fdm_limits, reference_current
+from ..methods import reference_current
 from ..motor import Motor
 from ..thesis import CAMPAIGN as THESIS  # noqa: F401  (sim.campaign.THESIS)
 from ..thesis import FDM_L as FDM_L

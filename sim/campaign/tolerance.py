@@ -25,7 +25,8 @@ from ..motor import Motor
 from ..plain import plain as _plain
 from ..rig import CurrentSensor, Rig, cdu_rig
 from ..rig.tolerance import PartTolerances, with_chain
-from .campaign import CampaignSettings, run_campaign
+from .campaign import run_campaign
+from .settings import CampaignSettings
 from .setup import THESIS
 
 STUDY_SEED = 12345

@@ -1,9 +1,10 @@
 """Studies that reproduce the thesis's tables and figures as plain data."""
 
+from .cdu_cogging import cogging_rms_for_current_increase
 from .chapter4 import STUDIES
 from .result import StudyResult
 
-__all__ = ["STUDIES", "StudyResult", "run_study"]
+__all__ = ["STUDIES", "StudyResult", "cogging_rms_for_current_increase", "run_study"]
 
 
 def run_study(name: str) -> StudyResult:

@@ -209,7 +209,7 @@ def test_fdm_on_a_coarse_encoder_and_zero_torque():
 def test_default_fdm_limit_follows_the_sensor_accuracy_rule():
     """§7.4.2: the back EMF is cut where its truncation error falls below the current
     sensor's 0.7 % accuracy — after the 9th on the thesis-like motor."""
-    from ripplelab.sim.methods import fdm_limits, harmonic_limit
+    from ripplelab.sim.harmonic_limits import fdm_limits, harmonic_limit
     from ripplelab.sim.motor import cdu_motor
 
     m = cdu_motor()

@@ -5,20 +5,20 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ripplelab.sim.evaluate import spectrum
-from ripplelab.sim.methods import truncation_error
+from ripplelab.sim.harmonic_limits import truncation_error
 from ripplelab.sim.motor import (
     CDU_COGGING_MINOR,
     CDU_COGGING_RMS,
     Motor,
     cdu_motor,
     cogging_from_harmonics,
-    cogging_rms_for_current_increase,
     emf_from_harmonics,
     ideal_trapezoid,
     resample_periodic,
     sinusoidal,
     trapezoidal,
 )
+from ripplelab.sim.studies import cogging_rms_for_current_increase
 
 
 def test_tables_are_read_only_copies():

@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 
 from ripplelab.sim import memo
-from ripplelab.sim.campaign import CampaignSettings, run_campaign
-from ripplelab.sim.campaign.production import ProductionSettings, run_motor
+from ripplelab.sim.campaign import CampaignSettings, ProductionSettings, run_campaign, run_motor
 from ripplelab.sim.methods import fdm_current, park, plm_current, q_axis, sin_current, tdm_current
 from ripplelab.sim.motor import Motor, cdu_motor
 from ripplelab.sim.ptd import compensate, injection_tables
@@ -33,7 +32,7 @@ from ripplelab.sim.rig.tolerance import PartTolerances, with_chain
 
 methods = importlib.import_module("ripplelab.sim.methods")
 decouple_mod = importlib.import_module("ripplelab.sim.ptd.decouple")
-campaign_mod = importlib.import_module("ripplelab.sim.campaign.campaign")
+campaign_mod = importlib.import_module("ripplelab.sim.campaign.analysis")
 startup = importlib.import_module("ripplelab.sim.rig.startup")
 params = importlib.import_module("ripplelab.sim.rig.params")
 

@@ -8,8 +8,13 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-from ripplelab.sim.campaign import CONFIGURATIONS, CampaignSettings, run_campaign
-from ripplelab.sim.campaign.campaign import STAGES, stage_tables
+from ripplelab.sim.campaign import (
+    CONFIGURATIONS,
+    STAGES,
+    CampaignSettings,
+    run_campaign,
+    stage_tables,
+)
 from ripplelab.sim.campaign.setup import Configuration
 from ripplelab.sim.ptd.export import calibration_to_dict
 from ripplelab.sim.rig import F_HZ_MAX, rig_for

@@ -13,8 +13,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ...harmonic_limits import electrical_coefficients, truncation_error
 from ...memo import Memo, content_key
-from ...methods import electrical_coefficients, truncation_error
 from ...motor import Motor
 from ...thesis import SPEEDS_HZ  # the back-EMF and cogging test speeds (§7.1.1, §7.4.3)
 from ..checks import check_rig_motor

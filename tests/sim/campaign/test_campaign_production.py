@@ -8,18 +8,16 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ripplelab.cli import main
+from ripplelab.sim.campaign.motor_test import MotorResult, _open_circuit_estimates, run_motor
 from ripplelab.sim.campaign.production import (
     LIMITS_PCT,
-    MotorResult,
-    ProductionSettings,
-    ProductionSpread,
-    _open_circuit_estimates,
     _run_chunk,
     collect,
     distribution,
     production_study,
-    run_motor,
 )
+from ripplelab.sim.campaign.production_settings import ProductionSettings
+from ripplelab.sim.campaign.production_spread import ProductionSpread
 from ripplelab.sim.motor import cdu_motor
 from ripplelab.sim.rig import cdu_rig, open_circuit_tests
 from ripplelab.sim.rig.tolerance import PartTolerances
