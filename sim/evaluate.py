@@ -17,18 +17,21 @@ import numpy as np
 from .harmonic_limits import fdm_limits
 from .methods import describe, get_method, label, reference_current
 from .motor import Motor
+from .torque import electromagnetic_torque, motor_torque
 
 T_MAX_RIG = 5.0
 """T_max of eq. 2.45 for the thesis's rig: the largest brake torque at 0.5 Hz (§7.3), Nm."""
 
 
 def torque(motor: Motor, I: np.ndarray, *, cogging: bool = True) -> np.ndarray:
-    """Motor torque at every encoder state, eq. 2.3: ``sum_p i_p k_p + tau_cog`` (Nm)."""
+    """Motor torque at every encoder state (Nm): ``sum_p i_p k_p + tau_cog`` (eq. 2.3),
+    or without cogging the electromagnetic torque ``sum_p i_p k_p`` (eq. 2.2)."""
     I = np.asarray(I, dtype=float)
     if I.shape != motor.K.shape:
         raise ValueError(f"I must have shape {motor.K.shape}, got {I.shape}")
-    tau = np.sum(I * motor.K, axis=1)  # eq. 2.2
-    return tau + motor.tau_cog if cogging else tau
+    if cogging:
+        return motor_torque(I, motor.K, motor.tau_cog)  # eq. 2.3
+    return electromagnetic_torque(I, motor.K)  # eq. 2.2
 
 
 def pulsating_rms(tau: np.ndarray) -> float:

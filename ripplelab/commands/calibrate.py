@@ -85,14 +85,9 @@ def register(sub) -> None:
 def run(args) -> int:
     import numpy as np
 
-    from ripplelab.sim.ptd.export import save_calibration
-    from ripplelab.sim.ptd.logs import (
-        SENSOR_REFERENCE,
-        TRUE_REFERENCE,
-        calibrate_log,
-        read_emf,
-        read_log,
-    )
+    from ripplelab.sim.ptd.calibration_file import save_calibration
+    from ripplelab.sim.ptd.log_calibration import SENSOR_REFERENCE, TRUE_REFERENCE, calibrate_log
+    from ripplelab.sim.ptd.logs import read_emf, read_log
 
     plot = check_plot_path(args.plot)
     log = read_log(args.log, encoder_states=args.encoder_states)

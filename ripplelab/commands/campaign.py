@@ -122,7 +122,7 @@ def run(args) -> int:
         bar.close()
     cal = res.calibration() if args.out else None
     if cal is not None:
-        from ripplelab.sim.ptd.export import save_calibration
+        from ripplelab.sim.ptd.calibration_file import save_calibration
 
         try:
             save_calibration(cal, args.out)

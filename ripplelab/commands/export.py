@@ -13,7 +13,7 @@ FORMAT_HELP = (
 
 
 def register(sub) -> None:
-    from ripplelab.sim.ptd.export import AX8000_MAX_SETS, FORMATS
+    from ripplelab.sim.ptd.exports import AX8000_MAX_SETS, FORMATS
     from ripplelab.sim.ptd.firmware import AX8000_CONVENTIONS
 
     p = sub.add_parser(
@@ -65,7 +65,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ripplelab.sim.ptd.export import Alignment, load_calibration, render_export
+    from ripplelab.sim.ptd.calibration_file import load_calibration
+    from ripplelab.sim.ptd.exports import Alignment, render_export
 
     alignment = Alignment(offset_deg=args.encoder_offset, reverse=args.reverse)
     cal = load_calibration(args.calibration)

@@ -12,7 +12,7 @@ from pydantic import ValidationError
 
 from ripplelab.sim.motor import resample_periodic
 from ripplelab.sim.ptd import detect_pole_pairs, read_emf, read_log
-from ripplelab.sim.ptd.export import FORMATS as EXPORT_FORMATS
+from ripplelab.sim.ptd.exports import FORMATS as EXPORT_FORMATS
 
 from .. import artifacts, crud
 from ..db import writing
@@ -286,7 +286,7 @@ def export_calibration(
         body = path.read_bytes()
     else:
         from ripplelab.sim.ptd import load_calibration
-        from ripplelab.sim.ptd.export import Alignment, render_export
+        from ripplelab.sim.ptd.exports import Alignment, render_export
 
         cal = load_calibration(path)
         filename, media = EXPORT_FILES.get(fmt, (f"{fmt}.txt", "text/plain"))

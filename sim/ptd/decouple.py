@@ -66,19 +66,19 @@ model needs neither: the compensation is the same at every set-point and drops o
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from .cogging import COGGING_STEP, split_cogging
+from .lstsq import describe, solve
+from .lstsq import orth as _orth  # the decoupling's own projections, private to it
+from .lstsq import project as _project
 
 SENSORS = ("full", "dynamic")
 """``full``: the sensor measures the average torque too (eqs 5.5–5.11); ``dynamic``: it
 does not (eqs 5.22–5.27)."""
 MODELS = ("shared", "residual")
-
-COGGING_STEP = 2
-"""Cogging torque has only harmonics at multiples of the 2nd electrical (fig. 7.16)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -215,33 +215,6 @@ def design_matrix(I_ref: np.ndarray, K: np.ndarray) -> np.ndarray:
     return np.concatenate([I * Kb, Kb], axis=-1)  # eq. 5.7
 
 
-def cogging_orders_mask(n_enc: int, P: int, step: int | None = COGGING_STEP) -> np.ndarray:
-    """rfft bins of the cogging orders: mechanical multiples of ``step * P`` except 0."""
-    m = np.arange(n_enc // 2 + 1)
-    if step is None:
-        return m > 0
-    return (m > 0) & (m % (int(step) * int(P)) == 0)
-
-
-def split_cogging(z: np.ndarray, P: int, step: int | None = COGGING_STEP):
-    """Split residuals into the cogging orders and the rest (§7.5.2, figs 7.19–7.20).
-
-    Cogging has only harmonics at multiples of the 2nd electrical (fig. 7.16); those are
-    taken from the residual as the cogging torque and what is left is the 'rest', whose
-    source is unknown. ``step=None`` keeps every order but the average as cogging.
-
-    Returns
-    -------
-    cog, rest : ndarrays of z's shape (last axis is the encoder state)
-    """
-    z = np.asarray(z, dtype=float)
-    n = z.shape[-1]
-    Z = np.fft.rfft(z, axis=-1)
-    keep = cogging_orders_mask(n, P, step)
-    cog = np.fft.irfft(np.where(keep, Z, 0.0), n=n, axis=-1)
-    return cog, z - cog
-
-
 def torque_shares(X: np.ndarray) -> np.ndarray:
     """``w_p``: the share of the commanded torque ``sum_theta (I_ref • K)_p`` per phase."""
     s = np.sum(X[..., :3], axis=tuple(range(X.ndim - 1)))
@@ -254,72 +227,7 @@ def torque_shares(X: np.ndarray) -> np.ndarray:
     return s / total
 
 
-def _orth(B: np.ndarray) -> np.ndarray:
-    Q, R = np.linalg.qr(B)
-    d = np.abs(np.diag(R))
-    return Q[:, d > 1e-10 * max(float(d.max()), 1e-300)]
-
-
-def _project(Q: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """Projection of the columns of A (..., n, k) onto span(Q), Q (n, q) orthonormal.
-
-    ``Q (Q^T A)``: numpy's einsum adds the terms of both sums one after another from
-    zero; for ``k > 1`` :func:`_project_sequential` makes the same additions in the same
-    order in compiled code (the same numbers, a few times faster); a single column goes
-    through einsum, which sums it another way.
-    """
-    if A.ndim >= 2 and A.shape[-1] > 1 and A.size:
-        A3 = np.ascontiguousarray(A, dtype=float).reshape(-1, *A.shape[-2:])
-        return _project_sequential(np.ascontiguousarray(Q, dtype=float), A3).reshape(A.shape)
-    return np.einsum("ni,...ik->...nk", Q, np.einsum("ni,...nk->...ik", Q, A))
-
-
-@njit(cache=True, nogil=True)
-def _project_sequential(Q, A):
-    """``einsum("ni,rik->rnk", Q, einsum("ni,rnk->rik", Q, A))`` summed term by term."""
-    n, q = Q.shape
-    r, _, k = A.shape
-    c = np.zeros((r, q, k))
-    for j in range(r):
-        for m in range(n):
-            for i in range(q):
-                qv = Q[m, i]
-                for h in range(k):
-                    c[j, i, h] += qv * A[j, m, h]
-    out = np.zeros((r, n, k))
-    for j in range(r):
-        for m in range(n):
-            for i in range(q):
-                qv = Q[m, i]
-                for h in range(k):
-                    out[j, m, h] += qv * c[j, i, h]
-    return out
-
-
 PARAM_NAMES = ("alpha_a", "alpha_b", "alpha_c", "beta_a", "beta_b", "beta_c")
-
-
-def _solve(A: np.ndarray, b: np.ndarray, *, explain) -> tuple[np.ndarray, int, float]:
-    """Least squares with column scaling and an explained rank check."""
-    scale = np.sqrt(np.sum(A * A, axis=0))
-    zero = scale <= 1e-300
-    scale = np.where(zero, 1.0, scale)
-    As = A / scale
-    U, s, Vt = np.linalg.svd(As, full_matrices=False)
-    tol = 1e-9 * max(float(s[0]), 1e-300)
-    rank = int(np.sum(s > tol))
-    cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-    if rank < A.shape[1] or np.any(zero):
-        null = Vt[-1] / scale
-        null = null / np.max(np.abs(null))
-        raise ValueError(explain(null))
-    u = Vt.T @ ((U.T @ b) / s)
-    return u / scale, rank, cond
-
-
-def _describe(null: np.ndarray, names: Sequence[str]) -> str:
-    parts = [f"{v:+.2f}·{n}" for v, n in zip(null, names, strict=True) if abs(v) > 0.05]
-    return " ".join(parts)
 
 
 # ----------------------------------------------------------------------------------------
@@ -369,107 +277,16 @@ def decouple(
         Cogging orders are multiples of this electrical order (2, fig. 7.16).
     """
     I, T, K = as_runs(I_ref, tau_meas, K)
-    if sensor not in SENSORS:
-        raise ValueError(f"sensor must be one of {SENSORS}, got {sensor!r}")
-    if model not in MODELS:
-        raise ValueError(f"model must be one of {MODELS}, got {model!r}")
-    if average not in ("per_run", "eq5.24"):
-        raise ValueError(f"average must be 'per_run' or 'eq5.24', got {average!r}")
-    if sensor == "full" and epsilon is not None:
-        raise ValueError(
-            "epsilon applies only to a dynamic sensor: a sensor that measures the "
-            "average torque gives alpha directly (eqs 5.5–5.11)"
-        )
-    if epsilon is not None and not (np.isfinite(epsilon) and epsilon > 0):
-        raise ValueError(f"epsilon must be a positive number, got {epsilon!r}")
-    if average == "eq5.24" and (sensor != "dynamic" or model != "residual" or epsilon is None):
-        raise ValueError(
-            "average='eq5.24' is the thesis's dynamic form: it needs "
-            "sensor='dynamic', model='residual' and epsilon"
-        )
-    n_runs, n = T.shape
+    _check_options(sensor=sensor, model=model, average=average, epsilon=epsilon)
     dynamic = sensor == "dynamic"
-
-    Ic = None
-    if I_cog is not None:
-        Ic = np.asarray(I_cog, dtype=float)
-        if Ic.ndim == 2:
-            Ic = Ic[None]
-        if Ic.shape != I.shape:
-            raise ValueError(f"I_cog must have the shape of I_ref {I.shape}, got {Ic.shape}")
+    Ic = _cogging_tables(I_cog, I.shape)
     X = design_matrix(I if Ic is None or model == "shared" else I + Ic, K)  # eq. 5.7
     w = torque_shares(X)
-
-    ones = np.ones((n, 1))
-    if model == "shared":
-        Qv = _orth(np.column_stack([ones, K]))  # span{1, K}: not cogging
-        Qk = _orth(K - K.mean(axis=0)) if dynamic else Qv  # rows kept without centring
-        Xd, Td = X - X.mean(axis=0), T - T.mean(axis=0)  # eliminates the shared cogging
-        A = Xd - _project(Qv, Xd) + _project(Qk, X)
-        b = Td - _project(Qv, Td[..., None])[..., 0] + _project(Qk, T[..., None])[..., 0]
-    elif dynamic and average == "per_run":
-        A = X - X.mean(axis=1, keepdims=True)  # eq. 5.22 with an unknown offset per run
-        b = T - T.mean(axis=1, keepdims=True)
-    else:
-        A, b = X, T  # eq. 5.10 (or eq. 5.26 literally)
-    A = A.reshape(n_runs * n, 6)
-    b = b.reshape(n_runs * n)
-
-    tau_cmd = (X[..., 0] + X[..., 1]) + X[..., 2]  # sum_p (I_ref • K)_p, np.sum's order
-    distinct = np.ptp(tau_cmd.mean(axis=-1)) > 1e-6 * np.max(np.abs(tau_cmd))
-
-    def explain(null: np.ndarray) -> str:
-        msg = "rank-deficient X: the data cannot separate " + _describe(null, PARAM_NAMES)
-        common = np.allclose(null[:3], null[0], atol=0.05) and np.all(np.abs(null[3:]) < 0.05)
-        if dynamic and epsilon is None and common:
-            return (
-                msg + " — the common mode of alpha: a dynamic sensor does not see the "
-                "average torque, so epsilon (the system gain, §5.4) is needed"
-            )
-        if model == "shared" and not distinct:
-            return (
-                msg + " — with one torque set-point a current imbalance is a "
-                "current-independent shape like cogging: log at least two set-points "
-                "at different torques, or use model='residual' (the thesis's residual "
-                "per set-point)"
-            )
-        return msg + " — a phase without current or back EMF, or runs that are all alike"
-
-    if dynamic and epsilon is not None and average == "per_run":
-        # alpha = epsilon 1 + Q u with w·Q = 0: the dynamic sensor's missing common mode
-        Q = np.linalg.svd(w[None, :])[2][1:].T  # (3, 2), w·Q = 0
-        Tm = np.zeros((6, 5))
-        Tm[:3, :2] = Q
-        Tm[3:, 2:] = np.eye(3)
-        y0 = np.concatenate([np.full(3, float(epsilon)), np.zeros(3)])
-
-        def explain_c(null: np.ndarray) -> str:
-            return explain(Tm @ null / np.max(np.abs(Tm @ null)))
-
-        u, rank, cond = _solve(A @ Tm, b - A @ y0, explain=explain_c)
-        theta = y0 + Tm @ u
-        rank += 1
-    else:
-        theta, rank, cond = _solve(A, b, explain=explain)  # eq. 5.10
-        if average == "eq5.24":
-            theta = theta + np.concatenate([np.full(3, float(epsilon)), np.zeros(3)])  # 5.27
-
-    alpha, beta = theta[:3].copy(), theta[3:].copy()
-    eps = float(epsilon) if epsilon is not None else float(w @ alpha)
-    y = theta.copy()
-    if dynamic:
-        y[:3] -= eps  # eq. 5.27
-
-    fit = np.einsum("rnk,k->rn", X, theta)
-    z = T - fit
-    if average == "eq5.24":
-        z = T - np.einsum("rnk,k->rn", X, y)  # eq. 5.26's residual
-        offset = np.zeros(n_runs)
-    elif dynamic:
-        offset = z.mean(axis=1)
-        z = z - offset[:, None]
-    else:
-        offset = np.zeros(n_runs)
+    A, b = _system(X, T, K, model=model, dynamic=dynamic, average=average)
+    explain = _explainer(X, model=model, dynamic=dynamic, epsilon=epsilon)
+    theta, rank, cond = _fit(A, b, w, explain, epsilon=epsilon, dynamic=dynamic, average=average)
+    alpha, beta, eps, y = _estimates(theta, w, epsilon, dynamic=dynamic)
+    z, offset = _residuals(X, T, theta, y, dynamic=dynamic, average=average)
     if Ic is not None and model == "residual":
         z = z + np.einsum("rnp,np,p->rn", Ic, K, alpha)  # add the commanded compensation back
     cog_runs, rest = split_cogging(z, P, cogging_step)
@@ -492,3 +309,132 @@ def decouple(
         rank=rank,
         condition=cond,
     )
+
+
+def _check_options(*, sensor: str, model: str, average: str, epsilon: float | None) -> None:
+    """Refuse options :func:`decouple` does not take, and combinations that do not fit."""
+    if sensor not in SENSORS:
+        raise ValueError(f"sensor must be one of {SENSORS}, got {sensor!r}")
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}, got {model!r}")
+    if average not in ("per_run", "eq5.24"):
+        raise ValueError(f"average must be 'per_run' or 'eq5.24', got {average!r}")
+    if sensor == "full" and epsilon is not None:
+        raise ValueError(
+            "epsilon applies only to a dynamic sensor: a sensor that measures the "
+            "average torque gives alpha directly (eqs 5.5–5.11)"
+        )
+    if epsilon is not None and not (np.isfinite(epsilon) and epsilon > 0):
+        raise ValueError(f"epsilon must be a positive number, got {epsilon!r}")
+    if average == "eq5.24" and (sensor != "dynamic" or model != "residual" or epsilon is None):
+        raise ValueError(
+            "average='eq5.24' is the thesis's dynamic form: it needs "
+            "sensor='dynamic', model='residual' and epsilon"
+        )
+
+
+def _cogging_tables(I_cog, shape: tuple[int, ...]) -> np.ndarray | None:
+    """``I_cog`` as runs (n_runs, n_enc, 3) of ``I_ref``'s shape, or None."""
+    if I_cog is None:
+        return None
+    Ic = np.asarray(I_cog, dtype=float)
+    if Ic.ndim == 2:
+        Ic = Ic[None]
+    if Ic.shape != shape:
+        raise ValueError(f"I_cog must have the shape of I_ref {shape}, got {Ic.shape}")
+    return Ic
+
+
+def _system(
+    X: np.ndarray, T: np.ndarray, K: np.ndarray, *, model: str, dynamic: bool, average: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares system ``A y = b`` of all runs stacked, shapes (n_runs n_enc, 6)
+    and (n_runs n_enc,): the shared cogging eliminated, or a dynamic sensor's unknown
+    average per run, or eq. 5.10 as it stands."""
+    n_runs, n = T.shape
+    if model == "shared":
+        Qv = _orth(np.column_stack([np.ones((n, 1)), K]))  # span{1, K}: not cogging
+        Qk = _orth(K - K.mean(axis=0)) if dynamic else Qv  # rows kept without centring
+        Xd, Td = X - X.mean(axis=0), T - T.mean(axis=0)  # eliminates the shared cogging
+        A = Xd - _project(Qv, Xd) + _project(Qk, X)
+        b = Td - _project(Qv, Td[..., None])[..., 0] + _project(Qk, T[..., None])[..., 0]
+    elif dynamic and average == "per_run":
+        A = X - X.mean(axis=1, keepdims=True)  # eq. 5.22 with an unknown offset per run
+        b = T - T.mean(axis=1, keepdims=True)
+    else:
+        A, b = X, T  # eq. 5.10 (or eq. 5.26 literally)
+    return A.reshape(n_runs * n, 6), b.reshape(n_runs * n)
+
+
+def _explainer(X: np.ndarray, *, model: str, dynamic: bool, epsilon: float | None):
+    """``explain(null) -> str``: why the runs ``X`` cannot separate the parameter
+    combination ``null`` (a null vector of the design), and what would."""
+    tau_cmd = (X[..., 0] + X[..., 1]) + X[..., 2]  # sum_p (I_ref • K)_p, np.sum's order
+    distinct = np.ptp(tau_cmd.mean(axis=-1)) > 1e-6 * np.max(np.abs(tau_cmd))
+
+    def explain(null: np.ndarray) -> str:
+        msg = "rank-deficient X: the data cannot separate " + describe(null, PARAM_NAMES)
+        common = np.allclose(null[:3], null[0], atol=0.05) and np.all(np.abs(null[3:]) < 0.05)
+        if dynamic and epsilon is None and common:
+            return (
+                msg + " — the common mode of alpha: a dynamic sensor does not see the "
+                "average torque, so epsilon (the system gain, §5.4) is needed"
+            )
+        if model == "shared" and not distinct:
+            return (
+                msg + " — with one torque set-point a current imbalance is a "
+                "current-independent shape like cogging: log at least two set-points "
+                "at different torques, or use model='residual' (the thesis's residual "
+                "per set-point)"
+            )
+        return msg + " — a phase without current or back EMF, or runs that are all alike"
+
+    return explain
+
+
+def _fit(
+    A, b, w, explain, *, epsilon, dynamic: bool, average: str
+) -> tuple[np.ndarray, int, float]:
+    """``[alpha; beta]`` of ``A y = b`` (eq. 5.10), the rank and condition solved; a
+    dynamic sensor's missing common mode of alpha is epsilon (``sum_p w_p alpha_p``)."""
+    if dynamic and epsilon is not None and average == "per_run":
+        # alpha = epsilon 1 + Q u with w·Q = 0: the dynamic sensor's missing common mode
+        Q = np.linalg.svd(w[None, :])[2][1:].T  # (3, 2), w·Q = 0
+        Tm = np.zeros((6, 5))
+        Tm[:3, :2] = Q
+        Tm[3:, 2:] = np.eye(3)
+        y0 = np.concatenate([np.full(3, float(epsilon)), np.zeros(3)])
+
+        def explain_c(null: np.ndarray) -> str:
+            return explain(Tm @ null / np.max(np.abs(Tm @ null)))
+
+        u, rank, cond = solve(A @ Tm, b - A @ y0, explain=explain_c)
+        return y0 + Tm @ u, rank + 1, cond
+    theta, rank, cond = solve(A, b, explain=explain)  # eq. 5.10
+    if average == "eq5.24":
+        theta = theta + np.concatenate([np.full(3, float(epsilon)), np.zeros(3)])  # 5.27
+    return theta, rank, cond
+
+
+def _estimates(theta: np.ndarray, w: np.ndarray, epsilon: float | None, *, dynamic: bool):
+    """alpha, beta, epsilon and the least-squares vector ``y`` of the solution ``theta``:
+    ``[alpha; beta]`` (eq. 5.8), or ``[alpha - epsilon; beta]`` for a dynamic sensor (eq.
+    5.27); without a given epsilon, the torque-weighted ``sum_p w_p alpha_p``."""
+    alpha, beta = theta[:3].copy(), theta[3:].copy()
+    eps = float(epsilon) if epsilon is not None else float(w @ alpha)
+    y = theta.copy()
+    if dynamic:
+        y[:3] -= eps  # eq. 5.27
+    return alpha, beta, eps, y
+
+
+def _residuals(X, T, theta, y, *, dynamic: bool, average: str) -> tuple[np.ndarray, np.ndarray]:
+    """Each run's residual (eq. 5.11) and the unknown average removed from it (Nm)."""
+    n_runs = T.shape[0]
+    if average == "eq5.24":
+        return T - np.einsum("rnk,k->rn", X, y), np.zeros(n_runs)  # eq. 5.26's residual
+    z = T - np.einsum("rnk,k->rn", X, theta)
+    if dynamic:
+        offset = z.mean(axis=1)
+        return z - offset[:, None], offset
+    return z, np.zeros(n_runs)

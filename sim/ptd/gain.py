@@ -29,6 +29,7 @@ from scipy import signal
 from ..memo import Memo, content_key
 from ..methods import reference_current
 from ..motor import Motor, encoder_angle
+from ..torque import electromagnetic_torque
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -133,7 +134,7 @@ def injection_tables(
         reference_current(estimate, method, tau_ref, star=star, tau_cog=base - x) for x in inj
     ]
     I = np.stack(tables)
-    return I, np.sum(I * estimate.K, axis=-1)
+    return I, electromagnetic_torque(I, estimate.K)  # eq. 2.2
 
 
 def injection_pattern(
@@ -219,41 +220,12 @@ def system_gain(
     """
     A = np.asarray(tau_em, dtype=float).reshape(-1)
     B = np.asarray(tau_meas, dtype=float).reshape(-1)
-    if A.shape != B.shape:
-        raise ValueError(f"tau_em and tau_meas differ in length ({A.size} vs {B.size})")
-    if A.size < 2 * n_enc or A.size % n_enc:
-        raise ValueError(
-            f"system gain needs at least two whole revolutions of {n_enc} states "
-            f"(got {A.size} samples)"
-        )
-    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
-        raise ValueError("tau_em and tau_meas must be finite")
-    if fit not in ("real", "magnitude"):
-        raise ValueError(f"fit must be 'real' or 'magnitude', got {fit!r}")
-    kw = dict(fs=n_enc, window="boxcar", nperseg=n_enc, noverlap=0, detrend="constant")
-    f, G_ab = signal.csd(A, B, **kw)  # conj(A) B averaged over revolutions
-    _, G_aa = signal.welch(A, **kw)
-    _, G_bb = signal.welch(B, **kw)
-    order_all = np.rint(f).astype(int)  # fs = n_enc: bin m is mechanical order m
-    sel = order_all >= 1
-    order_all, G_ab, G_aa, G_bb = order_all[sel], G_ab[sel], G_aa[sel], G_bb[sel]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        H_all = G_ab / G_aa  # eq. 5.29
-        coh_all = np.abs(G_ab) ** 2 / (G_aa * G_bb)  # eq. 5.30
+    _check_series(A, B, n_enc, fit)
+    order_all, H_all, coh_all, G_aa = _response(A, B, n_enc)
     powered = G_aa > 1e-8 * max(float(np.mean(A * A)), 1e-300) / n_enc  # an injected order
     mult = int(P if exclude_multiple is None else exclude_multiple)
     excluded = order_all[(order_all % mult == 0) & powered] if mult > 0 else np.array([], int)
-    keep = powered & ((order_all % mult != 0) if mult > 0 else True)
-    if orders is not None:
-        keep &= np.isin(order_all, np.asarray(orders, int))
-    keep &= np.nan_to_num(coh_all) >= min_coherence
-    if not np.any(keep):
-        raise ValueError(
-            "cannot estimate epsilon: the commanded torque has no power with coherence "
-            f">= {min_coherence} at orders that are not multiples of {mult}; measure runs "
-            "with injected torque harmonics (§5.4, §7.5.1) or give epsilon, the torque "
-            "sensor's system gain (about 0.8 on the thesis's rig)"
-        )
+    keep = _kept_orders(order_all, coh_all, powered, mult, orders, min_coherence)
     H = H_all[keep]
     eps = float(np.mean(H.real)) if fit == "real" else float(np.mean(np.abs(H)))
     return SystemGain(
@@ -269,3 +241,51 @@ def system_gain(
         n_segments=A.size // n_enc,
         powered=powered,
     )
+
+
+def _check_series(A: np.ndarray, B: np.ndarray, n_enc: int, fit: str) -> None:
+    """Refuse input and output series that are not whole, finite revolutions alike."""
+    if A.shape != B.shape:
+        raise ValueError(f"tau_em and tau_meas differ in length ({A.size} vs {B.size})")
+    if A.size < 2 * n_enc or A.size % n_enc:
+        raise ValueError(
+            f"system gain needs at least two whole revolutions of {n_enc} states "
+            f"(got {A.size} samples)"
+        )
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise ValueError("tau_em and tau_meas must be finite")
+    if fit not in ("real", "magnitude"):
+        raise ValueError(f"fit must be 'real' or 'magnitude', got {fit!r}")
+
+
+def _response(A: np.ndarray, B: np.ndarray, n_enc: int):
+    """Mechanical orders 1 .. n_enc/2 with ``H1`` (eq. 5.29), the coherence (eq. 5.30)
+    and the input's spectrum ``G_AA``: Welch averages, one revolution per segment."""
+    kw = dict(fs=n_enc, window="boxcar", nperseg=n_enc, noverlap=0, detrend="constant")
+    f, G_ab = signal.csd(A, B, **kw)  # conj(A) B averaged over revolutions
+    _, G_aa = signal.welch(A, **kw)
+    _, G_bb = signal.welch(B, **kw)
+    order_all = np.rint(f).astype(int)  # fs = n_enc: bin m is mechanical order m
+    sel = order_all >= 1
+    order_all, G_ab, G_aa, G_bb = order_all[sel], G_ab[sel], G_aa[sel], G_bb[sel]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        H_all = G_ab / G_aa  # eq. 5.29
+        coh_all = np.abs(G_ab) ** 2 / (G_aa * G_bb)  # eq. 5.30
+    return order_all, H_all, coh_all, G_aa
+
+
+def _kept_orders(order_all, coh_all, powered, mult: int, orders, min_coherence: float):
+    """Which orders the gain is fitted through: powered, not multiples of ``mult``, among
+    ``orders`` if given, coherent; a ValueError says why there are none."""
+    keep = powered & ((order_all % mult != 0) if mult > 0 else True)
+    if orders is not None:
+        keep &= np.isin(order_all, np.asarray(orders, int))
+    keep &= np.nan_to_num(coh_all) >= min_coherence
+    if not np.any(keep):
+        raise ValueError(
+            "cannot estimate epsilon: the commanded torque has no power with coherence "
+            f">= {min_coherence} at orders that are not multiples of {mult}; measure runs "
+            "with injected torque harmonics (§5.4, §7.5.1) or give epsilon, the torque "
+            "sensor's system gain (about 0.8 on the thesis's rig)"
+        )
+    return keep

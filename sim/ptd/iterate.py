@@ -22,8 +22,9 @@ import numpy as np
 
 from ..evaluate import T_MAX_RIG
 from ..motor import Motor
+from .cogging import COGGING_STEP
 from .compensate import Calibration, build_calibration, compensate
-from .decouple import COGGING_STEP, Decoupling, decouple
+from .decouple import Decoupling, decouple
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -145,47 +146,81 @@ def iterate_calibration(
     """
     K = np.asarray(K, dtype=float)
     n = K.shape[0]
-    alpha = np.ones(3) if alpha0 is None else np.asarray(alpha0, dtype=float)
-    beta = np.zeros(3) if beta0 is None else np.asarray(beta0, dtype=float)
-    cog = np.zeros(n) if tau_cog0 is None else np.asarray(tau_cog0, dtype=float)
+    start = (
+        np.ones(3) if alpha0 is None else np.asarray(alpha0, dtype=float),
+        np.zeros(3) if beta0 is None else np.asarray(beta0, dtype=float),
+        np.zeros(n) if tau_cog0 is None else np.asarray(tau_cog0, dtype=float),
+    )
+    plan = _Plan(
+        measure=measure,
+        K=K,
+        P=P,
+        method=method,
+        tau_ref=tau_ref,
+        star=star,
+        decoupling=dict(
+            P=P, sensor=sensor, epsilon=epsilon, model=model, cogging_step=cogging_step
+        ),
+        pool=pool and model == "shared",
+        full_scale=full_scale,
+    )
+    rounds, converged = _rounds(plan, start, max_rounds, min_improvement, floor_pct)
+    best = int(np.argmin([r.mean_pulsating_pct for r in rounds]))
+    cal = _calibration(rounds, best, plan, sensor=sensor, epsilon=epsilon)
+    return Iteration(rounds=tuple(rounds), best=best, calibration=cal, converged=converged)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class _Plan:
+    """What every round of :func:`iterate_calibration` does alike.
+
+    Parameters
+    ----------
+    measure : callable
+        Runs tables and returns their measured torque.
+    K : ndarray, shape (n_enc, 3)
+    P : int
+    method : str
+    tau_ref : sequence of float
+        Set-points (Nm).
+    star : bool
+    decoupling : dict
+        The keywords of :func:`sim.ptd.decouple.decouple`.
+    pool : bool
+        Decouple the runs of all rounds so far together.
+    full_scale : float
+        Full scale of the pulsating torque (Nm).
+    """
+
+    measure: Callable[[np.ndarray], np.ndarray]
+    K: np.ndarray
+    P: int
+    method: str
+    tau_ref: Sequence[float]
+    star: bool
+    decoupling: dict
+    pool: bool
+    full_scale: float
+
+
+def _rounds(
+    plan: _Plan, start: tuple, max_rounds: int, min_improvement: float, floor_pct: float
+) -> tuple[list[Round], bool]:
+    """Measure, decouple and take the new estimates until the pulsating torque stops
+    falling (or ``max_rounds`` calibrations); returns the rounds and whether it stopped."""
+    alpha, beta, cog = start
     rounds: list[Round] = []
     seen_I, seen_T = [], []
-    converged = False
     for k in range(int(max_rounds) + 1):
-        est = Motor(P=P, K=K, tau_cog=cog)
-        tabs = [compensate(est, method, t, alpha=alpha, beta=beta, star=star) for t in tau_ref]
-        I = np.stack([t.I_ref for t in tabs])
-        Ic = np.stack([t.I_cog for t in tabs])
-        T = np.asarray(measure(I), dtype=float)
-        if T.shape != I.shape[:2]:
-            raise ValueError(f"measure() must return shape {I.shape[:2]}, got {T.shape}")
+        I, Ic, T = _measure_round(plan, alpha, beta, cog)
         ripple = 100.0 * np.sqrt(np.mean((T - T.mean(axis=1, keepdims=True)) ** 2, axis=1))
-        ripple = ripple / full_scale  # eq. 2.45
-        if pool and model == "shared":
+        ripple = ripple / plan.full_scale  # eq. 2.45
+        if plan.pool:
             seen_I.append(I)
             seen_T.append(T)
-            d = decouple(
-                np.concatenate(seen_I),
-                np.concatenate(seen_T),
-                K,
-                P=P,
-                sensor=sensor,
-                epsilon=epsilon,
-                model=model,
-                cogging_step=cogging_step,
-            )
+            d = decouple(np.concatenate(seen_I), np.concatenate(seen_T), plan.K, **plan.decoupling)
         else:
-            d = decouple(
-                I,
-                T,
-                K,
-                P=P,
-                sensor=sensor,
-                epsilon=epsilon,
-                model=model,
-                I_cog=Ic,
-                cogging_step=cogging_step,
-            )
+            d = decouple(I, T, plan.K, I_cog=Ic, **plan.decoupling)
         rounds.append(
             Round(
                 index=k,
@@ -201,25 +236,47 @@ def iterate_calibration(
             prev = rounds[-2].mean_pulsating_pct
             now = rounds[-1].mean_pulsating_pct
             if now >= prev * (1.0 - min_improvement) or now < floor_pct:
-                converged = True
-                break
+                return rounds, True
         alpha, beta, cog = d.alpha, d.beta, d.tau_cog
-    best = int(np.argmin([r.mean_pulsating_pct for r in rounds]))
+    return rounds, False
+
+
+def _measure_round(
+    plan: _Plan, alpha: np.ndarray, beta: np.ndarray, cog: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A round's tables compensated with the estimates (eq. 5.15), their cogging parts
+    (eq. 5.12), both (n_setpoints, n_enc, 3) A, and the torque measured with them."""
+    est = Motor(P=plan.P, K=plan.K, tau_cog=cog)
+    tabs = [
+        compensate(est, plan.method, t, alpha=alpha, beta=beta, star=plan.star)
+        for t in plan.tau_ref
+    ]
+    I = np.stack([t.I_ref for t in tabs])
+    Ic = np.stack([t.I_cog for t in tabs])
+    T = np.asarray(plan.measure(I), dtype=float)
+    if T.shape != I.shape[:2]:
+        raise ValueError(f"measure() must return shape {I.shape[:2]}, got {T.shape}")
+    return I, Ic, T
+
+
+def _calibration(
+    rounds: list[Round], best: int, plan: _Plan, *, sensor: str, epsilon: float | None
+) -> Calibration:
+    """The calibration of the estimates the best round commanded."""
     b = rounds[best]
-    cal = build_calibration(
-        K=K,
-        P=P,
+    return build_calibration(
+        K=plan.K,
+        P=plan.P,
         alpha=b.alpha,
         beta=b.beta,
         tau_cog=b.tau_cog,
-        method=method,
-        tau_ref=tau_ref,
-        star=star,
         sensor=sensor,
         epsilon=epsilon,
         residual_rms=rounds[best - 1].decoupling.residual_rms if best else float("nan"),
         # decoupled estimates are referred to the sensor (eqs 5.1-5.3) and go to true units;
         # round 0's are the caller's own starting values and are handed on as given
         true_units=bool(best > 0 and sensor == "dynamic" and epsilon is not None),
+        method=plan.method,
+        tau_ref=plan.tau_ref,
+        star=plan.star,
     )
-    return Iteration(rounds=tuple(rounds), best=best, calibration=cal, converged=converged)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..motor import Motor
+from ..torque import motor_torque
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -82,7 +83,7 @@ def measured_torque(
     if sensor not in ("full", "dynamic"):
         raise ValueError(f"sensor must be 'full' or 'dynamic', got {sensor!r}")
     i_actual = I * scaling.alpha + scaling.beta
-    tau = np.sum(i_actual * motor.K, axis=-1) + motor.tau_cog  # eq. 5.5
+    tau = motor_torque(i_actual, motor.K, motor.tau_cog)  # eq. 5.5: eq. 2.3 of the actual current
     tau = np.repeat(tau[:, None, :], int(n_rev), axis=1)
     if noise_rms > 0:
         rng = np.random.default_rng() if rng is None else rng

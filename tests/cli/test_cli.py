@@ -209,7 +209,7 @@ def test_rig_plant_prints_units():
 
 
 def test_campaign_out_writes_a_calibration_file_in_true_units(tmp_path):
-    from ripplelab.sim.ptd.export import load_calibration
+    from ripplelab.sim.ptd.calibration_file import load_calibration
 
     out = tmp_path / "cal.json"
     r = _run(

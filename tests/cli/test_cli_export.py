@@ -2,6 +2,8 @@
 device; each file is what the firmware or tool takes, and the messages say what it does."""
 
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,9 +12,11 @@ from ripplelab.cli import main
 from ripplelab.sim.methods import reference_current
 from ripplelab.sim.motor import cdu_motor
 from ripplelab.sim.ptd import CurrentScaling, measured_torque
-from ripplelab.sim.ptd.export import read_ax8000, read_ax8000_startup, read_currents_csv
 from ripplelab.sim.ptd.firmware import moteus_tables, moteus_write_config
 from ripplelab.sim.ptd.logs import write_emf, write_log
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim" / "ptd"))  # export_readers
+from export_readers import read_ax8000, read_ax8000_startup, read_currents_csv  # noqa: E402
 
 TABLE71 = CurrentScaling(alpha=[0.8, 1.118, 1.118], beta=[1.0, -0.5, -0.5])
 

@@ -10,7 +10,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.ptd import RigLog, calibrate_log, read_emf, read_log
-from ripplelab.sim.ptd.export import calibration_to_dict
+from ripplelab.sim.ptd.calibration_file import calibration_to_dict
 
 from ..base import JobKind, JobOutput, Page, Params, Progress, RecordContext
 from .common import decoupled_arrays, gain_arrays

@@ -16,7 +16,7 @@ from ripplelab.sim.campaign import (
     stage_tables,
 )
 from ripplelab.sim.campaign.setup import Configuration
-from ripplelab.sim.ptd.export import calibration_to_dict
+from ripplelab.sim.ptd.calibration_file import calibration_to_dict
 from ripplelab.sim.rig import F_HZ_MAX, rig_for
 from ripplelab.sim.thesis import SPEEDS_HZ, TORQUES_NM
 

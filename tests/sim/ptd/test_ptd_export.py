@@ -4,17 +4,16 @@ import json
 
 import numpy as np
 import pytest
+from export_readers import read_ax8000, read_c_header, read_currents_csv, read_moteus, read_odrive
 from numpy.testing import assert_allclose
 
-from ripplelab.sim.ptd import build_calibration, export_calibration, load_calibration, save_calibration
-from ripplelab.sim.ptd.export import (
-    from_fourier_terms,
-    read_ax8000,
-    read_c_header,
-    read_currents_csv,
-    read_moteus,
-    read_odrive,
+from ripplelab.sim.ptd import (
+    build_calibration,
+    export_calibration,
+    load_calibration,
+    save_calibration,
 )
+from ripplelab.sim.ptd.exports.fourier import from_fourier_terms
 
 
 @pytest.fixture(scope="module")

@@ -11,23 +11,14 @@ sign.
 import numpy as np
 import pytest
 from cdu_calibration import cdu_calibration
+from export_readers import read_ax8000, read_ax8000_startup, read_moteus, read_odrive, startup_terms
 
-from ripplelab.sim.ptd.export import (
-    Alignment,
-    ax8000_alignment,
-    ax8000_terms,
-    device_table,
-    export_calibration,
-    moteus_table,
-    odrive_map,
-    read_ax8000,
-    read_ax8000_startup,
-    read_moteus,
-    read_odrive,
-    render_export,
-    sample_periodic,
-    startup_terms,
-)
+from ripplelab.sim.ptd.exports import Alignment, export_calibration, render_export
+from ripplelab.sim.ptd.exports.alignment import device_table
+from ripplelab.sim.ptd.exports.ax8000 import ax8000_alignment, ax8000_terms
+from ripplelab.sim.ptd.exports.fourier import sample_periodic
+from ripplelab.sim.ptd.exports.moteus import moteus_table
+from ripplelab.sim.ptd.exports.odrive import odrive_map
 from ripplelab.sim.ptd.firmware import (
     AX8000_CHECK_TERMS,
     AX8000_CONVENTIONS,

@@ -7,9 +7,10 @@ import subprocess
 import numpy as np
 import pytest
 from cdu_calibration import cdu_calibration
+from export_readers import read_currents_csv
 from numpy.testing import assert_allclose
 
-from ripplelab.sim.ptd.export import Alignment, export_calibration, read_currents_csv
+from ripplelab.sim.ptd.exports import Alignment, export_calibration
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 CXXFLAGS = ["-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic"]
