@@ -98,11 +98,11 @@ class _Reaped:
 
 
 def test_an_ended_worker_s_exit_code_is_awaited_not_taken_as_running():
-    from ripplelab.server.jobs.manager import _exit_code
+    from ripplelab.server.jobs.pool import exit_code
 
     dead = _Reaped(-signal.SIGKILL, after_s=0.1)
     try:
-        assert _exit_code(dead) == -signal.SIGKILL  # not None: its job is not innocent
+        assert exit_code(dead) == -signal.SIGKILL  # not None: its job is not innocent
     finally:
         os.close(dead.sentinel)
     r, w = os.pipe()  # a sentinel not ready: the process still runs
@@ -113,7 +113,7 @@ def test_an_ended_worker_s_exit_code_is_awaited_not_taken_as_running():
 
     try:
         t0 = time.monotonic()
-        assert _exit_code(_Running()) is None
+        assert exit_code(_Running()) is None
         assert time.monotonic() - t0 < 0.5
     finally:
         os.close(r)
