@@ -3,8 +3,11 @@ file (plotly's own export with its bundled script inlined; no network needed to 
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
+
+from ._files import writing
 
 
 def add_plot_argument(parser) -> None:
@@ -27,6 +30,8 @@ def check_plot_path(path: str | None) -> Path | None:
         raise ValueError(f"--plot {path}: directory {p.parent} does not exist")
     if p.is_dir():
         raise ValueError(f"--plot {path}: is a directory")
+    if not os.access(p.parent, os.W_OK):
+        raise ValueError(f"--plot {path}: directory {p.parent} is not writable")
     return p
 
 
@@ -36,5 +41,6 @@ def write_plot(fs, path: Path | None, title: str) -> None:
         return
     from ripplelab.figures import write_html
 
-    write_html(fs, path, title)
+    with writing("--plot", path):
+        write_html(fs, path, title)
     print(f"figures written to {path}", file=sys.stderr)

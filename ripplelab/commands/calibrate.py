@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import json
 
+from ._files import writing
 from ._plot import add_plot_argument, check_plot_path, write_plot
+
+ORDER = 60
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
 
 
 def register(sub) -> None:
@@ -54,8 +58,9 @@ def register(sub) -> None:
         type=int,
         default=None,
         metavar="N",
-        help="encoder states per revolution (default: the power of two above "
-        "the log's largest state)",
+        help="encoder states per revolution (default: the back-EMF table's rows, one per "
+        "state, when the log's runs cover exactly those states; else the power of two "
+        "above the log's largest state)",
     )
     p.add_argument(
         "--method",
@@ -87,11 +92,13 @@ def run(args) -> int:
 
     from ripplelab.sim.ptd.calibration_file import save_calibration
     from ripplelab.sim.ptd.log_calibration import SENSOR_REFERENCE, TRUE_REFERENCE, calibrate_log
-    from ripplelab.sim.ptd.logs import read_emf, read_log
+    from ripplelab.sim.ptd.logs import read_emf
 
     plot = check_plot_path(args.plot)
-    log = read_log(args.log, encoder_states=args.encoder_states)
+    if args.pole_pairs is not None and args.pole_pairs < 1:
+        raise ValueError(f"--pole-pairs must be at least 1, got {args.pole_pairs}")
     K = read_emf(args.emf)
+    log = _read_log(args.log, args.encoder_states, K.shape[0])
     method = args.method
     res = calibrate_log(
         log,
@@ -105,7 +112,8 @@ def run(args) -> int:
         tau_ref=args.torque,
     )
     if args.out:
-        save_calibration(res.calibration, args.out)
+        with writing("--out", args.out):
+            save_calibration(res.calibration, args.out)
     d = res.decoupling
     if plot is not None:
         write_plot(_figures(res, log), plot, f"ripplelab calibrate: {args.log}")
@@ -154,6 +162,20 @@ def run(args) -> int:
     if args.out:
         print(f"calibration written to {args.out}")
     return 0
+
+
+def _read_log(path: str, encoder_states: int | None, table_states: int):
+    """The log at ``encoder_states``; when not given, at the back-EMF table's
+    ``table_states`` (one row per state) if every run covers exactly those, else at the
+    power of two above the log's largest state (``sim.ptd.logs.read_log``'s default)."""
+    from ripplelab.sim.ptd.logs import read_log
+
+    if encoder_states is not None:
+        return read_log(path, encoder_states=encoder_states)
+    try:
+        return read_log(path, encoder_states=table_states)
+    except ValueError:  # not the table's resolution (e.g. a table to resample): the default
+        return read_log(path)
 
 
 def _figures(res, log):

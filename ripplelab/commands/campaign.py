@@ -19,9 +19,13 @@ from __future__ import annotations
 import json
 import sys
 
-from ripplelab.commands import plain
+from ripplelab.commands import as_options, plain
 
+from ._files import load_motor
 from ._plot import add_plot_argument, check_plot_path, write_plot
+
+ORDER = 50
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
 
 
 def register(subparsers) -> None:
@@ -94,7 +98,10 @@ def run(args) -> int:
     if args.tolerance is not None:
         return _tolerance(args, plot, motor, rig)
 
-    settings = CampaignSettings(revs=args.revs, seed=args.seed, **_grid(args))
+    try:
+        settings = CampaignSettings(revs=args.revs, seed=args.seed, **_grid(args))
+    except ValueError as e:
+        raise as_options(e, "CampaignSettings", SETTINGS_OPTIONS) from None
     _check(motor, rig, settings)
     bar = _Bar(sys.stderr)
     parts = 1 + int(args.sensitivity) + int(args.floor)
@@ -118,6 +125,8 @@ def run(args) -> int:
             k += 1
         if args.floor:
             floor = ripple_floor(motor, rig, settings=settings, progress=stage(k, "floor"))
+    except RuntimeError as e:  # a run the rotor could not complete (sim.rig.results)
+        raise _stalled(e, settings) from e
     finally:
         bar.close()
     cal = res.calibration() if args.out else None
@@ -160,13 +169,25 @@ def _motor_rig(args):
     from ripplelab.sim.motor import cdu_motor
     from ripplelab.sim.rig import rig_for
 
-    if args.motor is None:
-        motor = cdu_motor()
-    else:
-        from ripplelab.sim.spec import load_motor
-
-        motor = load_motor(args.motor)
+    motor = cdu_motor() if args.motor is None else load_motor(args.motor)
     return motor, rig_for(motor)
+
+
+SETTINGS_OPTIONS = {
+    "speeds_hz": "--speeds",
+    "torques": "--torques",
+    "revs": "--revs",
+    "seed": "--seed",
+}
+"""The options of the fields of ``CampaignSettings`` (named so in its refusals)."""
+
+
+def _stalled(e: RuntimeError, settings) -> ValueError:
+    """The refusal of a grid on which a rig run stalled: what to raise."""
+    return ValueError(
+        f"{e}; give higher --speeds or --torques (the lowest are "
+        f"{min(settings.speeds_hz):g} Hz and {min(settings.torques):g} Nm)"
+    )
 
 
 def _check(motor, rig, settings) -> None:
@@ -213,7 +234,10 @@ def _tolerance(args, plot=None, motor=None, rig=None) -> int:
 
     if args.tolerance < 1:
         raise ValueError(f"--tolerance needs at least one rig, got {args.tolerance}")
-    settings = study_settings(revs=args.revs, seed=args.seed, **_grid(args))
+    try:
+        settings = study_settings(revs=args.revs, seed=args.seed, **_grid(args))
+    except ValueError as e:
+        raise as_options(e, "CampaignSettings", SETTINGS_OPTIONS) from None
     if motor is not None:
         _check(motor, rig, settings)
     seed = STUDY_SEED if args.seed == 0 else args.seed
@@ -227,6 +251,8 @@ def _tolerance(args, plot=None, motor=None, rig=None) -> int:
             st = tolerance_study(
                 args.tolerance, seed=seed, settings=settings, motor=motor, rig=rig, progress=bar
             )
+    except RuntimeError as e:  # a run the rotor could not complete (sim.rig.results)
+        raise _stalled(e, settings) from e
     finally:
         bar.close()
     if plot is not None:

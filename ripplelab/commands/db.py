@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+from ._files import os_reason
+from ._settings import load_settings
+
+ORDER = 110
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -25,22 +31,25 @@ def register(subparsers) -> None:
 
 
 def _engine(args: argparse.Namespace):
-    from pydantic import ValidationError
+    """The database's engine and where it is (its URL or SQLite file); refused with one
+    line when the settings, the URL or the data directory are not usable."""
+    from sqlalchemy.exc import SQLAlchemyError
 
-    from ripplelab.server.config import Settings
     from ripplelab.server.db import make_engine
 
-    overrides = {
-        k: v
-        for k, v in (("data_dir", args.data), ("database_url", args.database_url))
-        if v is not None
-    }
-    try:
-        settings = Settings(**overrides)
-    except ValidationError as e:
-        raise ValueError(str(e)) from None
+    settings = load_settings(
+        data_dir=("--data", args.data), database_url=("--database-url", args.database_url)
+    )
     where = settings.database_url or str(settings.db_path)
-    return make_engine(settings.database, busy_timeout_ms=settings.busy_timeout_ms), where
+    try:
+        engine = make_engine(settings.database, busy_timeout_ms=settings.busy_timeout_ms)
+    except SQLAlchemyError as e:
+        option = "--database-url" if args.database_url is not None else "RIPPLELAB_DATABASE_URL"
+        raise ValueError(f"{option} {_redacted(where)}: {e}") from None
+    except OSError as e:
+        option = "--data" if args.data is not None else "RIPPLELAB_DATA"
+        raise ValueError(f"{option}: cannot create {where}: {os_reason(e)}") from None
+    return engine, where
 
 
 def _redacted(where: str) -> str:

@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+from . import LazyChoices
+from ._files import os_reason, writing
+
+ORDER = 70
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
+
 FORMAT_HELP = (
     "currents-csv (per-phase tables in A and ADC counts), currents-h (the same as a C99/C++ "
     "header), odrive (float[3600] anticogging map, Nm, for ODrive 0.5.x: stock firmware "
@@ -12,10 +18,19 @@ FORMAT_HELP = (
 )
 
 
-def register(sub) -> None:
-    from ripplelab.sim.ptd.exports import AX8000_MAX_SETS, FORMATS
+def _formats() -> tuple[str, ...]:
+    from ripplelab.sim.ptd.exports import FORMATS
+
+    return tuple(FORMATS)
+
+
+def _conventions() -> tuple[str, ...]:
     from ripplelab.sim.ptd.firmware import AX8000_CONVENTIONS
 
+    return tuple(AX8000_CONVENTIONS)
+
+
+def register(sub) -> None:
     p = sub.add_parser(
         "export",
         help="export a calibration for firmware",
@@ -24,7 +39,11 @@ def register(sub) -> None:
     )
     p.add_argument("--calibration", required=True, metavar="FILE", help="calibration JSON")
     p.add_argument(
-        "--format", required=True, choices=FORMATS, metavar="NAME", help=", ".join(FORMATS)
+        "--format",
+        required=True,
+        choices=LazyChoices(_formats),
+        metavar="NAME",
+        help="%(choices)s",
     )
     p.add_argument("--out", required=True, metavar="PATH", help="output file")
     p.add_argument(
@@ -46,18 +65,18 @@ def register(sub) -> None:
     p.add_argument(
         "--terms",
         type=int,
-        default=AX8000_MAX_SETS,
+        default=None,
         metavar="N",
-        help=f"coefficient sets for ax8000 / ax8000-startup, 1-{AX8000_MAX_SETS} "
-        f"(default {AX8000_MAX_SETS}, the largest)",
+        help="coefficient sets for ax8000 / ax8000-startup, from 1 to the most the drive "
+        "takes (the default)",
     )
-    p.add_argument(
+    convention = p.add_argument(
         "--convention",
-        choices=tuple(AX8000_CONVENTIONS),
         default="sin",
         help="ax8000: the form r·f(n psi + phi) the drive uses, as the ax8000-check run "
         "decodes it (default sin)",
     )
+    convention.choices = LazyChoices(_conventions)  # after add_argument (see LazyChoices)
     p.add_argument(
         "--channel", choices=("A", "B"), default="A", help="ax8000: drive channel (default A)"
     )
@@ -66,25 +85,30 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ripplelab.sim.ptd.calibration_file import load_calibration
-    from ripplelab.sim.ptd.exports import Alignment, render_export
+    from ripplelab.sim.ptd.exports import AX8000_MAX_SETS, Alignment, render_export
 
     alignment = Alignment(offset_deg=args.encoder_offset, reverse=args.reverse)
-    cal = load_calibration(args.calibration)
+    try:
+        cal = load_calibration(args.calibration)
+    except UnicodeDecodeError:
+        raise ValueError(f"--calibration {args.calibration}: not UTF-8 text") from None
+    except OSError as e:
+        raise ValueError(
+            f"--calibration {args.calibration}: cannot read it: {os_reason(e)}"
+        ) from None
     out = render_export(
         cal,
         args.format,
         alignment=alignment,
-        n_terms=args.terms,
+        n_terms=AX8000_MAX_SETS if args.terms is None else args.terms,
         convention=args.convention,
         channel=args.channel,
     )
     from pathlib import Path
 
     path = Path(args.out)
-    try:
+    with writing("--out", path):
         path.write_text(out.text)
-    except OSError as e:
-        raise ValueError(f"cannot write {path}: {e.strerror}") from None
     print(f"{args.format}: wrote {path}")
     for note in out.notes:
         print(f"  {note}")

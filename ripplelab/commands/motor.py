@@ -14,6 +14,11 @@ import json
 
 from ripplelab.commands import plain
 
+from ._files import load_motor, writing
+
+ORDER = 20
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -66,24 +71,22 @@ def register(subparsers) -> None:
 def _table(args) -> int:
     from pathlib import Path
 
-    from ripplelab.sim.spec import load_motor, write_cogging_csv, write_emf_csv
+    from ripplelab.sim.spec import write_cogging_csv, write_emf_csv
 
     motor = load_motor(args.motor)
     out = Path(args.out)
-    _write(out, write_emf_csv(motor.K))
+    _write(out, write_emf_csv(motor.K), "--out")
     print(f"back EMF (V·s/rad), {motor.n_enc} encoder states: wrote {out}")
     if args.cogging:
         cog = Path(args.cogging)
-        _write(cog, write_cogging_csv(motor.tau_cog))
+        _write(cog, write_cogging_csv(motor.tau_cog), "--cogging")
         print(f"cogging torque (Nm), {motor.n_enc} encoder states: wrote {cog}")
     return 0
 
 
-def _write(path, text: str) -> None:
-    try:
+def _write(path, text: str, option: str) -> None:
+    with writing(option, path):
         path.write_text(text, encoding="utf-8")
-    except OSError as e:
-        raise ValueError(f"cannot write {path}: {e.strerror or e}") from None
 
 
 def spectrum_summary(motor, *, orders: str = "electrical", up_to: int = 40) -> dict:
@@ -120,8 +123,6 @@ def spectrum_summary(motor, *, orders: str = "electrical", up_to: int = 40) -> d
 
 
 def _show(args) -> int:
-    from ripplelab.sim.spec import load_motor
-
     if not args.floor >= 0:
         raise ValueError(f"--floor must be a non-negative percentage, got {args.floor}")
     motor = load_motor(args.motor)

@@ -17,9 +17,12 @@ from __future__ import annotations
 import json
 import sys
 
-from ripplelab.commands import plain
+from ripplelab.commands import as_options, plain
 
 from ._plot import add_plot_argument, check_plot_path, write_plot
+
+ORDER = 90
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
 
 
 def register(subparsers) -> None:
@@ -65,7 +68,13 @@ def run(args) -> int:
     plot = check_plot_path(args.plot)
     if args.motors < 1:
         raise ValueError(f"--motors needs at least one motor, got {args.motors}")
-    settings = ProductionSettings(revs=args.revs, setpoints=args.setpoints, seed=args.seed)
+    if args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    try:
+        settings = ProductionSettings(revs=args.revs, setpoints=args.setpoints, seed=args.seed)
+    except ValueError as e:
+        options = {"revs": "--revs", "setpoints": "--setpoints", "seed": "--seed"}
+        raise as_options(e, "ProductionSettings", options) from None
     bar = _Bar(sys.stderr)
     try:
         st = production_study(

@@ -15,7 +15,11 @@ from functools import partial
 
 from ripplelab.commands import plain
 
+from ._files import load_motor
 from ._plot import add_plot_argument, check_plot_path, write_plot
+
+ORDER = 40
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
 
 EXPERIMENT_HELP = {
     "back-emf": "back EMF over 0.5-1.0 Hz with the external drive (figs 7.2-7.4, 7.10, 7.11)",
@@ -91,11 +95,36 @@ def _fmt(v) -> str:
 
 
 def _run(args) -> int:
-    from ripplelab.sim.methods import describe, get_method
-    from ripplelab.sim.motor import cdu_motor
-    from ripplelab.sim.rig import OperatingPoint, check_rig_request, rig_for, run_method
+    from ripplelab.sim.methods import describe
+    from ripplelab.sim.rig import rig_for
 
     plot = check_plot_path(args.plot)
+    info, star, options = _method(args)
+    motor = _motor(args)
+    torques = [args.torque] if args.torques is None else list(args.torques)
+    rig = rig_for(motor)
+    _check_request(args, motor, rig, torques)
+    out = _run_points(args, motor, rig, info, star, options, torques)
+    if args.log_out:
+        _write_log(args.log_out, [(str(m["run"]), res) for m, res in out])
+    label = describe(info.name, star)
+    if plot is not None:  # the first set-point's run
+        _plot_run(plot, out[0], info.name, motor.P, torques[0], args.speed_hz)
+    if args.json:
+        print(json.dumps(_run_document(args, info.name, label, out)))
+        return 0
+    for m, _ in out:
+        _print_run(m, label)
+    if args.log_out:
+        n = sum(r.revs * r.n_enc for _, r in out)
+        print(f"log ({len(out)} run(s), {n} rows, run,encoder,i_a,i_b,i_c,torque): {args.log_out}")
+    return 0
+
+
+def _method(args):
+    """The method's registry entry, whether the star is imposed and the FDM's options."""
+    from ripplelab.sim.methods import get_method
+
     info = get_method(args.method)
     star = bool(args.star or str(args.method).endswith("*"))
     options = {}
@@ -107,37 +136,59 @@ def _run(args) -> int:
             options["N"] = args.N
     elif args.L is not None or args.N is not None:
         raise ValueError("--L and --N are options of the FDM only")
-    motor = cdu_motor()
-    if args.motor is not None:
-        from ripplelab.sim.spec import load_motor
+    return info, star, options
 
-        motor = load_motor(args.motor)
-    torques = [args.torque] if args.torques is None else list(args.torques)
-    rig = rig_for(motor)
+
+def _motor(args):
+    """The motor of ``--motor``, or the cdu preset."""
+    if args.motor is None:
+        from ripplelab.sim.motor import cdu_motor
+
+        return cdu_motor()
+    return load_motor(args.motor)
+
+
+def _torque_option(args) -> str:
+    return "--torque" if args.torques is None else "--torques"
+
+
+def _check_request(args, motor, rig, torques) -> None:
+    """Refuse what the rig cannot measure before anything runs (``sim.rig.limits``)."""
+    from ripplelab.sim.rig import check_rig_request
+
     check_rig_request(
         pole_pairs=motor.P,
         n_enc=motor.n_enc,
         speeds_hz=[args.speed_hz],
         torques=torques,
         rig=rig,
-        names={
-            "speed": "--speed-hz",
-            "torque": "--torque" if args.torques is None else "--torques",
-            "motor": "--motor",
-        },
+        names={"speed": "--speed-hz", "torque": _torque_option(args), "motor": "--motor"},
     )
-    out, log = [], []
+
+
+def _run_points(args, motor, rig, info, star, options, torques) -> list[tuple[dict, object]]:
+    """Each set-point's run on the rig with its figures, run numbered 1, 2, ...; a run
+    the rotor cannot complete (it stalls) is refused naming the options to raise."""
+    from ripplelab.sim.rig import OperatingPoint, run_method
+
+    out = []
     for k, t in enumerate(torques):
-        res = run_method(
-            motor,
-            args.method,
-            OperatingPoint(tau_ref=t, f_hz=args.speed_hz),
-            rig,
-            star=star,
-            revs=args.revs,
-            seed=args.seed + k,
-            **options,
-        )
+        try:
+            res = run_method(
+                motor,
+                args.method,
+                OperatingPoint(tau_ref=t, f_hz=args.speed_hz),
+                rig,
+                star=star,
+                revs=args.revs,
+                seed=args.seed + k,
+                **options,
+            )
+        except RuntimeError as e:  # the rotor slowed down or stalled (sim.rig.results)
+            raise ValueError(
+                f"--speed-hz {args.speed_hz:g} Hz, {_torque_option(args)} {t:g} Nm: {e}; "
+                f"give a higher --speed-hz or {_torque_option(args)}"
+            ) from e
         m = {"method": info.name, "star": bool(star or info.always_star)}
         m.update({k2: _plain(v) for k2, v in res.metrics().items()})
         m.update(_current_figures(res.i_true))
@@ -147,56 +198,54 @@ def _run(args) -> int:
         m["encoder"] = rig.encoder.kind
         m["run"] = k + 1
         out.append((m, res))
-        log.append((str(k + 1), res))
-    if args.log_out:
-        _write_log(args.log_out, log)
-    label = describe(info.name, star)
-    if plot is not None:  # the first set-point's run
-        from ripplelab.figures.run import run_figures, run_label
+    return out
 
-        m0, res0 = out[0]
-        names = ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "omega")
-        title = run_label(
-            {"method": info.name, "star": m0["star"], "tau_ref": torques[0], "f_hz": args.speed_hz}
-        )
-        fs = run_figures({n: getattr(res0, n) for n in names}, m0, pole_pairs=motor.P, title=title)
-        write_plot(fs, plot, f"ripplelab rig run: {title}")
-    if args.json:
-        doc = {**out[0][0], "log": args.log_out} if args.torques is None else None
-        if doc is None:
-            doc = {"method": info.name, "label": label, "log": args.log_out}
-            doc["runs"] = [m for m, _ in out]
-        else:
-            doc["label"] = label
-        doc["units"] = RUN_UNITS
-        print(json.dumps(doc))
-        return 0
-    for m, _ in out:
-        print(
-            f"rig run {m['run']}: {label} on motor {m['motor']} at {m['tau_ref']:g} Nm, "
-            f"{m['f_hz_set']:g} Hz (brake strength {m['brake_strength']:.3f}), {m['revs']} rev"
-        )
-        print(f"  encoder                         {m['encoder']}")
-        print(f"  pulsating torque, measured      {m['pulsating_pct']:8.3f} % of T_max = 5 Nm")
-        print(f"  pulsating torque, true          {m['pulsating_pct_true']:8.3f} % of T_max = 5 Nm")
-        print(
-            f"  three-phase RMS current         {m['rms_current']:8.3f} A "
-            "(√Σ phase RMS², the copper-loss measure)"
-        )
-        print(
-            "  per-phase RMS current           "
-            + " ".join(f"{v:8.3f}" for v in m["rms_current_phase"])
-            + " A (phases a, b, c)"
-        )
-        print(f"  peak phase current              {m['peak_current']:8.3f} A")
-        print(f"  mean speed                      {m['f_hz_mean']:8.4f} Hz")
-        print(f"  current tracking error          {m['tracking_error_pct']:8.3f} % of peak")
-        print(f"  duty, largest state average     {m['duty_max_state']:8.3f} of the bus voltage")
-        print(f"  duty, largest PWM period        {m['duty_max']:8.3f} of the bus voltage")
-    if args.log_out:
-        n = sum(r.revs * r.n_enc for _, r in log)
-        print(f"log ({len(log)} run(s), {n} rows, run,encoder,i_a,i_b,i_c,torque): {args.log_out}")
-    return 0
+
+def _plot_run(plot, first, method: str, pole_pairs: int, tau_ref: float, f_hz: float) -> None:
+    """The figures of the first set-point's run as an HTML file."""
+    from ripplelab.figures.run import run_figures, run_label
+
+    m0, res0 = first
+    names = ("tau_meas", "tau_true", "i_ref", "i_fb", "i_true", "omega")
+    title = run_label({"method": method, "star": m0["star"], "tau_ref": tau_ref, "f_hz": f_hz})
+    fs = run_figures({n: getattr(res0, n) for n in names}, m0, pole_pairs=pole_pairs, title=title)
+    write_plot(fs, plot, f"ripplelab rig run: {title}")
+
+
+def _run_document(args, method: str, label: str, out) -> dict:
+    """The ``--json`` document: the run's figures (``--torque``) or every run's
+    (``--torques``), with the log's path and the units."""
+    if args.torques is None:
+        doc = {**out[0][0], "log": args.log_out, "label": label}
+    else:
+        doc = {"method": method, "label": label, "log": args.log_out}
+        doc["runs"] = [m for m, _ in out]
+    doc["units"] = RUN_UNITS
+    return doc
+
+
+def _print_run(m: dict, label: str) -> None:
+    print(
+        f"rig run {m['run']}: {label} on motor {m['motor']} at {m['tau_ref']:g} Nm, "
+        f"{m['f_hz_set']:g} Hz (brake strength {m['brake_strength']:.3f}), {m['revs']} rev"
+    )
+    print(f"  encoder                         {m['encoder']}")
+    print(f"  pulsating torque, measured      {m['pulsating_pct']:8.3f} % of T_max = 5 Nm")
+    print(f"  pulsating torque, true          {m['pulsating_pct_true']:8.3f} % of T_max = 5 Nm")
+    print(
+        f"  three-phase RMS current         {m['rms_current']:8.3f} A "
+        "(√Σ phase RMS², the copper-loss measure)"
+    )
+    print(
+        "  per-phase RMS current           "
+        + " ".join(f"{v:8.3f}" for v in m["rms_current_phase"])
+        + " A (phases a, b, c)"
+    )
+    print(f"  peak phase current              {m['peak_current']:8.3f} A")
+    print(f"  mean speed                      {m['f_hz_mean']:8.4f} Hz")
+    print(f"  current tracking error          {m['tracking_error_pct']:8.3f} % of peak")
+    print(f"  duty, largest state average     {m['duty_max_state']:8.3f} of the bus voltage")
+    print(f"  duty, largest PWM period        {m['duty_max']:8.3f} of the bus voltage")
 
 
 RUN_UNITS = {
@@ -249,9 +298,11 @@ def _write_log(path, runs) -> None:
 
 
 def _experiment(name: str, args) -> int:
-    from ripplelab.commands.units import unit
+    from ripplelab.commands._units import unit
     from ripplelab.sim.rig import EXPERIMENTS
 
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
     res = EXPERIMENTS[name](seed=args.seed)
     s = res.summary()
     if args.json:

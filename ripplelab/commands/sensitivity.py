@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import json
 
+from ._files import load_motor
+
+ORDER = 80
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -49,8 +54,6 @@ def run(args) -> int:
         raise ValueError(f"--threshold must be positive, got {args.threshold}")
     motor = None
     if args.motor is not None:
-        from ripplelab.sim.spec import load_motor
-
         motor = load_motor(args.motor)
     s = sensitivity(
         motor,

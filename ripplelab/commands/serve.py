@@ -8,6 +8,12 @@ import ipaddress
 import os
 import sys
 
+from ._files import os_reason
+from ._settings import load_settings
+
+ORDER = 100
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
+
 
 class _HelpWithConfig(argparse.Action):
     """``--help`` that lists the configuration (imported only when asked for)."""
@@ -73,35 +79,51 @@ def token_warning(host: str, token: str | None) -> str | None:
     )
 
 
+def urls(host: str, port: int) -> tuple[str, str]:
+    """The addresses of the dashboard and of the API docs of a server on ``host:port``."""
+    name = f"[{host}]" if ":" in host and not host.startswith("[") else host  # IPv6
+    base = f"http://{name}:{port}"
+    return f"{base}/", f"{base}/docs"
+
+
+def _data_dir(path, option: str) -> str:
+    """The data directory, created if need be, as an absolute path; refused naming
+    ``option`` when it cannot be created or written (before the server starts, whose own
+    start-up failures uvicorn reports)."""
+    data = os.path.abspath(path)
+    if os.path.exists(data) and not os.path.isdir(data):
+        raise ValueError(f"{option} {data}: not a directory (give the data directory)")
+    try:
+        os.makedirs(data, exist_ok=True)
+    except OSError as e:
+        raise ValueError(
+            f"{option} {data}: cannot create the data directory: {os_reason(e)}"
+        ) from None
+    if not os.access(data, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {data}: the data directory is not writable")
+    return data
+
+
 def serve(args: argparse.Namespace) -> int:
     import uvicorn
-    from pydantic import ValidationError
 
-    from ripplelab.server.config import Settings
     from ripplelab.server.main import create_app
 
-    overrides = {
-        k: v
-        for k, v in (
-            ("host", args.host),
-            ("port", args.port),
-            ("data_dir", args.data),
-            ("workers", args.workers),
-            ("dask_local", args.dask_local),
-        )
-        if v is not None
-    }
-    try:
-        settings = Settings(**overrides)
-    except ValidationError as e:
-        raise ValueError(str(e)) from None
+    settings = load_settings(
+        host=("--host", args.host),
+        port=("--port", args.port),
+        data_dir=("--data", args.data),
+        workers=("--workers", args.workers),
+        dask_local=("--dask-local", args.dask_local),
+    )
     warning = token_warning(settings.host, settings.token)
     if warning:
         print(warning, file=sys.stderr, flush=True)
+    data = _data_dir(settings.data_dir, "--data" if args.data is not None else "RIPPLELAB_DATA")
     app = create_app(settings)
+    dashboard, docs = urls(settings.host, settings.port)
     print(
-        f"ripplelab serve: http://{settings.host}:{settings.port}/docs  "
-        f"(data in {os.path.abspath(settings.data_dir)})",
+        f"ripplelab serve: dashboard {dashboard}  (API docs {docs}; data in {data})",
         flush=True,
     )
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=settings.log_level)

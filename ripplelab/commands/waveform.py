@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import json
 
+from ._files import load_motor
 from ._plot import add_plot_argument, check_plot_path, write_plot
+
+ORDER = 10
+"""Place in the list of ``ripplelab --help`` (``ripplelab.cli``)."""
 
 
 def register(sub) -> None:
@@ -42,7 +46,6 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ripplelab.sim.evaluate import waveform
-    from ripplelab.sim.spec import load_motor
 
     plot = check_plot_path(args.plot)
     motor = load_motor(args.motor)

@@ -23,8 +23,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .geometry import RigGeometry, build_rig, force_colour, quat_x
+from .geometry import RigGeometry
 from .replay import Frame, Replay, RunKey, parse_key
+from .scene import build_rig, force_colour, quat_x
 
 log = logging.getLogger("ripplelab.rig3d")
 
@@ -206,56 +207,55 @@ class RigViewer:
         return [NONE, *by_label], by_label
 
     def _setup(self, client: Any, run: int | None, compare: int | None) -> None:
+        s = Session(client=client, rigs=self._scene(client))
+        options, by_label = self._labels()
+        label_of = {v: k for k, v in by_label.items()}
+        first = label_of.get(run, options[1] if len(options) > 1 else NONE)
+        second = label_of.get(compare, NONE)
+        _add_gui(s, options, first, second)
+        self._bind(s, by_label)
+        self._choose(s, 0, first, by_label)
+        self._choose(s, 1, second, by_label)
+        with self._lock:
+            self._sessions[client.client_id] = s
+
+    def _scene(self, client: Any) -> list[RigState]:
+        """The client's two rigs (the second, beside the first, hidden until it has a
+        run), seen from the front, slightly above (fig. 6.2's view)."""
         g = self.geometry
         client.scene.set_up_direction("+z")
-        # Look at the two rigs from the front, slightly above (fig. 6.2's view).
         client.camera.position = (0.55, -0.85, 0.55)
         client.camera.look_at = (0.0, SIDE_OFFSET[1] / 2, 0.12)
         rigs = [RigState(nodes=build_rig(client.scene, g, root="/rig"))]
         rigs.append(RigState(nodes=build_rig(client.scene, g, root="/rig_b", offset=SIDE_OFFSET)))
         rigs[1].nodes.root.visible = False
-        s = Session(client=client, rigs=rigs)
-        options, by_label = self._labels()
-        label_of = {v: k for k, v in by_label.items()}
-        first = label_of.get(run, options[1] if len(options) > 1 else NONE)
-        second = label_of.get(compare, NONE)
+        return rigs
 
-        gui = client.gui
-        s.gui["status"] = gui.add_markdown("")
-        s.gui["run"] = gui.add_dropdown("Run", options=options, initial_value=first)
-        s.gui["compare"] = gui.add_dropdown("Side by side", options=options, initial_value=second)
-        s.gui["refresh"] = gui.add_button("Refresh run list")
-        s.gui["play"] = gui.add_button("Play")
-        s.gui["time"] = gui.add_slider("Time (s)", min=0.0, max=1.0, step=1e-3, initial_value=0.0)
-        s.gui["speed"] = gui.add_dropdown(
-            "Playback speed", options=list(SPEEDS), initial_value="1 (real time)"
-        )
-        s.gui["scale"] = gui.add_slider(
-            "Deflection scale (×1e6)", min=0.0, max=20.0, step=0.5, initial_value=s.scale / 1e6
-        )
-        s.gui["readout"] = gui.add_markdown("")
+    def _choose(self, s: Session, idx: int, label: str, by_label: dict[str, int]) -> None:
+        """Show the run ``label`` on rig ``idx`` (none for an unknown label)."""
+        jid = by_label.get(label)
+        try:
+            s.rigs[idx].replay = self.catalog.load(jid) if jid is not None else None
+            msg = ""
+        except Exception as e:  # noqa: BLE001 - shown to the user
+            s.rigs[idx].replay = None
+            msg = f"Run {label} cannot be replayed: {e}"
+        s.rigs[idx].nodes.root.visible = idx == 0 or s.rigs[idx].replay is not None
+        durations = [r.replay.duration for r in s.rigs if r.replay is not None]
+        s.gui["time"].max = max(durations) if durations else 1.0
+        s.gui["status"].content = msg
+        self._render(s)
 
-        def choose(idx: int, label: str) -> None:
-            jid = by_label.get(label)
-            try:
-                s.rigs[idx].replay = self.catalog.load(jid) if jid is not None else None
-                msg = ""
-            except Exception as e:  # noqa: BLE001 - shown to the user
-                s.rigs[idx].replay = None
-                msg = f"Run {label} cannot be replayed: {e}"
-            s.rigs[idx].nodes.root.visible = idx == 0 or s.rigs[idx].replay is not None
-            durations = [r.replay.duration for r in s.rigs if r.replay is not None]
-            s.gui["time"].max = max(durations) if durations else 1.0
-            s.gui["status"].content = msg
-            self._render(s)
+    def _bind(self, s: Session, by_label: dict[str, int]) -> None:
+        """What each control of the session's GUI does."""
 
         @s.gui["run"].on_update
         def _(_e) -> None:
-            choose(0, s.gui["run"].value)
+            self._choose(s, 0, s.gui["run"].value, by_label)
 
         @s.gui["compare"].on_update
         def _(_e) -> None:
-            choose(1, s.gui["compare"].value)
+            self._choose(s, 1, s.gui["compare"].value, by_label)
 
         @s.gui["refresh"].on_click
         def _(_e) -> None:
@@ -286,11 +286,6 @@ class RigViewer:
         def _(_e) -> None:
             s.scale = float(s.gui["scale"].value) * 1e6
             self._render(s)
-
-        choose(0, first)
-        choose(1, second)
-        with self._lock:
-            self._sessions[client.client_id] = s
 
     # -- playback ----------------------------------------------------------------------
     def step(self, session: Session, dt: float) -> None:
@@ -356,6 +351,25 @@ class RigViewer:
             spare = period - (time.monotonic() - now)
             if spare > 0:
                 self._stop.wait(spare)
+
+
+def _add_gui(s: Session, options: list[str], first: str, second: str) -> None:
+    """The session's controls in ``s.gui``: run and side-by-side run, refresh, play, time,
+    speed, deflection scale, a status line and the readout."""
+    gui = s.client.gui
+    s.gui["status"] = gui.add_markdown("")
+    s.gui["run"] = gui.add_dropdown("Run", options=options, initial_value=first)
+    s.gui["compare"] = gui.add_dropdown("Side by side", options=options, initial_value=second)
+    s.gui["refresh"] = gui.add_button("Refresh run list")
+    s.gui["play"] = gui.add_button("Play")
+    s.gui["time"] = gui.add_slider("Time (s)", min=0.0, max=1.0, step=1e-3, initial_value=0.0)
+    s.gui["speed"] = gui.add_dropdown(
+        "Playback speed", options=list(SPEEDS), initial_value="1 (real time)"
+    )
+    s.gui["scale"] = gui.add_slider(
+        "Deflection scale (×1e6)", min=0.0, max=20.0, step=0.5, initial_value=s.scale / 1e6
+    )
+    s.gui["readout"] = gui.add_markdown("")
 
 
 def readout(fr: Frame) -> str:

@@ -124,52 +124,16 @@ def calibrate_upload(
     are stored together. The job's success creates the calibration. The back EMF is an
     uploaded CSV or a stored motor's table (``motor_id``).
     """
-    if (emf is None) == (motor_id is None):
-        raise unprocessable("give exactly one of emf (a CSV) and motor_id", ("body", "emf"))
-    if tau_ref is not None and not all(math.isfinite(t) for t in tau_ref):
-        raise unprocessable("set-points must be finite numbers (Nm)", ("body", "tau_ref"))
-    if tau_ref is not None and not all(abs(t) <= 1e3 for t in tau_ref):
-        raise unprocessable("set-points must be within ±1000 Nm", ("body", "tau_ref"))
+    _check_sources(emf, motor_id, tau_ref)
     limit = settings.max_upload_bytes
     log_bytes = _read_text(log, limit, "the log")
     emf_bytes = _read_text(emf, limit, "the back-EMF table") if emf else None
     # 1. check everything: the files, the motor, the job's parameters
-    rig_log = _parse(
-        read_log,
-        log_bytes,
-        log.filename or "log",
-        "log.csv",
-        encoder_states=encoder_states,
-        max_states=settings.max_encoder_states,
-        encoder_states_option="encoder_states",
-    )
-    most = min(settings.max_encoder_states, CALIBRATION_MAX_ENCODER_STATES)
-    if rig_log.n_enc > most:
-        raise bad_upload(
-            f"the log has {rig_log.n_enc} encoder states (its highest is "
-            f"{rig_log.n_enc - 1} or below, rounded up to a power of two); a calibration "
-            f"takes at most {most}"
-        )
+    rig_log = _checked_log(settings, log_bytes, log.filename or "log", encoder_states)
+    K = None
     if emf_bytes is not None:
-        K = _parse(
-            read_emf,
-            emf_bytes,
-            emf.filename or "emf",
-            "emf.csv",
-            max_states=settings.max_encoder_states,
-        )
-        if K.shape[0] < 8:
-            raise bad_upload("the back-EMF table has fewer than 8 states")
-    n = rig_log.n_enc
-    if pole_pairs is not None and n % pole_pairs:  # the job's own check, before storing
-        raise bad_upload(f"{n} encoder states are not divisible by {pole_pairs} pole pairs")
-    if pole_pairs is None and emf_bytes is not None:  # the job would take them from K
-        P = detect_pole_pairs(K if K.shape[0] == n else resample_periodic(K, n))
-        if n % P:
-            raise bad_upload(
-                f"{n} encoder states are not divisible by {P} pole pairs (the back EMF's "
-                "fundamental); give pole_pairs"
-            )
+        K = _checked_emf(settings, emf_bytes, emf.filename or "emf")
+    _check_pole_pairs(rig_log.n_enc, pole_pairs, K)
     kind = KINDS["calibration"]
     params = {
         "name": name,
@@ -191,6 +155,87 @@ def calibrate_upload(
     except ValidationError as e:
         raise from_validation_error(e, ("body",)) from None
     # 2. store the files, then their rows and the job in one transaction
+    job = _store_job(
+        settings,
+        engine,
+        kind.name,
+        params,
+        log_bytes=log_bytes,
+        emf_bytes=emf_bytes,
+        motor_id=motor_id,
+    )
+    manager.submit(job.id)
+    return JobPublic.model_validate(job)
+
+
+def _check_sources(emf: UploadFile | None, motor_id: int | None, tau_ref) -> None:
+    """422 unless exactly one back EMF source is given and the set-points are finite
+    numbers within ±1000 Nm."""
+    if (emf is None) == (motor_id is None):
+        raise unprocessable("give exactly one of emf (a CSV) and motor_id", ("body", "emf"))
+    if tau_ref is not None and not all(math.isfinite(t) for t in tau_ref):
+        raise unprocessable("set-points must be finite numbers (Nm)", ("body", "tau_ref"))
+    if tau_ref is not None and not all(abs(t) <= 1e3 for t in tau_ref):
+        raise unprocessable("set-points must be within ±1000 Nm", ("body", "tau_ref"))
+
+
+def _checked_log(settings, data: bytes, filename: str, encoder_states: int | None):
+    """The uploaded log read (400 with the reason), within the encoder states a
+    calibration takes."""
+    rig_log = _parse(
+        read_log,
+        data,
+        filename,
+        "log.csv",
+        encoder_states=encoder_states,
+        max_states=settings.max_encoder_states,
+        encoder_states_option="encoder_states",
+    )
+    most = min(settings.max_encoder_states, CALIBRATION_MAX_ENCODER_STATES)
+    if rig_log.n_enc > most:
+        raise bad_upload(
+            f"the log has {rig_log.n_enc} encoder states (its highest is "
+            f"{rig_log.n_enc - 1} or below, rounded up to a power of two); a calibration "
+            f"takes at most {most}"
+        )
+    return rig_log
+
+
+def _checked_emf(settings, data: bytes, filename: str):
+    """The uploaded back-EMF table read (400 with the reason), at least 8 states."""
+    K = _parse(read_emf, data, filename, "emf.csv", max_states=settings.max_encoder_states)
+    if K.shape[0] < 8:
+        raise bad_upload("the back-EMF table has fewer than 8 states")
+    return K
+
+
+def _check_pole_pairs(n: int, pole_pairs: int | None, K) -> None:
+    """400 when the job's own check would fail: the encoder states ``n`` not divisible by
+    the pole pairs given, or else by those of the uploaded back EMF's fundamental."""
+    if pole_pairs is not None and n % pole_pairs:
+        raise bad_upload(f"{n} encoder states are not divisible by {pole_pairs} pole pairs")
+    if pole_pairs is None and K is not None:  # the job would take them from K
+        P = detect_pole_pairs(K if K.shape[0] == n else resample_periodic(K, n))
+        if n % P:
+            raise bad_upload(
+                f"{n} encoder states are not divisible by {P} pole pairs (the back EMF's "
+                "fundamental); give pole_pairs"
+            )
+
+
+def _store_job(
+    settings,
+    engine,
+    kind: str,
+    params: dict,
+    *,
+    log_bytes: bytes,
+    emf_bytes: bytes | None,
+    motor_id: int | None,
+):
+    """Store the uploaded files, then their artifact rows and the job in one transaction
+    (the files removed again if that fails); returns the job. With ``motor_id`` the back
+    EMF is that motor's table (404 for an unknown motor)."""
     root = settings.artifacts_dir
     rel_dir = f"uploads/{uuid.uuid4().hex}"
     try:
@@ -213,13 +258,12 @@ def calibrate_upload(
             if emf_bytes is not None:
                 params["emf_artifact_id"] = rows[1].id
             job, _ = crud.create_job(  # commits the rows and the job together
-                session=session, kind=kind.name, params=params, seed=0, idempotency_key=None
+                session=session, kind=kind, params=params, seed=0, idempotency_key=None
             )
     except BaseException:
         artifacts.remove_dir(root, rel_dir)
         raise
-    manager.submit(job.id)
-    return JobPublic.model_validate(job)
+    return job
 
 
 @router.get(

@@ -43,7 +43,7 @@ def wait_job(client, job_id: int, timeout: float = 30.0, states=FINAL) -> dict:
 
 def submit(client, kind: str = "selftest", params: dict | None = None, **kw) -> dict:
     r = client.post(f"{API}/jobs", json={"kind": kind, "params": params or {}, **kw})
-    assert r.status_code in (200, 201), r.text
+    assert r.status_code == 201, r.text
     return r.json()
 
 

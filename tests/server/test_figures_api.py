@@ -187,7 +187,7 @@ def test_study_figures_with_the_thesis_numbers(client):
 
 def _submit(client, kind, params, seed=1) -> dict:
     r = client.post(f"{API}/jobs", json={"kind": kind, "params": params, "seed": seed})
-    assert r.status_code in (201, 202), r.text
+    assert r.status_code == 201, r.text
     return wait_job(client, r.json()["id"], timeout=300)
 
 

@@ -18,7 +18,7 @@ SMALL = {
 
 def test_campaign_job_ranks_the_methods_and_makes_a_calibration(client):
     r = client.post(f"{API}/jobs", json={"kind": "campaign", "params": SMALL, "seed": 3})
-    assert r.status_code in (200, 201, 202), r.text
+    assert r.status_code == 201, r.text
     job = wait_job(client, r.json()["id"], timeout=180)
     assert job["state"] == "succeeded", job
     res = client.get(f"{API}/results/{job['id']}").json()
@@ -73,7 +73,7 @@ def test_rig_and_sensitivity_jobs_run_on_a_stored_motor(client):
         "cogging": {"harmonics": [{"order": 6, "amplitude": 0.3}], "orders": "electrical"},
     }
     r = client.post(f"{API}/motors", json=spec)
-    assert r.status_code in (200, 201), r.text
+    assert r.status_code == 201, r.text
     mid = r.json()["id"]
     rig = {"method": "tdm", "tau_ref": 2.0, "f_hz": 0.8, "revs": 1, "motor_id": mid}
 
@@ -115,7 +115,7 @@ def test_tolerance_job_reports_the_distribution_over_drawn_rigs(client):
         "revs": 1,
     }
     r = client.post(f"{API}/jobs", json={"kind": "tolerance", "params": params, "seed": 12345})
-    assert r.status_code in (200, 201, 202), r.text
+    assert r.status_code == 201, r.text
     job = wait_job(client, r.json()["id"], timeout=180)
     assert job["state"] == "succeeded", job
     res = client.get(f"{API}/results/{job['id']}").json()

@@ -175,7 +175,7 @@ def dask_campaign(dask_client):
 
 def run(client, kind: str, params: dict, *, seed: int, timeout: float = 240) -> dict:
     r = client.post(f"{API}/jobs", json={"kind": kind, "params": params, "seed": seed})
-    assert r.status_code in (200, 201, 202), r.text
+    assert r.status_code == 201, r.text
     job = wait_job(client, r.json()["id"], timeout=timeout)
     return result(client, job)
 
@@ -241,7 +241,7 @@ def test_cancelling_a_job_cancels_its_tasks(dask_client, cluster):
     )
     job_id = r.json()["id"]
     wait_job(dask_client, job_id, timeout=120, states=("running",))
-    assert dask_client.post(f"{API}/jobs/{job_id}/cancel").status_code in (200, 202)
+    assert dask_client.post(f"{API}/jobs/{job_id}/cancel").status_code == 202
     job = wait_job(dask_client, job_id, timeout=60)
     assert job["state"] == "cancelled", job
     # nothing of the job is left on the cluster: its task and its pieces are gone

@@ -392,7 +392,7 @@ def test_escaped_surrogate_text_in_a_header_is_plain_text(live):
         json={"kind": "selftest", "params": {"n": 1}},
         headers={"Idempotency-Key": "\\ud800"},
     )
-    assert r.status_code in (200, 201), r.text
+    assert r.status_code == 201, r.text
     assert r.json()["idempotency_key"] == "\\ud800"
     with httpx.Client(base_url=live.url) as c:  # done before the next test counts files
         assert wait_job(c, r.json()["id"], timeout=120)["state"] == "succeeded"
@@ -509,7 +509,7 @@ def test_sizes_in_motor_descriptions_are_refused_before_building(live, body):
     finally:
         tracemalloc.stop()
     for r in rs:
-        assert r.status_code in (413, 422), (r.status_code, r.text[:300])
+        assert r.status_code == 422, (r.status_code, r.text[:300])
     assert peak < 100e6, f"peak traced allocation {peak / 1e6:.1f} MB"
     assert _state(live) == before
     _healthy(live)

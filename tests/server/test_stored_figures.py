@@ -55,7 +55,7 @@ def served(tmp_path_factory) -> Iterator[tuple[TestClient, dict]]:
     data = tmp_path_factory.mktemp("stored") / "data"
     with TestClient(create_app(make_settings(data))) as c:
         r = c.post(f"{API}/jobs", json={"kind": "campaign", "params": SMALL, "seed": 3})
-        assert r.status_code in (200, 201, 202), r.text
+        assert r.status_code == 201, r.text
         job = wait_job(c, r.json()["id"], timeout=300)
         assert job["state"] == "succeeded", job
         cal = [x for x in c.get(f"{API}/calibrations").json()["data"] if x["job_id"] == job["id"]]
