@@ -18,7 +18,7 @@ from .. import artifacts, crud
 from ..db import writing
 from ..deps import EngineDep, ManagerDep, Mutating, SessionDep, SettingsDep
 from ..errors import bad_upload, from_validation_error, not_found, too_large, unprocessable
-from ..jobs.kinds import KINDS
+from ..jobs.kinds.calibration import KIND as CALIBRATION_KIND
 from ..jobs.kinds.calibration import MAX_ENCODER_STATES as CALIBRATION_MAX_ENCODER_STATES
 from ..models import (
     Artifact,
@@ -134,7 +134,7 @@ def calibrate_upload(
     if emf_bytes is not None:
         K = _checked_emf(settings, emf_bytes, emf.filename or "emf")
     _check_pole_pairs(rig_log.n_enc, pole_pairs, K)
-    kind = KINDS["calibration"]
+    kind = CALIBRATION_KIND
     params = {
         "name": name,
         "source": "upload",
