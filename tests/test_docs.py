@@ -247,3 +247,34 @@ def test_the_command_checker_finds_what_the_help_lacks(capsys):
     assert len(problems) == 4, problems
     for bad in ("simulate", "spin", "table-9.9", "--turbo"):
         assert any(bad in p for p in problems), (bad, problems)
+
+
+def _python_blocks(page: Path) -> list[str]:
+    """The ``python`` fenced code blocks of a page."""
+    return re.findall(r"^```python\n(.*?)^```", page.read_text(), re.M | re.S)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_python_example_imports_names_that_exist(page):
+    """The Python examples import through ``ripplelab.`` and every name they import is
+    there (a moved or renamed function fails here, not in a reader's notebook)."""
+    import ast
+    import importlib
+
+    for block in _python_blocks(page):
+        for node in ast.walk(ast.parse(block)):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                assert node.module.split(".")[0] == "ripplelab", node.module
+                module = importlib.import_module(node.module)
+                for alias in node.names:
+                    assert hasattr(module, alias.name), f"{node.module}.{alias.name}"
+
+
+def test_the_readme_python_example_runs():
+    """The README's example runs as shown: TDM* is flat on the ideal motor and ripples
+    by a few % of full scale on the simulated rig."""
+    (block,) = _python_blocks(README)
+    env: dict = {}
+    exec(compile(block.replace("print(", "_shown = ("), "README", "exec"), env)
+    ideal, rig = env["_shown"]
+    assert ideal < 1e-9 and 0.5 < rig < 10
