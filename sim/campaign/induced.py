@@ -51,6 +51,7 @@ from ..plain import plain as _plain
 from ..ptd import decouple
 from ..ptd.decouple import Decoupling
 from ..rig import OperatingPoint, Rig, run_many
+from ..torque import motor_torque
 from .setup import THESIS
 
 INDUCED_ALPHA = THESIS["table_7_1"]["induced_alpha"]
@@ -128,7 +129,7 @@ def estimate_error_ripple(
     for t in torques:
         I = reference_current(motor, method, t)
         I[:, phase] = I[:, phase] / (1.0 + alpha_error) - beta_error
-        tau = np.sum(I * motor.K, axis=1) + motor.tau_cog  # eq. 5.5
+        tau = motor_torque(I, motor.K, motor.tau_cog)  # eq. 5.5: the torque delivered
         out.append(pulsating_pct(tau, full_scale))
     return float(np.mean(out))
 

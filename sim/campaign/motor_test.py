@@ -34,6 +34,7 @@ from ..motor import Motor
 from ..ptd import decouple, system_gain
 from ..ptd.gain import injection_pattern
 from ..rig import OperatingPoint, Rig, cdu_rig, run_many, run_open_circuit
+from ..torque import electromagnetic_torque
 from .production_settings import ProductionSettings
 from .production_spread import ProductionSpread
 from .setup import FDM_L, Configuration
@@ -227,7 +228,7 @@ def _injection(K_est: np.ndarray, P: int, n: int, cfg: Configuration, s: Product
     I_inj = [
         reference_current(m_k, cfg.method, s.injection_tau, star=cfg.star, tau_cog=-x) for x in inj
     ]
-    return I_inj, [np.sum(I * K_est, axis=-1) for I in I_inj]
+    return I_inj, [electromagnetic_torque(I, K_est) for I in I_inj]  # eq. 2.2
 
 
 def _uncalibrated_batch(
