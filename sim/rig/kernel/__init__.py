@@ -40,11 +40,43 @@ operating point; :mod:`sim.rig.startup` builds them from the dataclasses and cal
 :func:`simulate_batch` or :func:`simulate_batch_parallel`.
 
 The compiled functions are cached on disk (``cache=True``). numba keys each cached
-function on its own source file, while the loop inlines the helpers of the other modules
-here (and :mod:`sim.rig.gray`): after editing a helper, delete the ``__pycache__`` of
-this package so the loop is compiled again.
+function on its own source file only, while the loop inlines the helpers of the other
+modules here (and :mod:`sim.rig.gray`): :func:`_drop_stale_cache` therefore keeps a
+digest of all those sources beside the cache and drops the loop's cached code when any
+of them changed, so that it is compiled again from the sources as they are.
 """
 
-from .lanes import LANES, simulate_batch, simulate_batch_parallel
+import hashlib
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+_SOURCES = (*sorted(_HERE.glob("*.py")), _HERE.parent / "gray.py")
+"""The sources the compiled loop is made of."""
+
+
+def _drop_stale_cache() -> None:
+    """Delete the cached loop (``lanes.*`` in ``__pycache__``) when the digest of
+    :data:`_SOURCES` differs from the one it was compiled with. A read-only install
+    (numba then caches elsewhere, keyed the same way) is left as it is."""
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in _SOURCES)).hexdigest()
+    cache = _HERE / "__pycache__"
+    stamp = cache / "kernel-sources.sha256"
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for f in cache.glob("lanes.*.nb[ic]"):
+            f.unlink(missing_ok=True)
+        stamp.write_text(digest)
+    except OSError:
+        pass
+
+
+_drop_stale_cache()
+
+from .lanes import LANES, simulate_batch, simulate_batch_parallel  # noqa: E402
 
 __all__ = ["LANES", "simulate_batch", "simulate_batch_parallel"]
