@@ -70,3 +70,16 @@ postgres-setup:
 	.ci/postgres-setup
 
 test: postgres-setup
+
+# The accessibility test (tests/web/test_web_axe.py) injects axe-core, the npm package pinned in
+# tests/web/package.json and its lock: npm ci installs it when it is missing (apt installs npm
+# when that is missing). Nothing is fetched while the tests run.
+.PHONY: axe-core
+axe-core:
+	@test -f tests/web/node_modules/axe-core/axe.min.js || { \
+	  command -v npm >/dev/null 2>&1 || { echo "installing npm with apt"; \
+	    apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends npm; }; \
+	  echo "installing axe-core with npm ci (tests/web)"; \
+	  cd tests/web && npm ci --no-audit --no-fund; }
+
+test: axe-core

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from webkit import Watch, chromium_path, launch, seed, start_server  # noqa: E402
+from webkit import Watch, chromium_path, launch, post_job, seed, start_server, wait_job  # noqa: E402
 
 
 def _need_browser() -> None:
@@ -37,6 +37,19 @@ def web_server(tmp_path_factory):
 def seeded(web_server, tmp_path_factory) -> dict[str, int]:
     """The ids of the seed results (rig runs, campaign, tolerance, sensitivity, calibration)."""
     return seed(web_server.url, tmp_path_factory.mktemp("seed"))
+
+
+BIG_SEED = 1472345678
+"""A seed of 1e9 or more: shown in full, never in exponent form."""
+
+
+@pytest.fixture(scope="session")
+def big_seed_rig(web_server) -> tuple[int, int]:
+    """A rig run of seed :data:`BIG_SEED`: (its job id, the seed)."""
+    body = {"kind": "rig", "params": {"method": "tdm", "tau_ref": 2.0, "f_hz": 1.0, "revs": 1}}
+    job_id = post_job(web_server.url, {**body, "seed": BIG_SEED})
+    assert wait_job(web_server.url, job_id)["state"] == "succeeded"
+    return job_id, BIG_SEED
 
 
 @pytest.fixture(scope="session")

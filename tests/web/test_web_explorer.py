@@ -1,11 +1,14 @@
 """The method explorer in chromium: its inputs redraw the charts, and the plotted torque is
 what the methods promise on the cdu motor (TDM flat, eq. 2.3 with the reference met at every
-encoder state; SIN rippled by the non-sinusoidal back EMF and the cogging, §4.2.1)."""
+encoder state; SIN rippled by the non-sinusoidal back EMF and the cogging, §4.2.1); a
+set-point beyond the input's limits is refused without a request."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
-from webkit import wait_ready
+from webkit import open_page, wait_ready
 
 TRACES = """(id) => document.querySelector(id)._fullData.map(t => ({
   name: t.name, y: Array.from(t.y)}))"""
@@ -91,4 +94,31 @@ def test_overlay_torque_input_and_fdm_limits(page, web_server):
     # L and N belong to FDM: other methods disable them
     page.select_option("#method", "tdm")
     assert page.locator("#N").is_disabled()
+    assert page.watch.problems() == []
+
+
+def test_the_explorer_refuses_a_set_point_beyond_the_inputs_limits(page, web_server):
+    sent: list[dict] = []
+    page.on(
+        "request",
+        lambda r: (
+            sent.append(json.loads(r.post_data or "{}"))
+            if r.url.endswith("/figures/waveform")
+            else None
+        ),
+    )
+    open_page(page, web_server.url, "/explorer?tau=50")
+    msg = page.locator("#msg.error")
+    assert "50 Nm refused" in msg.inner_text() and "20" in msg.inner_text()
+    assert page.locator("#tau").get_attribute("aria-invalid") == "true"
+    assert sent == []
+    # a valid set-point draws; then 50 typed in is refused and nothing is sent for it
+    page.fill("#tau", "3")
+    page.locator("#fig-current-chart").wait_for(timeout=120_000)
+    page.fill("#tau", "50")
+    page.wait_for_function(
+        "() => document.querySelector('#msg').textContent.includes('50 Nm refused')"
+    )
+    page.wait_for_timeout(600)
+    assert sent and {b.get("tau_ref") for b in sent} == {3}
     assert page.watch.problems() == []

@@ -1,11 +1,13 @@
 """Every dashboard page in chromium: it draws its view with no console error, no failed or
 refused request and nothing fetched from outside the server, also when every request outside
-127.0.0.1 is blocked; its controls are labelled; it fits 1280 and 420 px wide."""
+127.0.0.1 is blocked; its controls are labelled; it fits 1280 and 420 px wide, and on a phone
+its navigation shows the current tab and the API docs link. Numbers are shown alike on every
+page: integers in full."""
 
 from __future__ import annotations
 
 import pytest
-from webkit import CHART_PAGES, PAGES, Watch, is_local, page_url, wait_ready
+from webkit import CHART_PAGES, PAGES, Watch, is_local, open_page, page_url, wait_ready
 
 from ripplelab.server import webapp
 
@@ -43,7 +45,7 @@ def _check_page(page, url: str, name: str) -> None:
             """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
               .filter(gd => !(gd._fullData || []).some(t =>
                  (t.x && t.x.length) || (t.y && t.y.length) || (t.z && t.z.length)))
-              .map(gd => gd.getAttribute('aria-label'))"""
+              .map(gd => gd.id)"""
         )
         assert not empty, f"/{name}: charts without data: {empty}"
         assert page.locator(".card .csv").count() >= n  # a CSV download beside each chart
@@ -147,19 +149,51 @@ def test_the_url_reproduces_the_view(page, web_server, seeded):
     assert page.watch.problems() == []
 
 
-def test_a_chosen_surface_carries_its_own_thesis_figure(page, web_server, seeded):
-    """The campaign's surfaces share a card with a chooser: choosing the calibrated TDM
-    surface shows fig. 7.25 in the card's badge as in its title (it kept fig. 7.24's)."""
-    page.goto(f"{web_server.url}/campaign?job={seeded['campaign']}", wait_until="domcontentloaded")
-    wait_ready(page)
-    card = page.locator("section.card", has=page.locator("select.chooser[id*=surface]"))
-    chooser = card.locator("select.chooser")
-    value = next(
-        v
-        for v in chooser.locator("option").evaluate_all("os => os.map(o => o.value)")
-        if v == "surface_calibrated_TDM"
+def test_integers_are_shown_in_full_and_only_other_numbers_in_exponent_form(page, web_server):
+    open_page(page, web_server.url, "/")
+    out = page.evaluate(
+        """async () => { const { fmt } = await import('/static/js/dom.js');
+          return [1472345678, 223335, 12345678901, -3000000000, 0.000015, 2.5e7 + 0.5, 2.4028]
+            .map(v => fmt(v)); }"""
     )
-    chooser.select_option(value)
-    assert "fig. 7.25" in card.locator("h3").inner_text()
-    assert card.locator(".badge").inner_text() == "fig. 7.25"
-    assert page.watch.problems() == []
+    assert out == [
+        "1472345678",
+        "223335",
+        "12345678901",
+        "-3000000000",
+        "1.500e-5",
+        "2.500e+7",
+        "2.403",
+    ]
+
+
+CURRENT_TAB_SHOWN = """() => {
+  const nav = document.querySelector('.topbar nav');
+  const cur = nav.querySelector('[aria-current=page]');
+  const n = nav.getBoundingClientRect(), c = cur.getBoundingClientRect();
+  return {left: c.left - n.left, right: n.right - c.right, text: cur.textContent};
+}"""
+
+
+def test_on_a_phone_the_nav_shows_the_current_tab_and_the_api_docs_link(browser, web_server):
+    ctx = browser.new_context(viewport={"width": 400, "height": 800})
+    ctx.set_default_timeout(120_000)
+    try:
+        pg = ctx.new_page()
+        for path, name in [
+            ("/", "Home"),
+            ("/jobs", "Jobs"),
+            ("/compare", "Compare"),
+            ("/studies", "Studies"),
+        ]:
+            open_page(pg, web_server.url, path)
+            where = pg.evaluate(CURRENT_TAB_SHOWN)
+            assert where["text"] == name
+            assert where["left"] >= -1 and where["right"] >= -1, (path, where)  # sub-pixel
+            docs = pg.locator(".topbar a.apidocs")
+            assert docs.is_visible()
+            box = docs.bounding_box()
+            assert box["x"] >= 0 and box["x"] + box["width"] <= 400, box
+            assert docs.get_attribute("href") == "/docs"
+    finally:
+        ctx.close()

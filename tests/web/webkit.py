@@ -131,6 +131,41 @@ def wait_ready(page, timeout_ms: float = 180_000) -> None:
     page.wait_for_selector("body[data-ready='1']", timeout=timeout_ms, state="attached")
 
 
+def open_page(page, base: str, path: str) -> None:
+    """Open ``path`` (with its query) on the server at ``base`` and wait for its first view."""
+    page.goto(f"{base}{path}", wait_until="domcontentloaded")
+    wait_ready(page)
+
+
+def job_row(page, job_id: int):
+    """The row of job ``job_id`` in the Jobs page's list."""
+    return page.locator(f"tr[data-job-id='{job_id}']")
+
+
+# ----------------------------------------------------------------------------------------
+# Jobs through the API
+
+FINAL = ("succeeded", "failed", "cancelled")
+
+
+def post_job(base: str, body: dict) -> int:
+    """Submit a job (``{"kind", "params", "seed"}``); its id."""
+    r = httpx.post(f"{base}{API}/jobs", json=body, timeout=60)
+    assert r.status_code == 201, r.text
+    return r.json()["id"]
+
+
+def wait_job(base: str, job_id: int, timeout: float = 240) -> dict:
+    """Poll a job until it is finished; the job."""
+    deadline = time.monotonic() + timeout
+    while True:
+        job = httpx.get(f"{base}{API}/jobs/{job_id}").json()
+        if job["state"] in FINAL:
+            return job
+        assert time.monotonic() < deadline, f"job {job_id} still {job['state']}"
+        time.sleep(0.2)
+
+
 # ----------------------------------------------------------------------------------------
 # A seeded server
 
@@ -203,7 +238,7 @@ def seed(base_url: str, work: Path, timeout: float = 900.0) -> dict[str, int]:
         for name, jid in ids.items():
             while True:
                 job = c.get(f"/jobs/{jid}").json()
-                if job["state"] in ("succeeded", "failed", "cancelled"):
+                if job["state"] in FINAL:
                     break
                 if time.monotonic() > deadline:
                     raise RuntimeError(f"seed job {name} ({jid}) still {job['state']}")

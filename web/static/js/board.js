@@ -69,7 +69,6 @@ export class Board {
         const badge = card.querySelector(".badge");
         badge.textContent = f.thesis || "";
         badge.hidden = !f.thesis;
-        chart.setAttribute("aria-label", f.title);
         const lay = chartLayout(f, chart.clientWidth, chart._legendFit);
         chart.style.height = `${lay.height}px`;
         const data = f.figure.data || [];
@@ -129,11 +128,12 @@ export class Board {
         download(`${slug(ff.key)}.csv`, figureCsv(ff.figure)), f.title);
       let chart = card.querySelector(".chart");
       if (!chart) {
-        chart = h("div", { class: "chart", role: "img", id: `${id}-chart` });
+        // an interactive chart (plotly's mode bar, zoom, hover): a figure named by the card's
+        // heading, not an image, whose children would be hidden from assistive technology
+        chart = h("div", { class: "chart", role: "figure", id: `${id}-chart`, "aria-labelledby": `${id}-title` });
         card.append(chart);
       }
       if (item.group) this._chooser(card, id, item, chart);
-      chart.setAttribute("aria-label", f.title);
       const wide = Boolean(f.wide) || window.innerWidth < 900;
       const layout = chartLayout(f, (this.root.clientWidth || 1000) / (wide ? 1 : 2), chart._legendFit);
       chart.style.height = `${layout.height}px`;

@@ -7,7 +7,8 @@ import { frame, ready } from "../frame.js";
 import { FINAL, duration, follow, progressBar, updateBar, when } from "../jobs.js";
 import { PAGES, PAGE_KINDS, RESULT_PAGE } from "../site.js";
 import { csvList, params, setParams } from "../url.js";
-import { buildForm, clearFieldError, errorWords, showFieldError } from "../schemaform.js";
+import { clearFieldError, errorWords, showFieldError } from "../fielderrors.js";
+import { buildForm } from "../schemaform.js";
 
 frame("jobs");
 
