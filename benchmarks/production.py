@@ -35,7 +35,8 @@ def main() -> None:
 
     from ripplelab.sim.campaign import ProductionSettings, production_study, run_motor
 
-    rig_run = importlib.import_module("ripplelab.sim.rig.run")  # the module (sim.rig.run is a function)
+    # the module (ripplelab.sim.rig.run, the attribute, is a function)
+    rig_run = importlib.import_module("ripplelab.sim.rig.run")
     kernel = {"s": 0.0, "samples": 0, "calls": 0}
     simulate = rig_run.simulate
 

@@ -7,9 +7,9 @@ import pkgutil
 
 import pytest
 
-from ripplelab.sim import ptd as sim_ptd
 from ripplelab.server.jobs import kinds
 from ripplelab.server.webapp import PAGES, WEB_DIR, navigation, site_js
+from ripplelab.sim import ptd as sim_ptd
 
 
 def _kind_modules() -> list[str]:
