@@ -278,3 +278,22 @@ def test_the_readme_python_example_runs():
     exec(compile(block.replace("print(", "_shown = ("), "README", "exec"), env)
     ideal, rig = env["_shown"]
     assert ideal < 1e-9 and 0.5 < rig < 10
+
+
+_HISTORY = re.compile(
+    r"this session|last session|previous machine|previous preset|earlier reading|"
+    r"the day before|(was|were) reworked|than before|flat-kernel",
+    re.I,
+)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_the_pages_describe_the_software_as_it_is(page):
+    """No page tells how the software came to be (the git history does): no "previous
+    machine", "than before", "were reworked", nor a tag the repository does not have."""
+    hits = [
+        f"{n}: {line.strip()}"
+        for n, line in enumerate(page.read_text().splitlines(), 1)
+        if _HISTORY.search(line)
+    ]
+    assert not hits, "\n".join(hits)
