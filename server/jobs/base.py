@@ -125,6 +125,13 @@ class JobKind:
     """What the 3D rig replays of a job of this kind: ``"run"`` (the job is one rig run
     and stores its logs) or ``"runs"`` (the job keeps several runs' last revolutions, as
     a campaign does); None: nothing."""
+    disk_bytes: Callable[[Mapping[str, Any], Mapping[str, int]], int] | int = 0
+    """The most bytes a job's artifacts take: a constant, or ``disk_bytes(params,
+    inputs)`` of its validated parameters and what the API process knows of its inputs
+    (``inputs["n_enc"]``: the encoder states of its motor, stored or inline; per file
+    parameter, its file's size in bytes). A job is refused at submission when the data
+    directory has less free space; a full disk's message names it. Measured per kind
+    (docs/server.md#a-full-disk)."""
 
     def resolve(self, attr: str) -> Callable[..., Any] | None:
         """The function named by ``figures`` or ``compare``, imported (None if unset)."""

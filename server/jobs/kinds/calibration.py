@@ -176,6 +176,26 @@ def record_calibration(ctx: RecordContext) -> None:
         ctx.session.add(a)
 
 
+MIN_LOG_ROW = 12
+"""Fewest bytes of a log row (``r,e,a,b,c,t`` and its newline)."""
+
+
+def disk_bytes(params: dict[str, Any], inputs: dict[str, int]) -> int:
+    """The most bytes a calibration's artifacts take. Per cell of the log's mean tables
+    (a run at an encoder state: ``inputs["log_cells"]`` when the API process has read the
+    log, else at most one per row of the log's ``inputs["log_artifact_id"]`` bytes) the
+    cogging and the decoupled torque (20 bytes); per set-point and state the calibrated
+    current as float64 and as the calibration file's JSON (102); per state the tables and
+    the gain (145); the summary. Measured with the counted cells: 0.32 MB for 5 runs of
+    512 states (bound 0.45), 2.58 MB for 5 of 4096 (3.16), 9.09 MB for 20 of 4096
+    (10.66); from the size alone the bound is 5 to 10 times the counted one."""
+    cells = inputs.get("log_cells") or inputs.get("log_artifact_id", 0) // MIN_LOG_ROW
+    n = params.get("encoder_states") or cells
+    setpoint_cells = len(params["tau_ref"]) * n if params.get("tau_ref") else cells
+    runs = cells // max(n, 1) + 1
+    return 20 * cells + 102 * setpoint_cells + 145 * n + 65536 + 256 * runs
+
+
 KIND = JobKind(
     name="calibration",
     title="PTD calibration",
@@ -188,4 +208,5 @@ KIND = JobKind(
     page=Page(name="calibration", title="Calibration"),
     figures="ripplelab.figures.calibration:job_figures",
     compare="ripplelab.figures.calibration:compare_item",
+    disk_bytes=disk_bytes,
 )

@@ -213,6 +213,24 @@ def record_campaign_calibration(ctx: RecordContext) -> None:
         ctx.session.add(a)
 
 
+def disk_bytes(params: dict[str, Any], inputs: dict[str, int]) -> int:
+    """The most bytes a campaign's artifacts take. Per encoder state: the replay's last
+    revolution of every run at one speed (both stages, every configuration and set-point:
+    five float32 logs, two of them three-phase, 36 bytes), the cogging (float64) and the
+    decoupled torque (three float32) of every set-point, the calibrated currents (float32
+    per configuration and set-point), the tables (57 bytes) and the calibration file's as
+    JSON (at most 26 bytes a number); the grids of metrics and the summary beside them. The
+    logged revolutions do not count: only the last is kept. Measured: 13.71 MB at the
+    defaults on the cdu motor (bound 14.18), 31.76 MB at 12 speeds x 10 set-points (bound
+    32.69), 20.68 MB at 2 speeds x 2 set-points on 16384 states (bound 21.51)."""
+    n = inputs["n_enc"]
+    S, T, C = len(params["speeds_hz"]), len(params["torques"]), len(params["configurations"])
+    runs = 2 * C * T
+    per_state = 36 * runs + 20 * S * T + 4 * C * T + 57 + 26 * (3 * T + 4)
+    grids = 96 * C * S * T + 672 * C
+    return n * per_state + 24 * runs + grids + 32768 + 256 * (runs + C * S * T) + 64 * 128
+
+
 KIND = JobKind(
     name="campaign",
     title="Chapter 7 campaign",
@@ -228,4 +246,5 @@ KIND = JobKind(
     figures="ripplelab.figures.campaign:job_figures",
     compare="ripplelab.figures.campaign:compare_item",
     replay="runs",
+    disk_bytes=disk_bytes,
 )

@@ -70,6 +70,13 @@ def run_production_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     return JobOutput(metrics=metrics, arrays=st.arrays(), summary=st.to_dict())
 
 
+def disk_bytes(params: dict[str, Any], inputs: dict[str, int]) -> int:
+    """The most bytes the study's artifacts take: per motor alpha and beta, six scalars
+    and the search's ripple (float64), and its share of the summary. Measured: 6.2 kB at
+    the defaults (bound 23 kB), 16.7 kB at 60 motors with the search (bound 35 kB)."""
+    return 16384 + 320 * params["motors"]
+
+
 KIND = JobKind(
     name="production",
     title="Production line",
@@ -83,4 +90,5 @@ KIND = JobKind(
     + " of T_max.",
     page=Page(name="production", title="Production"),
     figures="ripplelab.figures.production:job_figures",
+    disk_bytes=disk_bytes,
 )

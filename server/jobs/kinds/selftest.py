@@ -56,6 +56,12 @@ def run_selftest(params: dict[str, Any], progress: Progress) -> JobOutput:
     )
 
 
+def disk_bytes(params: dict[str, Any], inputs: dict[str, int]) -> int:
+    """The noise as float64 and a small summary. Measured: 8154 bytes at n = 1000,
+    8.00 MB at 10^6."""
+    return 8 * params["n"] + 4096
+
+
 KIND = JobKind(
     name="selftest",
     title="Job machinery self-test",
@@ -63,4 +69,5 @@ KIND = JobKind(
     run=run_selftest,
     description="Seeded noise after an optional delay; can fail or crash on request. "
     "For tests and benchmarks of the pool, not science.",
+    disk_bytes=disk_bytes,
 )

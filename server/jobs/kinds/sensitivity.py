@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, model_validator
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.ptd import ripple_with_errors, sensitivity
+from ripplelab.sim.ptd.sensitivity import C1_GRIDS, PARAMETERS
 
 from ..base import JobKind, JobOutput, Page, Progress
 from .common import MotorChoice, inline_motor, job_motor, method_computes
@@ -81,6 +82,16 @@ def run_sensitivity(params: dict[str, Any], progress: Progress) -> JobOutput:
     return JobOutput(metrics=metrics, arrays=arrays, summary=summary)
 
 
+def disk_bytes(params: dict[str, Any], inputs: dict[str, int]) -> int:
+    """The most bytes a sweep's artifacts take: each parameter's values and ripple
+    (float64, ``n_points``), fig. C.1's grids (float64, ``grid_points`` squared, three
+    fixed values of each of three pairs) and the summary. Measured: 59 kB at the defaults
+    (bound 74 kB), 3.04 MB at 2001 points and 201-point grids (bound 3.06 MB)."""
+    curves = 2 * len(PARAMETERS) * (8 * params["n_points"] + 128)
+    n_grids = sum(len(values) for *_, values in C1_GRIDS) if params["grids"] else 0
+    return curves + n_grids * (8 * params["grid_points"] ** 2 + 128) + 16384
+
+
 KIND = JobKind(
     name="sensitivity",
     title="Calibration sensitivity sweep",
@@ -92,4 +103,5 @@ KIND = JobKind(
     motor_check=check,
     page=Page(name="sensitivity", title="Sensitivity"),
     figures="ripplelab.figures.sensitivity:job_figures",
+    disk_bytes=disk_bytes,
 )

@@ -60,6 +60,11 @@ def run_study(params: dict[str, Any], progress: Progress) -> JobOutput:
     return JobOutput(metrics=metrics, arrays=arrays, summary=summary)
 
 
+DISK_BYTES = 128 * 1024
+"""The most bytes a study's artifacts take: the largest measured is table-4.3's 89 481
+(the tables' series at 512 encoder states); the figures' studies store about 7 kB."""
+
+
 KIND = JobKind(
     name="study",
     title="Chapter 4 study",
@@ -68,4 +73,5 @@ KIND = JobKind(
     description="A table or figure of chapter 4 (Table 4.1–4.3, Figs 4.3–4.7).",
     page=Page(name="studies", title="Studies"),
     figures="ripplelab.figures.studies:job_figures",
+    disk_bytes=DISK_BYTES,
 )

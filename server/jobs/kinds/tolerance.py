@@ -89,6 +89,16 @@ def run_tolerance_job(params: dict[str, Any], progress: Progress) -> JobOutput:
     return JobOutput(metrics=metrics, arrays=arrays, summary=summary)
 
 
+def disk_bytes(params: dict[str, Any], inputs: dict[str, int]) -> int:
+    """The most bytes the study's artifacts take: per rig drawn its ripple per
+    configuration, uncalibrated and calibrated, and three scalars (float64), and its
+    lines in the summary (about 100 bytes and 200 a configuration). Measured: 38 kB at
+    the defaults (bound 66 kB), 74 kB at 100 draws (bound 114 kB), 7.5 kB at 5 draws of
+    every configuration (bound 26 kB)."""
+    C = len(params["configurations"])
+    return 16384 + 768 + params["draws"] * (24 + 16 * C + 128 + 256 * C)
+
+
 KIND = JobKind(
     name="tolerance",
     title="Campaign over part tolerances",
@@ -100,4 +110,5 @@ KIND = JobKind(
     "and 200 draws chose the default rig).",
     page=campaign.KIND.page,
     figures="ripplelab.figures.tolerance:job_figures",
+    disk_bytes=disk_bytes,
 )
