@@ -2,11 +2,15 @@
 
 A stored motor is two artifacts, ``K.npy`` (n_enc, 3) and ``tau_cog.npy`` (n_enc,), and
 a row with the description it came from. Motors are immutable once stored, so the
-in-process cache is keyed by id.
+in-process cache is keyed by id, and by what a ``stat`` says of the two files (size,
+modification time, inode): each use checks the files' sizes against their rows, and a
+table whose file changed is read again, its size and sha256 verified
+(:func:`~ripplelab.server.artifacts.verified_array`; a damaged one is a 409).
 """
 
 from __future__ import annotations
 
+import os
 import threading
 import uuid
 from collections import OrderedDict
@@ -116,20 +120,38 @@ class MotorStore:
         except BaseException:
             artifacts.remove_dir(self.root, rel_dir)
             raise
-        self._stored.get_or_make(row.id, lambda: motor)
+        self._stored.get_or_make(self._key(row.id, (ak, ac)), lambda: motor)
         return row
 
+    def _key(self, motor_id: int, tables: tuple[Artifact, Artifact]) -> tuple:
+        """The cache key of a stored motor: its id and each table's file as ``stat`` sees
+        it, its size checked against the row (DamagedArtifact)."""
+        sig = []
+        for a in tables:
+            st = os.stat(artifacts.verified_path(self.root, a))
+            sig.append((st.st_size, st.st_mtime_ns, st.st_ino))
+        return (motor_id, *sig)
+
     def load(self, *, session: Session, motor_id: int) -> tuple[Motor, SimMotor] | None:
-        """The row and the ``sim`` motor of a stored motor (None if there is none)."""
+        """The row and the ``sim`` motor of a stored motor (None if there is none); a
+        table that is missing or damaged raises DamagedArtifact (a 409)."""
         row = session.get(Motor, motor_id)
         if row is None:
             return None
+        tables = []
+        for art_id, name in (
+            (row.emf_artifact_id, "K.npy"),
+            (row.cogging_artifact_id, "tau_cog.npy"),
+        ):
+            a = session.get(Artifact, art_id)
+            if a is None:
+                raise artifacts.DamagedArtifact(art_id, name, f"of motor {motor_id} has no row")
+            tables.append(a)
+        ak, ac = tables
 
         def make() -> SimMotor:
-            ak = session.get(Artifact, row.emf_artifact_id)
-            ac = session.get(Artifact, row.cogging_artifact_id)
-            K = artifacts.load_array(self.root, ak.path)
-            tau = artifacts.load_array(self.root, ac.path)
+            K = artifacts.verified_array(self.root, ak)
+            tau = artifacts.verified_array(self.root, ac)
             return SimMotor(P=row.pole_pairs, K=K, tau_cog=tau, name=row.name)
 
-        return row, self._stored.get_or_make(motor_id, make)
+        return row, self._stored.get_or_make(self._key(motor_id, (ak, ac)), make)

@@ -2,8 +2,10 @@
 
 :class:`StoredJobFiles` is the server's :class:`ripplelab.figures.stored.StoredJob`: the
 job's row, its artifacts by file name and its metric rows, read from the artifact store
-on demand. What cannot be read is a :class:`StoredResultError` naming the job and the
-artifact (the figures route answers it as a 409).
+on demand, each file verified against its row (size and sha256: it is read whole). What
+cannot be read is a :class:`StoredResultError` naming the job and the artifact, a damaged
+or missing file a :class:`~ripplelab.server.artifacts.DamagedArtifact` naming the
+artifact and what is wrong; the figures route answers either as a 409.
 """
 
 from __future__ import annotations
@@ -53,8 +55,8 @@ class StoredJobFiles:
                     raise StoredResultError(f"job {self.id} has no stored array {n!r}")
                 continue
             try:
-                out[n] = artifacts.load_array(self._root, a.path)
-            except (OSError, ValueError, PermissionError):
+                out[n] = artifacts.verified_array(self._root, a)
+            except (OSError, ValueError):  # verified, yet not an array numpy reads
                 raise StoredResultError(
                     f"job {self.id}: the stored array {n!r} cannot be read"
                 ) from None
@@ -75,8 +77,8 @@ class StoredJobFiles:
         if a is None:
             raise StoredResultError(f"job {self.id} has no stored summary")
         try:
-            return artifacts.load_json(self._root, a.path)
-        except (OSError, ValueError, PermissionError):
+            return artifacts.verified_json(self._root, a)
+        except (OSError, ValueError):  # verified, yet not JSON
             raise StoredResultError(f"job {self.id}: the stored summary cannot be read") from None
 
     def metrics(self) -> dict[str, float | None]:

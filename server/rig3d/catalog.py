@@ -5,6 +5,13 @@
 
 A run's key is a run job's id (``12``) or ``"J-K"``, run ``K`` of campaign job ``J``
 (``"7-3"``); the viewer's URL carries it (``?run=7-3``).
+
+The files are verified against their rows (:mod:`ripplelab.server.artifacts`): a rig run's
+arrays and a campaign's summary are read whole, so by size and sha256; a campaign run's
+rows are read from memory-mapped arrays, checked by size and, up to
+:data:`~ripplelab.server.artifacts.HASH_BOUND_BYTES` (64 MiB), sha256. A damaged file
+is a :class:`~ripplelab.server.artifacts.DamagedArtifact` naming the artifact, which the
+viewer shows; the list of runs leaves out a campaign whose summary is damaged.
 """
 
 from __future__ import annotations
@@ -66,15 +73,21 @@ class DbRunCatalog:
             ).all()
         )
 
-    def _campaign_runs(self, s, job_id: int) -> list[dict]:
+    def _campaign_runs(self, s, job_id: int, *, strict: bool = False) -> list[dict]:
+        """The replay runs a campaign's summary lists; ``strict``: a damaged summary
+        raises DamagedArtifact (else the campaign has none)."""
         row = s.exec(
             select(Artifact).where(Artifact.job_id == job_id, Artifact.name == "summary.json")
         ).first()
         if row is None:
             return []
         try:
-            summary = artifacts.load_json(self.root, row.path)
-        except (OSError, ValueError, PermissionError):
+            summary = artifacts.verified_json(self.root, row)
+        except artifacts.DamagedArtifact:
+            if strict:
+                raise
+            return []
+        except ValueError:
             return []
         return list(((summary or {}).get("replay") or {}).get("runs") or [])
 
@@ -100,9 +113,9 @@ class DbRunCatalog:
             return self._load_campaign_run(job_id, run)
         return self._load_rig(k)
 
-    def _arrays(self, s, job_id: int) -> dict[str, str]:
+    def _arrays(self, s, job_id: int) -> dict[str, Artifact]:
         rows = s.exec(select(Artifact).where(Artifact.job_id == job_id)).all()
-        return {r.name.removesuffix(".npy"): r.path for r in rows if r.name.endswith(".npy")}
+        return {r.name.removesuffix(".npy"): r for r in rows if r.name.endswith(".npy")}
 
     def _load_rig(self, job_id: int) -> Replay:
         with read_session(self.engine) as s:
@@ -111,12 +124,12 @@ class DbRunCatalog:
                 raise KeyError(f"job {job_id} is not a rig run")
             if job.state != JobState.succeeded:
                 raise KeyError(f"rig job {job_id} has not succeeded ({job.state})")
-            paths = self._arrays(s, job_id)
+            files = self._arrays(s, job_id)
             label = run_label(job.params or {})
-        missing = [k for k in REQUIRED if k not in paths]
+        missing = [k for k in REQUIRED if k not in files]
         if missing:
             raise KeyError(f"rig job {job_id} has no stored {', '.join(missing)}")
-        arrays = {k: artifacts.load_array(self.root, paths[k]) for k in REQUIRED}
+        arrays = {k: artifacts.verified_array(self.root, files[k]) for k in REQUIRED}
         return Replay(arrays, label=f"#{job_id} {label}")
 
     def _load_campaign_run(self, job_id: int, run: int) -> Replay:
@@ -126,17 +139,18 @@ class DbRunCatalog:
                 raise KeyError(f"job {job_id} is not a campaign")
             if job.state != JobState.succeeded:
                 raise KeyError(f"campaign job {job_id} has not succeeded ({job.state})")
-            runs = self._campaign_runs(s, job_id)
-            paths = self._arrays(s, job_id)
+            runs = self._campaign_runs(s, job_id, strict=True)
+            files = self._arrays(s, job_id)
         if not 0 <= run < len(runs):
             raise KeyError(f"campaign job {job_id} keeps {len(runs)} runs; there is no run {run}")
-        missing = [k for k in REQUIRED if REPLAY_PREFIX + k not in paths]
+        missing = [k for k in REQUIRED if REPLAY_PREFIX + k not in files]
         if missing:
             raise KeyError(f"campaign job {job_id} has no stored replay {', '.join(missing)}")
         arrays = {}
         for k in REQUIRED:  # memory-mapped: only this run's rows are read
+            art = files[REPLAY_PREFIX + k]
             a = np.load(
-                artifacts.resolve(self.root, paths[REPLAY_PREFIX + k]),
+                artifacts.verified_path(self.root, art, whole=artifacts.within_hash_bound(art)),
                 mmap_mode="r",
                 allow_pickle=False,
             )

@@ -53,15 +53,17 @@ def list_artifacts(
 @router.get(
     "/{artifact_id:int}",
     response_class=FileResponse,
-    responses={200: {"content": _FILE_TYPES, "description": "The file"}},
+    responses={200: {"content": _FILE_TYPES, "description": "The file"}} | errors(409),
 )
 def download_artifact(artifact_id: IdPath, session: SessionDep, settings: SettingsDep):
-    """The file of an artifact, by id only (never by a client-given path)."""
+    """The file of an artifact, by id only (never by a client-given path).
+
+    A file that is missing or not of its recorded size is a 409 naming the artifact; one
+    up to 64 MiB is also checked against its sha256 before it is sent, a larger one only
+    by the client (``X-Checksum-SHA256``)."""
     a = _get(session, artifact_id)
-    try:
-        path = artifacts.resolve(settings.artifacts_dir, a.path)
-    except (PermissionError, FileNotFoundError):
-        raise not_found("artifact file", artifact_id) from None
+    whole = artifacts.within_hash_bound(a)  # larger: the client checks X-Checksum-SHA256
+    path = artifacts.verified_path(settings.artifacts_dir, a, whole=whole)
     return FileResponse(
         path,
         media_type=a.media_type,
@@ -75,16 +77,19 @@ def artifact_info(artifact_id: IdPath, session: SessionDep) -> ArtifactPublic:
     return artifact_public(_get(session, artifact_id))
 
 
-@router.get("/{artifact_id:int}/json", response_model=ArrayJson, responses=errors(400))
+@router.get("/{artifact_id:int}/json", response_model=ArrayJson, responses=errors(400, 409))
 def artifact_json(artifact_id: IdPath, session: SessionDep, settings: SettingsDep) -> ArrayJson:
-    """An ``.npy`` artifact as JSON (for the dashboard's plots)."""
+    """An ``.npy`` artifact as JSON (for the dashboard's plots); a file that is missing or
+    does not match its size and sha256 is a 409 naming the artifact."""
     a = _get(session, artifact_id)
     if a.media_type != "application/x-npy":
         raise HTTPException(status_code=400, detail=f"artifact {artifact_id} is not an array")
     try:
-        x = artifacts.load_array(settings.artifacts_dir, a.path)
-    except (PermissionError, FileNotFoundError):
-        raise not_found("artifact file", artifact_id) from None
+        x = artifacts.verified_array(settings.artifacts_dir, a)
+    except ValueError:  # verified, yet not an array numpy reads
+        raise HTTPException(
+            status_code=409, detail=f"artifact {artifact_id} ({a.name}) is not a readable array"
+        ) from None
     return ArrayJson.model_construct(
         artifact_id=artifact_id,
         dtype=x.dtype.str,

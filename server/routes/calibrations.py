@@ -29,6 +29,7 @@ from ..models import (
     Motor,
 )
 from ._responses import IdPath, errors
+from .jobs import INSUFFICIENT_STORAGE, refuse_when_full
 from .motors import one_part_each
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"], responses=errors(400, 404, 413))
@@ -96,7 +97,7 @@ def _parse(read, data: bytes, filename: str, name: str, **kw):
     response_model=JobPublic,
     status_code=202,
     dependencies=[*Mutating, one_part_each("log", "emf", lists=("tau_ref",))],
-    responses=errors(401),
+    responses=errors(401, 409) | INSUFFICIENT_STORAGE,
 )
 def calibrate_upload(
     settings: SettingsDep,
@@ -120,9 +121,10 @@ def calibrate_upload(
     """PTD calibration of uploaded rig logs (the import format of ``sim.ptd.logs``).
 
     The files and the job's parameters are checked first (400 or 422 with the reason,
-    and nothing stored); then the files, their artifact rows and the ``calibration`` job
-    are stored together. The job's success creates the calibration. The back EMF is an
-    uploaded CSV or a stored motor's table (``motor_id``).
+    and nothing stored), and the free space of the data directory (507 when it cannot
+    hold the upload and what the job writes); then the files, their artifact rows and
+    the ``calibration`` job are stored together. The job's success creates the
+    calibration. The back EMF is an uploaded CSV or a stored motor's table (``motor_id``).
     """
     _check_sources(emf, motor_id, tau_ref)
     limit = settings.max_upload_bytes
@@ -154,16 +156,28 @@ def calibrate_upload(
         params = kind.params.model_validate(params).model_dump(mode="json")
     except ValidationError as e:
         raise from_validation_error(e, ("body",)) from None
+    upload = len(log_bytes) + len(emf_bytes or b"")
+    inputs = {
+        "log_artifact_id": len(log_bytes),
+        "emf_artifact_id": len(emf_bytes or b""),
+        "log_cells": len(rig_log.runs) * rig_log.n_enc,
+    }
+    refuse_when_full(settings, kind, params, inputs, upload=upload)
     # 2. store the files, then their rows and the job in one transaction
-    job = _store_job(
-        settings,
-        engine,
-        kind.name,
-        params,
-        log_bytes=log_bytes,
-        emf_bytes=emf_bytes,
-        motor_id=motor_id,
-    )
+    try:
+        job = _store_job(
+            settings,
+            engine,
+            kind.name,
+            params,
+            log_bytes=log_bytes,
+            emf_bytes=emf_bytes,
+            motor_id=motor_id,
+        )
+    except artifacts.DiskFull:  # filled since the check: the files are removed
+        free = artifacts.free_bytes(settings.artifacts_dir)
+        msg = artifacts.disk_full_message(free, upload, "the upload")
+        raise HTTPException(status_code=507, detail=msg) from None
     manager.submit(job.id)
     return JobPublic.model_validate(job)
 
@@ -320,19 +334,16 @@ def export_calibration(
     art = session.get(Artifact, c.file_artifact_id) if c.file_artifact_id else None
     if art is None:
         raise not_found("calibration file of calibration", calibration_id)
-    try:
-        path = artifacts.resolve(settings.artifacts_dir, art.path)
-    except (PermissionError, FileNotFoundError):
-        raise not_found("calibration file of calibration", calibration_id) from None
     notes: tuple[str, ...] = ()
+    # the file is read whole, so verified whole (size, sha256): a damaged one is a 409
     if fmt == "calibration":
         name, media = f"calibration-{calibration_id}.json", "application/json"
-        body = path.read_bytes()
+        body = artifacts.verified_bytes(settings.artifacts_dir, art)
     else:
         from ripplelab.sim.ptd import load_calibration
         from ripplelab.sim.ptd.exports import Alignment, render_export
 
-        cal = load_calibration(path)
+        cal = load_calibration(artifacts.verified_path(settings.artifacts_dir, art, whole=True))
         filename, media = EXPORT_FILES.get(fmt, (f"{fmt}.txt", "text/plain"))
         try:
             out = render_export(

@@ -11,8 +11,9 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import StreamingResponse
 from pydantic import ValidationError
+from sqlmodel import select
 
-from .. import crud
+from .. import artifacts, crud
 from ..db import read_session
 from ..deps import (
     EngineDep,
@@ -20,17 +21,45 @@ from ..deps import (
     MotorStoreDep,
     Mutating,
     SessionDep,
+    SettingsDep,
     WriteSessionDep,
 )
 from ..errors import from_validation_error, not_found, unprocessable
+from ..jobs.base import JobKind
 from ..jobs.kinds import KINDS, get_kind
-from ..jobs.kinds.common import MethodRefusal
-from ..models import FINAL_STATES, Artifact, JobCreate, JobPublic, JobsPublic, JobState
+from ..jobs.kinds.common import MethodRefusal, inline_motor
+from ..models import FINAL_STATES, Artifact, Job, JobCreate, JobPublic, JobsPublic, JobState
 from ..pagecache import PageCache
 from ..schemas import KindPublic, KindsPublic
-from ._responses import IdPath, errors
+from ._responses import IdPath, Message, errors
 
 router = APIRouter(prefix="/jobs", tags=["jobs"], responses=errors(400, 404, 413))
+
+INSUFFICIENT_STORAGE = {
+    507: {
+        "model": Message,
+        "description": "The data directory has less free space than the job needs",
+    }
+}
+
+
+def disk_need(kind: JobKind, params: dict, inputs: dict[str, int]) -> int:
+    """The most bytes a job of ``kind`` with ``params`` writes (``JobKind.disk_bytes``)."""
+    need = kind.disk_bytes
+    return int(need(params, inputs) if callable(need) else need)
+
+
+def refuse_when_full(
+    settings, kind: JobKind, params: dict, inputs: dict[str, int], *, upload: int = 0
+) -> None:
+    """A 507 naming the free and the needed space when the data directory has less free
+    space than the kind's estimate for ``params`` (and the ``upload`` stored before)."""
+    need = disk_need(kind, params, inputs) + upload
+    free = artifacts.free_bytes(settings.artifacts_dir)
+    if free < need:
+        basis = f"the {kind.name} kind's estimate for these parameters"
+        basis += ", and the upload" if upload else ""
+        raise HTTPException(status_code=507, detail=artifacts.disk_full_message(free, need, basis))
 
 
 @router.get("/kinds", response_model=KindsPublic)
@@ -57,7 +86,8 @@ def list_kinds() -> KindsPublic:
     status_code=201,
     dependencies=Mutating,
     responses={200: {"model": JobPublic, "description": "Known idempotency key"}}
-    | errors(401, 409),
+    | errors(401, 409)
+    | INSUFFICIENT_STORAGE,
 )
 def submit_job(
     job_in: JobCreate,
@@ -65,12 +95,15 @@ def submit_job(
     session: WriteSessionDep,
     manager: ManagerDep,
     motors: MotorStoreDep,
+    settings: SettingsDep,
     idempotency_key: Annotated[
         str | None, Header(alias="Idempotency-Key", min_length=1, max_length=200)
     ] = None,
 ) -> JobPublic:
     """Queue a job. With an idempotency key (body or header) a resubmission returns the
-    first job (200) instead of creating another."""
+    first job (200) instead of creating another. A job is refused (507) when the data
+    directory has less free space than its kind needs with these parameters; a stored
+    motor whose tables are damaged is a 409 naming the artifact."""
     try:
         kind = get_kind(job_in.kind)
     except ValueError as e:
@@ -79,11 +112,15 @@ def submit_job(
         params = kind.params.model_validate(job_in.params).model_dump(mode="json")
     except ValidationError as e:
         raise from_validation_error(e, ("body", "params")) from None
+    inputs: dict[str, int] = {}  # what the disk estimate needs to know of the inputs
     for name in kind.motor_params:  # a stored motor, named by id
         if params.get(name) is None:
             continue
         try:
             found = motors.load(session=session, motor_id=params[name])
+        except artifacts.DamagedArtifact:
+            session.rollback()
+            raise
         except (AttributeError, OSError, ValueError):  # a row whose tables are gone
             session.rollback()
             raise unprocessable(
@@ -102,10 +139,15 @@ def submit_job(
         if problem:
             session.rollback()
             raise unprocessable(problem, where)
+        inputs["n_enc"] = found[1].n_enc
+    if "n_enc" not in inputs and isinstance(params.get("motor"), dict):  # validated: it builds
+        inputs["n_enc"] = inline_motor(params["motor"]).n_enc
     for name in kind.file_params:  # input files are artifacts, named by id only
-        if session.get(Artifact, params[name]) is None:
+        art = session.get(Artifact, params[name])
+        if art is None:
             session.rollback()
             raise unprocessable(f"artifact {params[name]} does not exist", ("body", "params", name))
+        inputs[name] = int(art.size_bytes or 0)
     session.rollback()  # end the read: create_job takes the write lock first
     if job_in.idempotency_key and idempotency_key and job_in.idempotency_key != idempotency_key:
         raise unprocessable(
@@ -114,6 +156,9 @@ def submit_job(
             ("body", "idempotency_key"),
         )
     key = job_in.idempotency_key or idempotency_key
+    if not (key and session.exec(select(Job.id).where(Job.idempotency_key == key)).first()):
+        refuse_when_full(settings, kind, params, inputs)  # a resubmission gets its job
+    session.rollback()
     try:
         job, created = crud.create_job(
             session=session, kind=kind.name, params=params, seed=job_in.seed, idempotency_key=key

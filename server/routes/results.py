@@ -82,9 +82,9 @@ def job_result(job_id: IdPath, session: SessionDep, settings: SettingsDep) -> Re
     summary = None
     for a in files:
         if a.name == "summary.json":
-            try:
-                summary = artifacts.load_json(settings.artifacts_dir, a.path)
-            except (OSError, ValueError, PermissionError):
+            try:  # a damaged or missing file: DamagedArtifact, a 409 naming it
+                summary = artifacts.verified_json(settings.artifacts_dir, a)
+            except (OSError, ValueError):
                 summary = None
     return ResultPublic(
         job=JobPublic.model_validate(job),
