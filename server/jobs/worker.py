@@ -19,9 +19,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import artifacts
 from .base import JobCancelled, JobOutput
 from .kinds import get_kind
+from .kinds.common import inline_motor
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -174,6 +177,7 @@ def execute(
         artifacts.remove_dir(root, task.rel_dir)
         return Outcome(job_id=task.job_id, attempt=task.attempt, status="cancelled")
     except BaseException as e:  # noqa: BLE001  (a job's error is data, the worker lives on)
+        written = artifacts.dir_bytes(root, task.rel_dir) if artifacts.disk_full(e) else 0
         artifacts.remove_dir(root, task.rel_dir)
         if isinstance(e, KeyboardInterrupt | SystemExit):
             raise
@@ -181,9 +185,48 @@ def execute(
             job_id=task.job_id,
             attempt=task.attempt,
             status="failed",
-            error=f"{type(e).__name__}: {e}"[:2000],
+            error=_error_text(e, task, written)[:2000],
             traceback=traceback.format_exc()[-20000:],
         )
+
+
+def _error_text(e: BaseException, task: Task, written: int) -> str:
+    """A failure in words; a full disk says how much is free (the attempt's files
+    removed) and needed: what the attempt had written and was writing when the store
+    refused a file, else the kind's estimate (``JobKind.disk_bytes``)."""
+    full = artifacts.disk_full(e)
+    if full is None:
+        return f"{type(e).__name__}: {e}"
+    free = artifacts.free_bytes(Path(task.artifacts_root))
+    estimate = _disk_estimate(task)
+    if isinstance(full, artifacts.DiskFull):
+        basis = "at least: what this attempt had written and the file it was writing"
+        if estimate is not None:
+            basis += f"; the {task.kind} kind's estimate is {artifacts.megabytes(estimate)}"
+        return artifacts.disk_full_message(free, written + full.writing, basis)
+    if estimate is None:
+        return f"the data directory is full: {artifacts.megabytes(free)} free ({full})"
+    basis = f"the {task.kind} kind's estimate for these parameters"
+    return artifacts.disk_full_message(free, estimate, basis)
+
+
+def _disk_estimate(task: Task) -> int | None:
+    """The kind's ``disk_bytes`` for this attempt, from its input files (their sizes, its
+    motor's encoder states); None when it cannot be made."""
+    try:
+        kind = get_kind(task.kind)
+        need = kind.disk_bytes
+        if not callable(need):
+            return int(need)
+        inputs = {n: os.path.getsize(task.files[n]) for n in kind.file_params if n in task.files}
+        tables = [task.files[f"{n}.K"] for n in kind.motor_params if f"{n}.K" in task.files]
+        if tables:
+            inputs["n_enc"] = int(np.load(tables[0], mmap_mode="r").shape[0])
+        elif isinstance(task.params.get("motor"), dict):
+            inputs["n_enc"] = inline_motor(task.params["motor"]).n_enc
+        return int(need({**task.params, "seed": task.seed}, inputs))
+    except Exception:  # noqa: BLE001  (the message then goes without it)
+        return None
 
 
 def warm_up() -> int:
