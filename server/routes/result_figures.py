@@ -83,8 +83,8 @@ def _cogging_estimate(session, settings, c: Calibration) -> Any:
     if cog is None:
         raise conflict(f"calibration {c.id} has no stored cogging estimate")
     try:
-        return artifacts.load_array(settings.artifacts_dir, cog.path)
-    except (OSError, ValueError, PermissionError):
+        return artifacts.verified_array(settings.artifacts_dir, cog)  # DamagedArtifact: 409
+    except (OSError, ValueError):
         raise conflict(f"calibration {c.id}: its cogging estimate cannot be read") from None
 
 
