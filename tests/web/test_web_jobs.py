@@ -13,6 +13,9 @@ import httpx
 from srvkit import API
 from webkit import job_row, open_page, post_job, wait_job, wait_ready
 
+from ripplelab.server import webapp
+from ripplelab.server.jobs.kinds import kinds_on_page
+
 
 def _open_form(page, base: str, kind: str) -> None:
     page.goto(f"{base}/jobs?new={kind}", wait_until="domcontentloaded")
@@ -27,6 +30,16 @@ def _submit(page) -> int:
         ".test(document.querySelector('#submit-msg').textContent)"
     )
     return int(re.search(r"#(\d+)", page.inner_text("#submit-msg")).group(1))
+
+
+def test_without_a_kind_in_the_url_the_form_is_the_next_steps_kind(page, web_server):
+    """The form opens on the kind submitted by the first result page after Jobs in the
+    navigation (the registry's): a rig run, for the Run page."""
+    nav = [p for p, _ in webapp.navigation()]
+    after = next(p for p in nav[nav.index("jobs") + 1 :] if kinds_on_page(p))
+    open_page(page, web_server.url, "/jobs")
+    assert page.locator("#kind").input_value() == kinds_on_page(after)[0] == "rig"
+    assert page.watch.problems() == []
 
 
 def test_a_job_from_its_form_succeeds_with_its_progress_bar_moving(page, web_server):

@@ -10,6 +10,7 @@ import pytest
 from webkit import CHART_PAGES, PAGES, Watch, is_local, open_page, page_url, wait_ready
 
 from ripplelab.server import webapp
+from ripplelab.server.jobs.kinds import kinds_on_page, result_pages
 
 UNLABELLED = """() => Array.from(document.querySelectorAll('input, select, textarea, button'))
   .filter(e => e.type !== 'hidden' && e.offsetParent !== null)
@@ -66,6 +67,16 @@ def test_the_pages_are_the_servers_and_the_chart_pages_are_among_them():
     assert PAGES == ("", *webapp.PAGES)
     assert [p for p, _ in webapp.navigation()] == list(PAGES)
     assert CHART_PAGES <= set(PAGES), CHART_PAGES - set(PAGES)
+
+
+@pytest.mark.parametrize("name", [p.name for p in result_pages()])
+def test_a_result_pages_new_job_link_opens_the_form_of_its_first_kind(page, web_server, name):
+    """The registry's first kind on a page is the one its "New job" link submits."""
+    open_page(page, web_server.url, f"/{name}")
+    link = page.locator("#new-link")
+    if link.count():
+        assert link.get_attribute("href") == f"/jobs?new={kinds_on_page(name)[0]}"
+    assert page.watch.problems() == []
 
 
 @pytest.mark.parametrize("name", PAGES, ids=[p or "home" for p in PAGES])
