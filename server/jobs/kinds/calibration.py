@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
+
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.ptd import RigLog, calibrate_log, read_emf, read_log
 from ripplelab.sim.ptd.calibration_file import calibration_to_dict

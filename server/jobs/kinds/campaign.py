@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
+
 from ripplelab.sim.campaign import (
     CONFIGURATIONS,
     STAGES,

@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from pydantic import Field, model_validator
+
 from ripplelab.sim.campaign import (
     DEFAULT_SEARCH,
     LIMITS_PCT,

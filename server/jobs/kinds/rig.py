@@ -6,6 +6,7 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
+
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.rig import F_HZ_MAX, RIG_FDM_OPTIONS, OperatingPoint, rig_for, run_method
 from ripplelab.sim.spec import motor_from_spec

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
+
 from ripplelab.sim.methods import METHODS
 from ripplelab.sim.ptd import ripple_with_errors, sensitivity
 from ripplelab.sim.ptd.sensitivity import C1_GRIDS, PARAMETERS

@@ -6,6 +6,7 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
+
 from ripplelab.sim.studies import STUDIES
 from ripplelab.sim.studies import run_study as _run_study
 

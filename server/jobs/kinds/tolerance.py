@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
+
 from ripplelab.sim.campaign import CONFIGURATIONS, CampaignSettings, study_settings, tolerance_study
 from ripplelab.sim.campaign.tolerance import STUDY_SEED
 
