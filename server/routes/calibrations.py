@@ -131,10 +131,7 @@ def calibrate_upload(
     log_bytes = _read_text(log, limit, "the log")
     emf_bytes = _read_text(emf, limit, "the back-EMF table") if emf else None
     # 1. check everything: the files, the motor, the job's parameters
-    rig_log = _checked_log(settings, log_bytes, log.filename or "log", encoder_states)
-    K = None
-    if emf_bytes is not None:
-        K = _checked_emf(settings, emf_bytes, emf.filename or "emf")
+    rig_log, K = _checked_files(settings, log, log_bytes, emf, emf_bytes, encoder_states)
     _check_pole_pairs(rig_log.n_enc, pole_pairs, K)
     kind = CALIBRATION_KIND
     params = {
@@ -191,6 +188,26 @@ def _check_sources(emf: UploadFile | None, motor_id: int | None, tau_ref) -> Non
         raise unprocessable("set-points must be finite numbers (Nm)", ("body", "tau_ref"))
     if tau_ref is not None and not all(abs(t) <= 1e3 for t in tau_ref):
         raise unprocessable("set-points must be within ±1000 Nm", ("body", "tau_ref"))
+
+
+def _checked_files(settings, log, log_bytes: bytes, emf, emf_bytes, encoder_states):
+    """The log and the back-EMF table read (400 with the reason). Without
+    ``encoder_states``, a log that does not fill the power of two above its largest state
+    is read at the table's states when every run covers exactly those (one table row per
+    encoder state, e.g. 4000)."""
+    log_name = log.filename or "log"
+    try:
+        rig_log = _checked_log(settings, log_bytes, log_name, encoder_states)
+    except HTTPException as first:
+        if encoder_states is not None or emf_bytes is None:
+            raise
+        K = _checked_emf(settings, emf_bytes, emf.filename or "emf")
+        try:
+            return _checked_log(settings, log_bytes, log_name, K.shape[0]), K
+        except HTTPException:
+            raise first from None
+    K = _checked_emf(settings, emf_bytes, emf.filename or "emf") if emf_bytes else None
+    return rig_log, K
 
 
 def _checked_log(settings, data: bytes, filename: str, encoder_states: int | None):

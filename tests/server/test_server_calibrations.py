@@ -184,3 +184,33 @@ def test_upload_parameters_the_job_refuses_leave_nothing(client, settings, log_f
     r = _post(client, log, emf, tau_ref=2000)
     assert r.status_code == 422
     _nothing_written(client, settings)
+
+
+def test_a_log_on_the_back_emf_tables_states_calibrates_without_encoder_states(client, tmp_path):
+    """A motor of 4000 encoder states (not a power of two): its log covers 0..3999 and its
+    back-EMF table has one row per state, so the upload calibrates on 4000 states without
+    ``encoder_states`` and finds the log's current chain (Table 7.1's errors)."""
+    motor = cdu_motor(n_enc=4000)
+    est = motor.with_cogging(None)
+    I = np.stack([reference_current(est, "tdm", t) for t in (1.0, 3.0, 5.0)])
+    T = measured_torque(motor, TRUTH, I, sensor="full", n_rev=1, revolutions=True)
+    runs = []
+    for k, (Ik, Tk) in enumerate(zip(I, T, strict=True)):
+        n_rev = Tk.shape[0]
+        runs.append(
+            (f"{k + 1}", np.tile(np.arange(4000), n_rev), np.tile(Ik, (n_rev, 1)), Tk.reshape(-1))
+        )
+    write_log(tmp_path / "log.csv", runs)
+    write_emf(tmp_path / "emf.csv", motor.K)
+    write_emf(tmp_path / "half.csv", motor.K[:2000])
+    log, emf, half = ((tmp_path / f).read_bytes() for f in ("log.csv", "emf.csv", "half.csv"))
+    r = _post(client, log, emf, name="4000 states")
+    assert r.status_code == 202, r.text
+    assert r.json()["params"]["encoder_states"] == 4000
+    job = wait_job(client, r.json()["id"], timeout=60)
+    assert job["state"] == "succeeded", job
+    cal = [c for c in client.get(f"{API}/calibrations").json()["data"] if c["job_id"] == job["id"]]
+    assert_allclose(cal[0]["alpha"], TRUTH.alpha, rtol=1e-4)
+    # a log on neither its own power of two nor the table's states: refused, saying so
+    r = _post(client, log, half)
+    assert r.status_code == 400 and "encoder_states" in r.text, r.text
