@@ -33,6 +33,16 @@ MIGRATIONS = Path(__file__).with_name("migrations")
 FIRST_REVISION = "0001"
 """The schema of ripplelab 0.1.0, whose databases have no ``alembic_version`` table."""
 _MIGRATION_LOCK = 0x52_49_50_50  # pg_advisory_xact_lock key: one migrating server at a time
+PG_CONNECT_ARGS = {
+    "options": "-c timezone=UTC",
+    "connect_timeout": 5,  # s: a server out of reach fails a new connection, not hangs it
+    "keepalives": 1,  # and a connection to a peer gone silent fails within about 30 s
+    "keepalives_idle": 10,
+    "keepalives_interval": 5,
+    "keepalives_count": 3,
+    "tcp_user_timeout": 30_000,  # ms
+}
+"""libpq's connection settings of the server's PostgreSQL connections."""
 
 
 def sqlite_url(db_path: Path) -> str:
@@ -45,7 +55,8 @@ def make_engine(target: Path | str, *, busy_timeout_ms: int = 5000) -> Engine:
 
     A SQLite file is opened in WAL mode with the given busy timeout; a PostgreSQL URL
     (``postgresql+psycopg://user:pass@host:5432/db``) gets a pool that checks its
-    connections before use and sessions in UTC.
+    connections before use (a connection the database dropped, in a restart, is replaced
+    at its next use), a connect timeout, TCP keepalives, and sessions in UTC.
     """
     url = sqlite_url(target) if isinstance(target, Path) else target
     if make_url(url).get_backend_name() != "sqlite":
@@ -54,7 +65,7 @@ def make_engine(target: Path | str, *, busy_timeout_ms: int = 5000) -> Engine:
             pool_size=16,
             max_overflow=32,
             pool_pre_ping=True,
-            connect_args={"options": "-c timezone=UTC"},
+            connect_args=PG_CONNECT_ARGS,
         )
     db_path = Path(make_url(url).database or "")
     db_path.parent.mkdir(parents=True, exist_ok=True)

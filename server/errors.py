@@ -1,4 +1,5 @@
-"""Client errors: 422 with field errors for bad values, 400/413 for bad uploads.
+"""Client errors: 422 with field errors for bad values, 400/413 for bad uploads; and the
+503 of a database that cannot serve (:func:`database_unavailable_handler`).
 
 Every error body is JSON whatever the client sent: :func:`json_safe` turns what a field
 error echoes back (raw bytes, a number that is not finite, text with lone surrogates) into
@@ -7,7 +8,10 @@ JSON text, so that answering a bad request can never fail in turn.
 
 from __future__ import annotations
 
+import logging
 import math
+import threading
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -15,6 +19,10 @@ from fastapi import HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import ValidationError
+
+from .outage import retry_after, unavailable
+
+log = logging.getLogger("ripplelab.server")
 
 ECHO_LIMIT = 200
 """Longest text of a rejected input echoed back in an error (characters)."""
@@ -127,3 +135,30 @@ def too_large(what: str, limit: int) -> HTTPException:
 
 def not_found(what: str, ident: object) -> HTTPException:
     return HTTPException(status_code=404, detail=f"{what} {ident} not found")
+
+
+_last_logged: dict[str, float] = {}
+_log_lock = threading.Lock()
+LOG_EVERY_S = 30.0
+"""An outage is logged once, then at most this often while it lasts."""
+
+
+async def database_unavailable_handler(request: Request, exc: Exception):
+    """A database that cannot serve (:func:`server.outage.unavailable`: an outage, a lost
+    connection, SQLite locked beyond its busy timeout, no free connection) is a 503 whose
+    ``detail`` names the cause, with ``Retry-After``; any other database error goes on to
+    the server's 500."""
+    reason = unavailable(exc)
+    if reason is None:
+        raise exc
+    now = time.monotonic()
+    with _log_lock:
+        if now - _last_logged.get(reason, -LOG_EVERY_S) >= LOG_EVERY_S:
+            _last_logged[reason] = now
+            where = f"{request.method} {request.url.path}"
+            log.warning("the database is unavailable: %s (%s)", reason, where)
+    return JSONResponse(
+        status_code=503,
+        content={"detail": f"the database is unavailable: {json_safe(reason)}; retry later"},
+        headers={"Retry-After": str(retry_after(reason))},
+    )

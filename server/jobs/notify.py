@@ -15,7 +15,8 @@ import threading
 from sqlalchemy import text
 from sqlalchemy.engine import Engine
 
-from ..db import read_session
+from ..db import PG_CONNECT_ARGS, read_session
+from ..outage import unavailable
 from . import store
 from .events import JobEvents
 
@@ -92,20 +93,29 @@ class Changes:
 
         url = self.engine.url.set(drivername="postgresql")
         dsn = url.render_as_string(hide_password=False)
+        failing = False
         while not stop.is_set():
             try:
-                with psycopg.connect(dsn, autocommit=True) as conn:
+                with psycopg.connect(dsn, autocommit=True, **PG_CONNECT_ARGS) as conn:
                     conn.execute(f"LISTEN {NOTIFY_CHANNEL}")
+                    failing = False
                     self.bump()  # changes may have been missed while not listening
                     while not stop.is_set():
                         for note in conn.notifies(timeout=0.5):
                             sender, _, ids = note.payload.partition(" ")
                             if sender != self.server_id:
                                 self._relay([int(i) for i in ids.split(",") if i.isdigit()])
-            except Exception:
+            except Exception as e:
                 if stop.is_set():
                     return
-                log.warning("listening for other servers' changes failed", exc_info=True)
+                reason = unavailable(e)
+                if not failing or reason is None:  # an outage once, not every second
+                    log.warning(
+                        "listening for other servers' changes failed: %s; retrying every 1 s",
+                        reason or repr(e),
+                        exc_info=reason is None,
+                    )
+                failing = True
                 stop.wait(1.0)
 
     def _relay(self, job_ids: list[int]) -> None:
