@@ -69,7 +69,8 @@ ENV RIPPLELAB_DATA=/data \
 VOLUME ["/data"]
 # API, viser 3D view
 EXPOSE 8000 8080
-# GET (not HEAD) on the health route; any error, non-2xx answer or status other than ok fails.
+# GET (not HEAD) on the health route; any error, non-2xx answer or status other than ok fails:
+# a 503 while the database does not answer (or the job monitor stopped) is unhealthy.
 HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \
     CMD ["python", "-c", "import json, os, sys, urllib.request as u; r = u.urlopen('http://127.0.0.1:%s/api/v1/health' % os.environ.get('RIPPLELAB_PORT', '8000'), timeout=4); sys.exit(json.load(r).get('status') != 'ok')"]
 CMD ["ripplelab", "serve", "--host", "0.0.0.0"]

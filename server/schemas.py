@@ -237,15 +237,25 @@ class ViewerStatus(BaseModel):
 
 
 class HealthPublic(BaseModel):
-    status: Literal["ok"]
+    status: Literal["ok", "unavailable"] = Field(
+        description="ok (200), or unavailable (503: see detail)."
+    )
     version: str
-    database: str
-    journal_mode: str
+    database: str = Field(
+        description="The backend (sqlite, postgresql), or unavailable when it does not answer."
+    )
+    journal_mode: str | None = Field(description="wal; null when the database does not answer.")
     executor: str
     workers: int
     active_jobs: int
     kinds: list[str]
     viewer: ViewerStatus
+
+
+class HealthUnavailable(HealthPublic):
+    """The 503 of ``GET /health``: the database does not answer, or the job monitor stopped."""
+
+    detail: str = Field(description="What is wrong, in a few words.")
 
 
 class KindPublic(BaseModel):
