@@ -54,13 +54,15 @@ x-server: &server
     - RIPPLELAB_MAX_ENCODER_STATES
     - RIPPLELAB_CORS_ORIGINS
     - RIPPLELAB_BUSY_TIMEOUT_MS
+    - RIPPLELAB_RECORD_RETRY_S
     - RIPPLELAB_POLL_INTERVAL_S
     - RIPPLELAB_LOG_LEVEL
   ports:
     - "${RIPPLELAB_BIND:-127.0.0.1}:${RIPPLELAB_HTTP_PORT:-8000}:${RIPPLELAB_PORT:-8000}"
     - "${RIPPLELAB_BIND:-127.0.0.1}:${RIPPLELAB_VISER_HTTP_PORT:-8080}:${RIPPLELAB_VISER_PORT:-8080}"
   restart: unless-stopped
-  # the health check is the image's HEALTHCHECK: GET /api/v1/health
+  # the health check is the image's HEALTHCHECK: GET /api/v1/health, unhealthy on its 503
+  # while the database does not answer (a stopped PostgreSQL, a SQLite file locked)
 
 services:
   server:
@@ -152,6 +154,7 @@ services:
       - RIPPLELAB_MAX_ENCODER_STATES
       - RIPPLELAB_CORS_ORIGINS
       - RIPPLELAB_BUSY_TIMEOUT_MS
+      - RIPPLELAB_RECORD_RETRY_S
       - RIPPLELAB_POLL_INTERVAL_S
       - RIPPLELAB_LOG_LEVEL
     ports:

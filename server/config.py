@@ -93,6 +93,13 @@ class Settings(BaseSettings):
         default_factory=list, description="Origins allowed by CORS (JSON list); closed if empty."
     )
     busy_timeout_ms: int = Field(5000, ge=0, description="SQLite busy timeout, ms.")
+    record_retry_s: float = Field(
+        90.0,
+        gt=0,
+        le=86400,
+        description="How long the result of a job that finished while the database was "
+        "unavailable is retried (with backoff) before the job is requeued to run again, s.",
+    )
     poll_interval_s: float = Field(
         0.05, gt=0, le=5, description="How often job progress files are read, s."
     )

@@ -33,6 +33,16 @@ def job_artifact_dir(job_id: int, attempt: int) -> str:
     return f"jobs/{job_id}/{attempt}"
 
 
+@dataclass(frozen=True, slots=True)
+class Report:
+    """A progress report of a worker: its fields, whether it is the attempt's first, and
+    the progress file's modification time it was read at."""
+
+    fields: dict[str, Any]
+    first: bool
+    mtime: int
+
+
 @dataclass(slots=True)
 class ActiveJob:
     """An attempt handed to the pool, and what the monitor has seen of it."""
@@ -40,13 +50,13 @@ class ActiveJob:
     task: Task
     future: Future | None = None
     generation: int = 0  # of the pool it was submitted to
-    progress_mtime: float = 0.0
+    progress_mtime: int = 0
     started: bool = False
     restarts: int = 0  # resubmissions after a broken pool
 
-    def new_report(self) -> tuple[dict[str, Any], bool] | None:
-        """The worker's progress report if it changed since the last call, and whether it
-        is the first one (the attempt started); None when there is nothing new."""
+    def new_report(self) -> Report | None:
+        """The worker's progress report if it changed since the last one written
+        (:meth:`written`); None when there is nothing new."""
         try:
             mtime = os.stat(self.task.progress_path).st_mtime_ns
         except OSError:
@@ -56,10 +66,14 @@ class ActiveJob:
         p = read_progress(self.task.progress_path)
         if not p or p.get("attempt") != self.task.attempt:
             return None
-        self.progress_mtime = mtime
-        first = not self.started
+        return Report(fields=p, first=not self.started, mtime=mtime)
+
+    def written(self, report: Report) -> None:
+        """``report`` is in the job's row: the next one is newer, and the attempt started.
+        A report the database did not take stays new, and the worker's latest one is
+        written at the next try."""
+        self.progress_mtime = max(self.progress_mtime, report.mtime)
         self.started = True
-        return p, first
 
     def worker_pid(self) -> int | None:
         """The pid of the process that reported this attempt's progress, if any did."""

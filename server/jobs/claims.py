@@ -7,6 +7,11 @@ server wins. Each server holds a lease (``server_lease``) that it renews every t
 (owner cleared, attempt + 1) the active jobs of servers whose lease expired or whose row
 is gone, and claims unowned queued jobs with ``SELECT … FOR UPDATE SKIP LOCKED``. With
 SQLite one server owns the file: at start it requeues every active job.
+
+On both backends each lease renewal also takes up what an unavailable database left
+behind: unowned queued jobs whose claim at submission failed (:meth:`Claims.claim_queued`)
+and this server's own active jobs that it does not run (:meth:`Claims.own_orphans`), so
+no job stays queued, or running with no one running it, once the database is back.
 """
 
 from __future__ import annotations
@@ -15,12 +20,14 @@ import logging
 import os
 import socket
 import time
+from collections.abc import Callable
 
 from sqlalchemy.engine import Engine
 from sqlmodel import Session
 
 from ..config import Settings
 from ..db import read_session, writing
+from ..models import ACTIVE_STATES, JobState
 from . import store
 from .attempts import clean_attempts
 from .notify import Changes
@@ -46,14 +53,18 @@ class Claims:
     # ------------------------------------------------------------------ the lease
 
     def renew_lease(self) -> None:
-        """Insert or renew this server's lease (the database's clock on PostgreSQL)."""
-        self._next_lease = time.monotonic() + self.settings.lease_s / 3
+        """Insert or renew this server's lease (the database's clock on PostgreSQL).
+
+        Only the job monitor renews it, so a lease is fresh only while a monitor runs this
+        server's jobs; a renewal that fails (the database unavailable) stays due, and is
+        tried again at the monitor's next try."""
         me = {"server_id": self.server_id, "host": self._host, "pid": os.getpid()}
         with writing(self.engine) as session:
             if self.shared:
                 store.upsert_lease(session=session, **me)
             else:
                 store.touch_lease(session=session, **me)
+        self._next_lease = time.monotonic() + self.settings.lease_s / 3
 
     def lease_due(self) -> bool:
         return time.monotonic() >= self._next_lease
@@ -134,6 +145,44 @@ class Claims:
             self._changes.touch(changes)
         return len(jobs)
 
+    def own_orphans(self, running: Callable[[], set[int]], reasons: dict[int, str]) -> list[int]:
+        """This server's active jobs that it does not run, to run them: their ids.
+
+        ``running()`` gives the ids the server runs or is taking, read after the rows (a
+        job is only ever added to it after its claim). A queued one is run as it is
+        (its start failed at submission); a running one, or one with a message in
+        ``reasons`` (a job whose end the database did not take in time), is requeued for
+        a new attempt (attempt + 1, its partial files deleted) as after a crash, with
+        that message.
+        """
+        with read_session(self.engine) as session:
+            rows = store.owned_active(session=session, owner=self.server_id)
+        if not rows:
+            return []
+        mine = running()
+        orphans = [(i, st) for i, st in rows if i not in mine]
+        again = [i for i, st in orphans if st == JobState.running or i in reasons]
+        ids = [i for i, _ in orphans if i not in again]
+        if not again:
+            return ids
+        changes: dict[int, dict] = {}
+        with writing(self.engine) as session:
+            for job in store.jobs_by_id(session=session, job_ids=again, for_update=True):
+                if job.owner != self.server_id or job.state not in ACTIVE_STATES:
+                    continue
+                message = reasons.get(job.id) or "requeued: this server was not running it"
+                if requeue(job, message):
+                    ids.append(job.id)
+                session.add(job)
+                changes[job.id] = store.row_fields(job)
+        self._changes.touch(changes)
+        for job_id in changes:
+            reasons.pop(job_id, None)
+            clean_attempts(self.settings, job_id)
+        if changes:
+            log.warning("requeued job(s) this server was not running: %s", sorted(changes))
+        return sorted(ids)
+
     # ------------------------------------------------------------------ claims
 
     def claim(self, job_ids: list[int]) -> list[int]:
@@ -144,7 +193,9 @@ class Claims:
             return store.claim_jobs(session=session, job_ids=job_ids, owner=self.server_id)
 
     def claim_queued(self, limit: int) -> list[int]:
-        """Take up to ``limit`` unowned queued jobs, oldest first (PostgreSQL)."""
+        """Take up to ``limit`` unowned queued jobs, oldest first: on PostgreSQL those no
+        server took yet, on SQLite those whose claim at submission did not go through
+        (the database was unavailable)."""
         with writing(self.engine) as session:
             return store.claim_queued(session=session, owner=self.server_id, limit=limit)
 

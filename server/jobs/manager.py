@@ -17,10 +17,24 @@ Reliability:
   the broken pool, started or not, is resubmitted with its stored seed and attempt, so it
   finishes as if nothing had happened (at most :data:`MAX_RESTARTS` times).
 
+When the database is unavailable (:func:`server.outage.unavailable`: PostgreSQL down or
+out of reach, SQLite locked beyond its busy timeout) nothing is lost and nothing dies:
+
+- the jobs run on; progress reports that the database does not take are tried again,
+  the worker's latest one first, at a backoff pace (:mod:`.retry`);
+- the end of a job that finished meanwhile (its result, from the files the worker
+  already wrote, or failed/cancelled) is written when the database is back, tried for
+  ``RIPPLELAB_RECORD_RETRY_S``; after that the job is dropped here and requeued when the
+  database is back, to run again at attempt + 1 as after a crash;
+- a job whose claim or start failed at submission stays queued and is taken up at the
+  next lease renewal, as is any active job this server owns but does not run
+  (:meth:`server.jobs.claims.Claims.own_orphans`).
+
 The parts, one file each beside this one: the pool and how its workers ended
 (:mod:`.pool`), an attempt's task and files (:mod:`.attempts`), leases, claims and
 requeue (:mod:`.claims`), the row transitions (:mod:`.transitions`), change notification
-(:mod:`.notify`) and the SQL they send (:mod:`.store`). This module holds none of the
+(:mod:`.notify`), the pace of tries while the database is out (:mod:`.retry`) and the
+SQL they send (:mod:`.store`). This module holds none of the
 database: progress reports are written by :meth:`Transitions.progress`, results recorded
 by :meth:`Transitions.record`, the lease renewed by :meth:`Claims.renew_lease`. Every
 committed change of a job row is published to :attr:`JobManager.events`
@@ -33,6 +47,8 @@ import logging
 import os
 import queue
 import threading
+import time
+from collections.abc import Callable
 from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -43,6 +59,7 @@ from .. import artifacts
 from ..config import Settings
 from ..db import is_postgres
 from ..models import JobState
+from ..outage import unavailable
 from . import attempts
 from .attempts import ActiveJob, job_artifact_dir
 from .claims import Claims
@@ -57,6 +74,7 @@ from .pool import (
     exit_codes,
     shutdown,
 )
+from .retry import Backoff, Unwritten
 from .transitions import Gone, Transitions
 from .worker import Outcome, execute
 
@@ -90,6 +108,10 @@ class JobManager:
         self._lock = threading.RLock()
         self._active: dict[int, ActiveJob] = {}
         self._done: queue.Queue[tuple[int, Future]] = queue.Queue()
+        self._taking: set[int] = set()  # ids submit() is claiming and starting
+        self._unwritten: dict[int, Unwritten] = {}  # ends the database did not take yet
+        self._requeue_reasons: dict[int, str] = {}  # for Claims.own_orphans
+        self._backoff = Backoff()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.events = JobEvents()
@@ -137,6 +159,12 @@ class JobManager:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=10)
+        if self._unwritten:
+            log.warning(
+                "stopping with the end of job(s) %s not written (the database was "
+                "unavailable): they run again at the next start",
+                sorted(self._unwritten),
+            )
         self._changes.join(timeout=5)
         self._claims.give_up_lease()
         with self._lock:
@@ -160,10 +188,22 @@ class JobManager:
 
     def submit(self, job_id: int) -> None:
         """Claim a job whose row was just inserted (queued, no owner) and queue it; a job
-        another server (or this one's monitor) claimed first is left to it."""
-        if not self._claims.claim([job_id]):
-            return
-        self._submit_owned(job_id)
+        another server (or this one's monitor) claimed first is left to it. When the
+        database is unavailable the job stays queued: the monitor takes it up when it is
+        back (:meth:`_lease_tick`)."""
+        with self._lock:
+            self._taking.add(job_id)  # own_orphans leaves it alone meanwhile
+        try:
+            if self._claims.claim([job_id]):
+                self._submit_owned(job_id)
+        except Exception as e:
+            reason = unavailable(e)
+            if reason is None:
+                raise
+            log.warning("job %s stays queued until the database is back: %s", job_id, reason)
+        finally:
+            with self._lock:
+                self._taking.discard(job_id)
 
     def cancel(self, job_id: int) -> bool:
         """Ask a job to stop; True when it was active. The row is finished by the monitor."""
@@ -181,6 +221,14 @@ class JobManager:
     def active_ids(self) -> list[int]:
         with self._lock:
             return sorted(self._active)
+
+    def monitoring(self) -> bool:
+        """Whether the monitor thread runs (it writes every job row and renews the lease)."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def _running_ids(self) -> set[int]:
+        with self._lock:
+            return set(self._active) | self._taking
 
     # ------------------------------------------------------------------ running
 
@@ -226,44 +274,83 @@ class JobManager:
                 except queue.Empty:
                     break
             try:
-                self._poll_progress()
-                for job_id, fut in events:
-                    self._finish(job_id, fut)
-                if self._claims.lease_due():
-                    self._lease_tick()
-            except Exception:  # the monitor must outlive any one bad write
+                self._tick(events)
+            except Exception:  # the monitor must outlive any one bad round
                 log.exception("job monitor")
 
-    def _poll_progress(self) -> None:
+    def _tick(self, events: list[tuple[int, Future]]) -> None:
+        """One round of the monitor: progress, the jobs that ended, the ends still to
+        write, the lease. Each part that needs the database waits for the backoff."""
+        self._db_step(self._poll_progress)
+        for job_id, fut in events:
+            try:
+                self._finish(job_id, fut)
+            except Exception:  # a bug: drop the job here, the lease tick requeues it
+                log.exception("finishing job %s", job_id)
+                self._forget(job_id)
+        self._db_step(self._retry_unwritten)
+        self._give_up_unwritten()
+        if self._claims.lease_due():
+            self._db_step(self._lease_tick)
+
+    def _db_step(self, step: Callable[[], bool]) -> None:
+        """Run a part of the monitor's round that writes the database (it returns whether
+        it reached the database), unless the backoff says to wait; the monitor outlives
+        any error of it."""
+        if self._stop.is_set() or not self._backoff.ready():
+            return
+        try:
+            reached = step()
+        except Exception as e:
+            reason = unavailable(e)
+            if reason is None:
+                log.exception("job monitor")
+            else:
+                self._backoff.failed(reason)
+            return
+        if reached:
+            self._backoff.succeeded()
+
+    def _poll_progress(self) -> bool:
+        """Write the workers' new progress reports; True when there were some."""
         with self._lock:
             acts = list(self._active.values())
         reports = []
         for act in acts:
             report = act.new_report()
             if report is not None:
-                reports.append((act.task.job_id, *report))
-        if reports:
-            self._rows.progress(reports)
+                reports.append((act, report))
+        if not reports:
+            return False
+        self._rows.progress([(a.task.job_id, r.fields, r.first) for a, r in reports])
+        for act, report in reports:  # else they stay new and are read again next time
+            act.written(report)
+        return True
 
-    def _lease_tick(self) -> None:
-        """Renew the lease; on PostgreSQL requeue dead servers' jobs, claim free ones and
-        forward cancellations other servers recorded."""
+    def _lease_tick(self) -> bool:
+        """Renew the lease; run this server's active jobs that it does not run and claim
+        free ones (on SQLite: those whose claim failed at submission); on PostgreSQL also
+        requeue dead servers' jobs and forward cancellations other servers recorded."""
         self._claims.renew_lease()
-        if not self.shared or self._stop.is_set():
-            return
-        requeued = self._claims.requeue_dead()
+        if self._stop.is_set():
+            return True
+        requeued = self._claims.requeue_dead() if self.shared else 0
+        ids = self._claims.own_orphans(self._running_ids, self._requeue_reasons)
         with self._lock:
-            free = self.settings.workers * 2 - len(self._active)
-        ids = self._claims.claim_queued(free) if free > 0 else []
+            free = self.settings.workers * 2 - len(self._active) - len(ids)
+        ids += self._claims.claim_queued(free) if free > 0 else []
         for job_id in ids:
             self._submit_owned(job_id)
         if requeued or ids:
             self.touch()
+        if not self.shared:
+            return True
         for job_id, attempt in self._claims.cancel_requests():
             with self._lock:
                 act = self._active.get(job_id)
             if act is not None and act.task.attempt == attempt:
                 Path(act.task.cancel_path).touch()
+        return True
 
     # ------------------------------------------------------------------ finishing
 
@@ -329,12 +416,21 @@ class JobManager:
         task = act.task
         artifacts.remove_dir(self.settings.artifacts_dir, task.rel_dir)
         Path(task.progress_path).unlink(missing_ok=True)
-        if act.started:
-            self._rows.restarted(task.job_id, "restarted: another job's worker process died")
         log.info("job %s resubmitted after a broken pool", task.job_id)
         self._dispatch(ActiveJob(task=task, started=act.started, restarts=act.restarts + 1))
+        if act.started:  # the row's progress back to 0; the next report does it otherwise
+            self._db_step(lambda: self._restarted(task.job_id))
+
+    def _restarted(self, job_id: int) -> bool:
+        self._rows.restarted(job_id, "restarted: another job's worker process died")
+        return True
 
     def _succeed(self, job_id: int, act: ActiveJob, outcome: Outcome) -> None:
+        self._settle(job_id, lambda: self._record(job_id, act, outcome))
+
+    def _record(self, job_id: int, act: ActiveJob, outcome: Outcome) -> None:
+        """Record a succeeded attempt and forget it. While the database is unavailable it
+        raises and the files stay for the next try; any other error fails the job."""
         try:
             self._rows.record(job_id, outcome)
         except Gone:
@@ -342,12 +438,13 @@ class JobManager:
             self._forget(job_id)
             return
         except Exception as e:
+            if unavailable(e) is not None:
+                raise
             log.exception("recording job %s", job_id)
             artifacts.remove_dir(self.settings.artifacts_dir, act.task.rel_dir)
-            self._final(
+            self._rows.final(
                 job_id, JobState.failed, message="could not record the result", error=repr(e)
             )
-            return
         self._forget(job_id)
 
     def _final(
@@ -360,8 +457,68 @@ class JobManager:
         traceback: str | None = None,
     ) -> None:
         """Fail or cancel a job and forget it."""
-        self._rows.final(job_id, state, message=message, error=error, traceback=traceback)
-        self._forget(job_id)
+
+        def write() -> None:
+            self._rows.final(job_id, state, message=message, error=error, traceback=traceback)
+            self._forget(job_id)
+
+        self._settle(job_id, write)
+
+    # ------------------------------------------------------------------ an unavailable database
+
+    def _settle(self, job_id: int, write: Callable[[], None]) -> None:
+        """Write a job's end with ``write`` (which forgets the job); while the database
+        is unavailable keep it to try again (:meth:`_retry_unwritten`)."""
+        kept = self._unwritten.get(job_id)
+        since = kept.since if kept is not None else time.monotonic()
+        if not self._stop.is_set() and self._backoff.ready():
+            try:
+                write()
+            except Exception as e:
+                reason = unavailable(e)
+                if reason is None:
+                    self._unwritten.pop(job_id, None)
+                    raise
+                self._backoff.failed(reason)
+            else:
+                self._unwritten.pop(job_id, None)
+                self._backoff.succeeded()
+                return
+        self._unwritten[job_id] = Unwritten(write=write, since=since)
+
+    def _retry_unwritten(self) -> bool:
+        """Try again to write the ends the database did not take, oldest first."""
+        for job_id, kept in list(self._unwritten.items()):
+            if not self._backoff.ready():
+                break
+            self._settle(job_id, kept.write)
+        return False  # _settle keeps the backoff itself
+
+    def _give_up_unwritten(self) -> None:
+        """Drop the jobs whose end was not written within ``record_retry_s`` of their
+        end, their files deleted: they are requeued when the database is back
+        (:meth:`_lease_tick`) and run again at attempt + 1, as after a crash."""
+        bound = self.settings.record_retry_s
+        now = time.monotonic()
+        for job_id, kept in list(self._unwritten.items()):
+            if now - kept.since <= bound:
+                continue
+            del self._unwritten[job_id]
+            with self._lock:
+                act = self._active.get(job_id)
+            if act is not None:
+                artifacts.remove_dir(self.settings.artifacts_dir, act.task.rel_dir)
+            self._requeue_reasons[job_id] = (
+                f"requeued: its end could not be written within {bound:g} s "
+                "(the database was unavailable)"
+            )
+            log.warning(
+                "job %s: its end was not written within %g s (the database is unavailable); "
+                "it runs again when the database is back",
+                job_id,
+                bound,
+            )
+            self._forget(job_id)
 
     def _forget(self, job_id: int) -> None:
         with self._lock:

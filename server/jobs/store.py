@@ -37,8 +37,19 @@ def get_job(*, session: Session, job_id: int, for_update: bool = False) -> Job |
     return session.get(Job, job_id, with_for_update=for_update)
 
 
-def jobs_by_id(*, session: Session, job_ids: Sequence[int]) -> list[Job]:
-    return list(session.exec(select(Job).where(Job.id.in_(list(job_ids)))).all())
+def jobs_by_id(*, session: Session, job_ids: Sequence[int], for_update: bool = False) -> list[Job]:
+    query = select(Job).where(Job.id.in_(list(job_ids))).order_by(Job.id)
+    return list(session.exec(query.with_for_update() if for_update else query).all())
+
+
+def owned_active(*, session: Session, owner: str) -> list[tuple[int, JobState]]:
+    """``(id, state)`` of the active jobs of ``owner``, in id order."""
+    rows = session.exec(
+        select(Job.id, Job.state)
+        .where(Job.owner == owner, Job.state.in_(ACTIVE_STATES))
+        .order_by(Job.id)
+    ).all()
+    return [(int(i), JobState(st)) for i, st in rows]
 
 
 def update_owned(*, session: Session, job_id: int, owner: str, values: dict[str, Any]) -> bool:

@@ -11,6 +11,7 @@ the job (:func:`store.update_owned`), and every commit is counted and published
 
 from __future__ import annotations
 
+import math
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -58,11 +59,12 @@ class Transitions:
 
     def progress(self, reports: list[tuple[int, dict[str, Any], bool]]) -> None:
         """Write the workers' progress reports, ``(job_id, report, first)``: the job is
-        running; the first report of an attempt sets its start time."""
+        running; the first report of an attempt sets its start time. A report's progress
+        is held within 0-100 % (:func:`percent`)."""
         updates = {}
         for job_id, p, first in reports:
             values = {
-                "progress": float(p.get("progress", 0.0)),
+                "progress": percent(p.get("progress")),
                 "message": str(p.get("message", ""))[:500],
                 "updated_at": utcnow(),
                 "state": JobState.running,
@@ -109,19 +111,22 @@ class Transitions:
     def record(self, job_id: int, outcome: Outcome) -> None:
         """Record a succeeded attempt: its artifact and metric rows, the kind's ``record``
         hook and the final state, in one transaction. Raises :class:`Gone` when the job
-        is no longer this attempt of this server."""
+        is no longer this attempt of this server. Tried again after a database error, it
+        is done once: an attempt already recorded (a commit went through but its answer
+        was lost with the connection) is left as it is."""
         with writing(self.engine) as session:
             job = store.get_job(session=session, job_id=job_id, for_update=self.shared)
-            if job is None or job.state not in ACTIVE_STATES:
+            if job is None or job.owner != self.server_id or job.attempt != outcome.attempt:
                 raise Gone()
-            if job.owner != self.server_id or job.attempt != outcome.attempt:
-                raise Gone()
-            rows = store.add_results(
-                session=session, job_id=job_id, files=outcome.files, metrics=outcome.metrics
-            )
-            self._record_hook(session, job, rows, outcome.metrics)
-            succeeded(job)
-            session.add(job)
+            if job.state != JobState.succeeded:  # else an earlier try's commit went through
+                if job.state not in ACTIVE_STATES:
+                    raise Gone()
+                rows = store.add_results(
+                    session=session, job_id=job_id, files=outcome.files, metrics=outcome.metrics
+                )
+                self._record_hook(session, job, rows, outcome.metrics)
+                succeeded(job)
+                session.add(job)
             fields = store.row_fields(job)
         self._changes.touch({job_id: fields})
 
@@ -141,6 +146,15 @@ class Transitions:
                 session=session, job=job, artifacts=rows, metrics=metrics, summary=summary
             )
         )
+
+
+def percent(value: Any) -> float:
+    """A worker's reported progress as a job's: a number within 0-100 %, 0 for none."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return 0.0
+    return min(100.0, max(0.0, x)) if math.isfinite(x) else 0.0
 
 
 def succeeded(job: Job) -> None:
