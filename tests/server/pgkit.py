@@ -1,5 +1,6 @@
 """A real PostgreSQL 15 for the tests: initdb on a temporary directory, ``postgres`` on a
-free loopback port, one database per test, stopped at the end.
+free loopback port, one database per test, stopped at the end; the fault tests stop and
+start it mid-test (:meth:`PostgresServer.pause`, :meth:`PostgresServer.resume`).
 
 PostgreSQL refuses to run as root: as root the cluster belongs to the ``postgres`` OS user
 (Debian's package creates it) and its commands run through ``runuser``. The binaries are
@@ -73,6 +74,7 @@ class PostgresServer:
             raise RuntimeError(f"{args[0]} failed: {r.stdout[-1500:]}{r.stderr[-1500:]}")
 
     def start(self) -> PostgresServer:
+        """Create the cluster and start it on a free port."""
         self._run(
             str(self.bin / "initdb"),
             "-D",
@@ -87,6 +89,10 @@ class PostgresServer:
             "--no-instructions",
         )
         self.port = _free_port()
+        self._launch()
+        return self
+
+    def _launch(self) -> None:
         opts = (
             f"-p {self.port} -c listen_addresses=127.0.0.1 -k {self.root} -c fsync=off "
             "-c synchronous_commit=off -c full_page_writes=off -c max_connections=400 "
@@ -105,7 +111,40 @@ class PostgresServer:
             "60",
             "start",
         )
-        return self
+
+    def pause(self) -> None:
+        """Stop the server mid-test (``pg_ctl stop -m fast``: its connections are closed,
+        as in an operator's restart), keeping the cluster and its port for :meth:`resume`."""
+        self._pg_ctl_stop()
+
+    def resume(self) -> None:
+        """Start the paused server again on the same port, its data as it was."""
+        self._launch()
+
+    def _pg_ctl_stop(self) -> None:
+        try:
+            self._run(
+                str(self.bin / "pg_ctl"),
+                "-D",
+                str(self.data),
+                "-m",
+                "fast",
+                "-w",
+                "-t",
+                "30",
+                "stop",
+            )
+        except (RuntimeError, subprocess.TimeoutExpired):
+            self._run(str(self.bin / "pg_ctl"), "-D", str(self.data), "-m", "immediate", "stop")
+
+    def running(self) -> bool:
+        """Whether the server runs (``pg_ctl status``)."""
+        r = subprocess.run(
+            [*self._as, str(self.bin / "pg_ctl"), "-D", str(self.data), "status"],
+            capture_output=True,
+            cwd=self.root,
+        )
+        return r.returncode == 0
 
     def url(self, database: str = "postgres") -> str:
         """The SQLAlchemy URL of a database of this cluster."""
@@ -123,21 +162,10 @@ class PostgresServer:
         return self.url(name)
 
     def stop(self) -> None:
+        """Stop the server (if it runs) and delete the cluster."""
         if self.port:
-            try:
-                self._run(
-                    str(self.bin / "pg_ctl"),
-                    "-D",
-                    str(self.data),
-                    "-m",
-                    "fast",
-                    "-w",
-                    "-t",
-                    "30",
-                    "stop",
-                )
-            except (RuntimeError, subprocess.TimeoutExpired):
-                self._run(str(self.bin / "pg_ctl"), "-D", str(self.data), "-m", "immediate", "stop")
+            if self.running():
+                self._pg_ctl_stop()
             self.port = 0
         for _ in range(3):
             shutil.rmtree(self.root, ignore_errors=True)

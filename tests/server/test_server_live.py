@@ -92,14 +92,30 @@ def test_200_concurrent_submissions_from_20_clients_give_exactly_one_job_each(db
     lock = threading.Lock()
     start = threading.Barrier(20)
 
+    busy: list[str] = []
+
+    def post(c: httpx.Client, key: str, body: dict) -> httpx.Response:
+        """Submit until answered, as a client should: a 503 (SQLite's write lock held
+        beyond the busy timeout on a loaded machine) is sent again with the same key
+        after its Retry-After; nothing was written, so the key still makes one job."""
+        for _ in range(30):
+            r = c.post(f"{API}/jobs", json=body, headers={"Idempotency-Key": key})
+            if r.status_code != 503:
+                return r
+            assert r.json()["detail"].startswith("the database is unavailable")
+            with lock:
+                busy.append(key)
+            time.sleep(float(r.headers["Retry-After"]))
+        return r
+
     def client(plan):
         with httpx.Client(base_url=server.url, timeout=60) as c:
             start.wait()
             for key in plan:
                 body = {"kind": "selftest", "params": {"n": 4}, "seed": int(key[-3:])}
                 try:
-                    r = c.post(f"{API}/jobs", json=body, headers={"Idempotency-Key": key})
-                except httpx.HTTPError as e:
+                    r = post(c, key, body)
+                except (httpx.HTTPError, AssertionError, KeyError, ValueError) as e:
                     with lock:
                         errors.append(repr(e))
                     continue
@@ -114,7 +130,8 @@ def test_200_concurrent_submissions_from_20_clients_give_exactly_one_job_each(db
         t.start()
     for t in threads:
         t.join()
-    assert errors == []
+    assert errors == []  # no 500, and every 503 was answered on a retry
+    print(f"{len(busy)} submission(s) answered 503 and sent again")
     assert sorted(answers) == keys
     for key, got in answers.items():
         assert len({job_id for _, job_id in got}) == 1, (key, got)  # one job per key
