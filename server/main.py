@@ -22,10 +22,11 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from . import __version__
 from .config import Settings
 from .db import is_postgres, make_engine, upgrade, wait_reachable
-from .errors import json_safe, validation_error_handler
+from .errors import database_unavailable_handler, json_safe, validation_error_handler
 from .jobs.manager import ExecutorFactory, JobManager
 from .limits import BodyLimitMiddleware
 from .motors import MotorStore
+from .outage import HANDLED as DATABASE_ERRORS
 from .pagecache import PageCache
 from .rig3d.service import start_service
 from .routes import api_router
@@ -94,6 +95,8 @@ def create_app(
     mount_web(app)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(RequestValidationError, validation_error_handler)
+    for db_error in DATABASE_ERRORS:  # an outage or a lock: 503 with Retry-After
+        app.add_exception_handler(db_error, database_unavailable_handler)
     return app
 
 
