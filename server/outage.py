@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sqlite3
 import threading
+import weakref
 
 from sqlalchemy import exc as sa_exc
 from sqlalchemy import text
@@ -101,7 +102,7 @@ class _Probe:
         self.running: threading.Thread | None = None
 
 
-_PROBES: dict[int, _Probe] = {}
+_PROBES: weakref.WeakKeyDictionary[Engine, _Probe] = weakref.WeakKeyDictionary()
 _PROBES_LOCK = threading.Lock()
 
 
@@ -116,7 +117,7 @@ def probe(engine: Engine, timeout_s: float = PROBE_TIMEOUT_S) -> str | None:
     so a server that accepts connections but never answers is reported too.
     """
     with _PROBES_LOCK:
-        state = _PROBES.setdefault(id(engine), _Probe())
+        state = _PROBES.setdefault(engine, _Probe())
     result: list[str | None] = []
 
     def run() -> None:
