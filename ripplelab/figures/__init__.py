@@ -20,8 +20,20 @@ Every builder returns a :class:`FigureSet`; the API serves ``FigureSet.to_dict()
 CLI's ``--plot FILE.html`` writes :func:`write_html` of the same set. A stored job reaches
 them through its kind's adapter, ``job_figures(job)`` (and ``compare_item(job)``) in the
 kind's module, which reads the job as a :class:`.stored.StoredJob`.
+
+The package imports plotly only when a builder is used (the names below are loaded on
+first access): a job worker that imports :mod:`.calibration_arrays` stays without it.
 """
 
-from ._common import Chart, FigureSet, Table, figure_dict, to_html, values, write_html
+import importlib
+
+_COMMON = ("Chart", "FigureSet", "Table", "figure_dict", "to_html", "values", "write_html")
+
+
+def __getattr__(name: str):
+    if name in _COMMON:
+        return getattr(importlib.import_module("._common", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["Chart", "FigureSet", "Table", "figure_dict", "to_html", "values", "write_html"]

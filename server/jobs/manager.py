@@ -33,7 +33,8 @@ out of reach, SQLite locked beyond its busy timeout) nothing is lost and nothing
 The parts, one file each beside this one: the pool and how its workers ended
 (:mod:`.pool`), an attempt's task and files (:mod:`.attempts`), leases, claims and
 requeue (:mod:`.claims`), the row transitions (:mod:`.transitions`), change notification
-(:mod:`.notify`), the pace of tries while the database is out (:mod:`.retry`) and the
+(:mod:`.notify`), the pace of tries while the database is out (:mod:`.retry`), the ends
+it did not take yet (:mod:`.ends`) and the
 SQL they send (:mod:`.store`). This module holds none of the
 database: progress reports are written by :meth:`Transitions.progress`, results recorded
 by :meth:`Transitions.record`, the lease renewed by :meth:`Claims.renew_lease`. Every
@@ -47,7 +48,6 @@ import logging
 import os
 import queue
 import threading
-import time
 from collections.abc import Callable
 from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
@@ -61,10 +61,11 @@ from ..db import is_postgres
 from ..models import JobState
 from ..outage import unavailable
 from . import attempts
-from .attempts import ActiveJob, job_artifact_dir
+from .attempts import ActiveJob
 from .claims import Claims
+from .ends import PendingEnds
 from .events import JobEvents
-from .notify import NOTIFY_CHANNEL, Changes
+from .notify import Changes
 from .pool import (
     MAX_RESTARTS,
     ExecutorFactory,
@@ -74,18 +75,11 @@ from .pool import (
     exit_codes,
     shutdown,
 )
-from .retry import Backoff, Unwritten
+from .retry import Backoff
 from .transitions import Gone, Transitions
 from .worker import Outcome, execute
 
-__all__ = [
-    "MAX_RESTARTS",
-    "NOTIFY_CHANNEL",
-    "ExecutorFactory",
-    "JobManager",
-    "default_executor_factory",
-    "job_artifact_dir",
-]
+__all__ = ["ExecutorFactory", "JobManager"]
 
 log = logging.getLogger("ripplelab.jobs")
 
@@ -109,10 +103,10 @@ class JobManager:
         self._active: dict[int, ActiveJob] = {}
         self._done: queue.Queue[tuple[int, Future]] = queue.Queue()
         self._taking: set[int] = set()  # ids submit() is claiming and starting
-        self._unwritten: dict[int, Unwritten] = {}  # ends the database did not take yet
         self._requeue_reasons: dict[int, str] = {}  # for Claims.own_orphans
         self._backoff = Backoff()
         self._stop = threading.Event()
+        self._ends = PendingEnds(self._backoff, self._stop)  # ends the database did not take
         self._thread: threading.Thread | None = None
         self.events = JobEvents()
         """Committed changes of job rows, for the event streams."""
@@ -159,11 +153,11 @@ class JobManager:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=10)
-        if self._unwritten:
+        if self._ends:
             log.warning(
                 "stopping with the end of job(s) %s not written (the database was "
                 "unavailable): they run again at the next start",
-                sorted(self._unwritten),
+                self._ends.ids(),
             )
         self._changes.join(timeout=5)
         self._claims.give_up_lease()
@@ -288,7 +282,7 @@ class JobManager:
             except Exception:  # a bug: drop the job here, the lease tick requeues it
                 log.exception("finishing job %s", job_id)
                 self._forget(job_id)
-        self._db_step(self._retry_unwritten)
+        self._db_step(self._ends.retry)
         self._give_up_unwritten()
         if self._claims.lease_due():
             self._db_step(self._lease_tick)
@@ -426,7 +420,7 @@ class JobManager:
         return True
 
     def _succeed(self, job_id: int, act: ActiveJob, outcome: Outcome) -> None:
-        self._settle(job_id, lambda: self._record(job_id, act, outcome))
+        self._ends.settle(job_id, lambda: self._record(job_id, act, outcome))
 
     def _record(self, job_id: int, act: ActiveJob, outcome: Outcome) -> None:
         """Record a succeeded attempt and forget it. While the database is unavailable it
@@ -462,48 +456,16 @@ class JobManager:
             self._rows.final(job_id, state, message=message, error=error, traceback=traceback)
             self._forget(job_id)
 
-        self._settle(job_id, write)
+        self._ends.settle(job_id, write)
 
     # ------------------------------------------------------------------ an unavailable database
-
-    def _settle(self, job_id: int, write: Callable[[], None]) -> None:
-        """Write a job's end with ``write`` (which forgets the job); while the database
-        is unavailable keep it to try again (:meth:`_retry_unwritten`)."""
-        kept = self._unwritten.get(job_id)
-        since = kept.since if kept is not None else time.monotonic()
-        if not self._stop.is_set() and self._backoff.ready():
-            try:
-                write()
-            except Exception as e:
-                reason = unavailable(e)
-                if reason is None:
-                    self._unwritten.pop(job_id, None)
-                    raise
-                self._backoff.failed(reason)
-            else:
-                self._unwritten.pop(job_id, None)
-                self._backoff.succeeded()
-                return
-        self._unwritten[job_id] = Unwritten(write=write, since=since)
-
-    def _retry_unwritten(self) -> bool:
-        """Try again to write the ends the database did not take, oldest first."""
-        for job_id, kept in list(self._unwritten.items()):
-            if not self._backoff.ready():
-                break
-            self._settle(job_id, kept.write)
-        return False  # _settle keeps the backoff itself
 
     def _give_up_unwritten(self) -> None:
         """Drop the jobs whose end was not written within ``record_retry_s`` of their
         end, their files deleted: they are requeued when the database is back
         (:meth:`_lease_tick`) and run again at attempt + 1, as after a crash."""
         bound = self.settings.record_retry_s
-        now = time.monotonic()
-        for job_id, kept in list(self._unwritten.items()):
-            if now - kept.since <= bound:
-                continue
-            del self._unwritten[job_id]
+        for job_id in self._ends.overdue(bound):
             with self._lock:
                 act = self._active.get(job_id)
             if act is not None:

@@ -112,7 +112,37 @@ def submit_job(
         params = kind.params.model_validate(job_in.params).model_dump(mode="json")
     except ValidationError as e:
         raise from_validation_error(e, ("body", "params")) from None
-    inputs: dict[str, int] = {}  # what the disk estimate needs to know of the inputs
+    inputs = _job_inputs(kind, params, session, motors)
+    session.rollback()  # end the read: create_job takes the write lock first
+    if job_in.idempotency_key and idempotency_key and job_in.idempotency_key != idempotency_key:
+        raise unprocessable(
+            "the Idempotency-Key header and the body's idempotency_key differ; give one, "
+            "or the same in both",
+            ("body", "idempotency_key"),
+        )
+    key = job_in.idempotency_key or idempotency_key
+    if not (key and session.exec(select(Job.id).where(Job.idempotency_key == key)).first()):
+        refuse_when_full(settings, kind, params, inputs)  # a resubmission gets its job
+    session.rollback()
+    try:
+        job, created = crud.create_job(
+            session=session, kind=kind.name, params=params, seed=job_in.seed, idempotency_key=key
+        )
+    except crud.Conflict as e:
+        raise HTTPException(status_code=409, detail=str(e)) from None
+    if created:
+        manager.submit(job.id)
+    else:
+        response.status_code = 200
+    return JobPublic.model_validate(job)
+
+
+def _job_inputs(kind, params: dict, session, motors) -> dict[str, int]:
+    """What the disk estimate needs to know of a job's inputs (its motor's encoder states,
+    its input files' sizes), checking them: a stored motor that does not exist, cannot
+    be read or cannot run the job is a 422 (a damaged one the 409 naming the artifact),
+    an input file that does not exist a 422. The session is rolled back on a refusal."""
+    inputs: dict[str, int] = {}
     for name in kind.motor_params:  # a stored motor, named by id
         if params.get(name) is None:
             continue
@@ -148,28 +178,7 @@ def submit_job(
             session.rollback()
             raise unprocessable(f"artifact {params[name]} does not exist", ("body", "params", name))
         inputs[name] = int(art.size_bytes or 0)
-    session.rollback()  # end the read: create_job takes the write lock first
-    if job_in.idempotency_key and idempotency_key and job_in.idempotency_key != idempotency_key:
-        raise unprocessable(
-            "the Idempotency-Key header and the body's idempotency_key differ; give one, "
-            "or the same in both",
-            ("body", "idempotency_key"),
-        )
-    key = job_in.idempotency_key or idempotency_key
-    if not (key and session.exec(select(Job.id).where(Job.idempotency_key == key)).first()):
-        refuse_when_full(settings, kind, params, inputs)  # a resubmission gets its job
-    session.rollback()
-    try:
-        job, created = crud.create_job(
-            session=session, kind=kind.name, params=params, seed=job_in.seed, idempotency_key=key
-        )
-    except crud.Conflict as e:
-        raise HTTPException(status_code=409, detail=str(e)) from None
-    if created:
-        manager.submit(job.id)
-    else:
-        response.status_code = 200
-    return JobPublic.model_validate(job)
+    return inputs
 
 
 def check_kind(kind: str | None, loc: tuple[str, ...] = ("query", "kind")) -> None:
