@@ -66,3 +66,18 @@ def test_a_renamed_sim_function_fails_the_import_loudly(monkeypatch):
     finally:
         vars(module).clear()
         vars(module).update(saved)
+
+
+def test_a_worker_loads_no_plotly():
+    """The kinds name their figures functions instead of importing them: a worker process
+    (the kinds and the worker's entry point) imports neither plotly nor the server's app."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, ripplelab.server.jobs.worker, ripplelab.server.jobs.kinds; "
+        "print(sorted(m for m in ('plotly', 'fastapi', 'ripplelab.server.main') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
