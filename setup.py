@@ -6,7 +6,7 @@ The source folders stay where the product's layout puts them (``sim/``, ``server
 ``ripplelab.server.web``. Nothing else is installed at the top level.
 """
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, find_packages, setup
 
 FOLDERS = {
     "ripplelab": "ripplelab",
@@ -19,15 +19,25 @@ FOLDERS = {
 packages = [
     f"{name}.{sub}" if sub else name
     for name, folder in FOLDERS.items()
+    if folder != "web"
     for sub in ("", *find_packages(folder))
 ]
+WEB = [
+    "ripplelab.server.web",
+    *(
+        f"ripplelab.server.web.{p}"
+        for p in find_namespace_packages("web", exclude=["*__pycache__*"])
+    ),
+]
+"""The dashboard's folders, data only: each listed, so that setuptools ships them as
+package data (``web/static/js/pages`` is ``ripplelab.server.web.static.js.pages``)."""
 
 setup(
-    packages=packages,
+    packages=packages + WEB,
     package_dir=FOLDERS,
     package_data={
         # the dashboard's pages and static files, served by ripplelab.server.webapp
-        "ripplelab.server.web": ["*.html", "static/*", "static/**/*"],
+        **{name: ["*.html", "*.js", "*.css", "*.svg"] for name in WEB},
         # the Alembic migrations ship with the server (applied at start and by `ripplelab db`)
         "ripplelab.server": ["migrations/script.py.mako"],
     },

@@ -74,4 +74,5 @@ def test_the_bare_folder_names_do_not_import(name, tmp_path):
 def test_the_dashboard_is_served_from_the_package_data():
     from ripplelab.server.webapp import WEB_DIR
 
-    assert (WEB_DIR / "index.html").is_file() and WEB_DIR.samefile(ROOT / "web")
+    assert (WEB_DIR / "index.html").is_file() and (WEB_DIR / "static" / "favicon.svg").is_file()
+    assert WEB_DIR.parent.name == "server" or WEB_DIR.samefile(ROOT / "web")  # wheel, editable
