@@ -341,7 +341,7 @@ def export_calibration(
 ) -> Response:
     """The calibration as a download: the ripplelab-calibration file (``calibration``)
     or a firmware export (``currents-csv``, ``currents-h``, ``odrive``, ``moteus``,
-    ``ax8000``, ``ax8000-startup``, ``ax8000-check``; formats of ``sim.ptd.export``, the
+    ``ax8000``, ``ax8000-startup``, ``ax8000-check``; formats of ``ripplelab.sim.ptd.exports``, the
     same as ``ripplelab export``), aligned to the device by ``encoder_offset`` and
     ``reverse``. The export's notes (e.g. that stock ODrive firmware cannot load its map,
     or the residual the AX8000's sets leave) are in the ``X-Ripplelab-Notes`` header."""

@@ -1,5 +1,5 @@
 """The job kinds, one module each (parameter model, run function, recording hook), and
-the registry: kind name -> :class:`~server.jobs.base.JobKind`.
+the registry: kind name -> :class:`~ripplelab.server.jobs.base.JobKind`.
 
 :data:`BUILTIN` is the one list of the built-in kinds; every module's ``KIND`` is in it.
 A module that fails to import fails the server's start (a renamed function in ``sim``
