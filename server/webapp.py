@@ -139,7 +139,7 @@ def _add_pages(app: FastAPI) -> None:
         return serve
 
     app.add_api_route("/", page("index"), methods=["GET"], include_in_schema=False)
-    for name in PAGES:
+    for name in (n for n, _ in navigation() if n):  # as site.js lists them, at build time
         app.add_api_route(f"/{name}", page(name), methods=["GET"], include_in_schema=False)
 
 
