@@ -297,3 +297,24 @@ def test_the_pages_describe_the_software_as_it_is(page):
         if _HISTORY.search(line)
     ]
     assert not hits, "\n".join(hits)
+
+
+def test_the_server_page_lists_every_registered_kind_in_each_kind_table():
+    """docs/server.md's tables of job kinds (what each does; what each needs on disk) name
+    exactly the registered kinds: a kind added to the registry is documented there."""
+    from ripplelab.server.jobs.kinds import BUILTIN
+
+    text = (ROOT / "docs" / "server.md").read_text()
+    names = {k.name for k in BUILTIN}
+    tables, current = [], []
+    for line in text.splitlines() + [""]:
+        m = re.match(r"^\| `([a-z_-]+)` \|", line)
+        if m:
+            current.append(m.group(1))
+        elif current:
+            tables.append(current)
+            current = []
+    kind_tables = [set(t) for t in tables if set(t) & names and len(t) >= 3]
+    assert len(kind_tables) >= 2
+    for t in kind_tables:
+        assert t == names
