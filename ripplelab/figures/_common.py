@@ -15,8 +15,8 @@ stored as float32 (seven significant digits), which keeps the payload lean.
 from __future__ import annotations
 
 import base64
+import functools
 import html
-import json
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 import plotly.graph_objects as go
+
+from .resolution import Resolution, View, decimate
 
 PHASES = ("a", "b", "c")
 PHASE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c")
@@ -171,6 +173,13 @@ def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+EMPTY_TEMPLATE = {"data": {"scatter": [{"type": "scatter"}]}}
+"""No plotly.py template, in the form plotly's validation gives an empty one."""
+VALIDATE = False
+"""Whether :func:`figure` validates by default (the tests turn it on to check that the
+JSON is the same either way)."""
+
+
 def figure(
     traces: Iterable[Any],
     *,
@@ -178,19 +187,24 @@ def figure(
     x: str,
     y: str,
     height: int = 420,
-    validate: bool = True,
+    validate: bool | None = None,
     **layout: Any,
 ) -> go.Figure:
     """A figure with its title and the two axis titles (each with its unit).
 
-    ``layout`` entries are merged into the defaults (nested keys update). ``validate=False``
-    skips plotly's property validation, which costs tens of milliseconds per figure: for
-    the hot path of the explorer, whose figures the tests validate.
+    ``layout`` entries are merged into the defaults (nested keys update). Plotly's property
+    validation costs tens of milliseconds a figure (most of a stored job's figures'
+    time), so it is skipped unless ``validate``: the figures are the same document either
+    way (the tests validate every builder's JSON and check that it is), a colour scale
+    named in a trace given as plotly's validation gives it. ``validate=None``:
+    :data:`VALIDATE`.
     """
+    if validate is None:
+        validate = VALIDATE
     base = {
         # no plotly.py template: applying the default one costs ~60 ms a figure and adds
         # 7 kB of JSON; plotly.js's own defaults and the styles below are used instead
-        "template": {},
+        "template": EMPTY_TEMPLATE,
         "title": {"text": title},
         "xaxis": {"title": {"text": x}, "gridcolor": "#e5e5e5", "zeroline": False},
         "yaxis": {"title": {"text": y}, "gridcolor": "#e5e5e5", "zeroline": False},
@@ -200,7 +214,26 @@ def figure(
         "hovermode": "closest",
         "plot_bgcolor": "white",
     }
-    return go.Figure(data=list(traces), layout=_merge(base, layout), _validate=validate)
+    data = list(traces)
+    if not validate:
+        data = [_named_scales(t) for t in data]
+    return go.Figure(data=data, layout=_merge(base, layout), _validate=validate)
+
+
+def _named_scales(trace: Any) -> Any:
+    """A trace dict with a named colour scale (``"Viridis"``) given as its list of stops,
+    as plotly's validation gives it."""
+    if not isinstance(trace, dict) or not isinstance(trace.get("colorscale"), str):
+        return trace
+    return {**trace, "colorscale": _scale(trace["colorscale"], str(trace.get("type", "")))}
+
+
+@functools.cache
+def _scale(name: str, trace_type: str) -> tuple[tuple[float, str], ...]:
+    from _plotly_utils.basevalidators import ColorscaleValidator
+
+    stops = ColorscaleValidator("colorscale", trace_type).validate_coerce(name)
+    return tuple((float(v), str(c)) for v, c in stops)
 
 
 def histogram_bins(v: np.ndarray, n_bins: int) -> tuple[dict[str, float] | None, int]:
@@ -260,16 +293,31 @@ def _encode(obj: Any) -> Any:
     return obj
 
 
-def figure_dict(fig: go.Figure) -> dict[str, Any]:
-    """The figure as JSON (``{"data", "layout"}``), arrays as plotly typed arrays.
+def _parts(fig: go.Figure) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    data, layout = getattr(fig, "_data", None), getattr(fig, "_layout", None)
+    if data is None or layout is None:  # pragma: no cover - another plotly's internals
+        doc = fig.to_plotly_json()
+        return doc["data"], doc["layout"]
+    return data, layout
+
+
+def figure_dict(fig: go.Figure, view: View | None = None) -> dict[str, Any]:
+    """The figure as JSON (``{"data", "layout"}``), arrays as plotly typed arrays; its
+    line traces cut to ``view``'s width and x range (:mod:`.resolution`; every point
+    without a view).
 
     The same document as ``json.loads(fig.to_json())``, made without plotly's generic
     encoder (which re-inspects every element and costs tens of milliseconds a figure).
     """
-    data, layout = getattr(fig, "_data", None), getattr(fig, "_layout", None)
-    if data is None or layout is None:  # pragma: no cover - another plotly's internals
-        return json.loads(fig.to_json())
-    return {"data": [_encode(t) for t in data], "layout": _encode(layout)}
+    return _figure_json(fig, view)[0]
+
+
+def _figure_json(fig: go.Figure, view: View | None) -> tuple[dict[str, Any], Resolution | None]:
+    data, layout = _parts(fig)
+    res = None
+    if view is not None:
+        data, res = decimate(data, layout, width=view.width, x_range=view.x_range)
+    return {"data": [_encode(t) for t in data], "layout": _encode(layout)}, res
 
 
 def cell(v: Any) -> Any:
@@ -297,12 +345,36 @@ class Chart:
     def title(self) -> str:
         return self.figure.layout.title.text or self.key
 
-    def to_dict(self) -> dict[str, Any]:
-        out = {
+    def to_dict(self, view: View | None = None) -> dict[str, Any]:
+        """The chart as JSON; its line traces cut to ``view`` (every point without one).
+        A chart whose traces were cut says so: ``decimated`` (true) and ``resolution``
+        (its plot area's pixel columns, the points of its longest trace and the most
+        points a trace was sent with); one cut to an x range gives it (``x_range``)."""
+        fig, res = _figure_json(self.figure, view)
+        out: dict[str, Any] = {
             "key": self.key,
             "title": self.title,
             "thesis": self.thesis,
-            "figure": figure_dict(self.figure),
+            "figure": fig,
+        }
+        if self.wide:
+            out["wide"] = True
+        if res is not None:
+            out["decimated"] = res.decimated
+            out["resolution"] = res.to_dict()
+        if view is not None and view.x_range is not None:
+            out["x_range"] = list(view.x_range)
+        return out
+
+    def stub(self) -> dict[str, Any]:
+        """The chart without its figure: what a page needs to lay out its card (key,
+        title, thesis figure, height, width) before it asks for the figure."""
+        out: dict[str, Any] = {
+            "key": self.key,
+            "title": self.title,
+            "thesis": self.thesis,
+            "stub": True,
+            "height": self.figure.layout.height,
         }
         if self.wide:
             out["wide"] = True
@@ -375,10 +447,24 @@ class FigureSet:
                 return t
         raise KeyError(f"no table {key!r}; tables: {[t.key for t in self.tables]}")
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, view: View | None = None) -> dict[str, Any]:
+        """The set as JSON: every figure and table at full resolution, or as ``view``
+        asks (:class:`~.resolution.View`: cut to a width, only some figures, the first in
+        full and the rest as stubs, an x range). KeyError for a key it does not hold."""
+        if view is None:
+            return {
+                "figures": [c.to_dict() for c in self.figures],
+                "tables": [t.to_dict() for t in self.tables],
+            }
+        figures = self.figures
+        if view.keys is not None:
+            for k in view.keys:
+                self.chart(k)  # KeyError naming the figures it holds
+            figures = [c for c in figures if c.key in view.keys]
+        first = len(figures) if view.first is None else view.first
         return {
-            "figures": [c.to_dict() for c in self.figures],
-            "tables": [t.to_dict() for t in self.tables],
+            "figures": [c.to_dict(view) if k < first else c.stub() for k, c in enumerate(figures)],
+            "tables": [] if view.keys is not None else [t.to_dict() for t in self.tables],
         }
 
 
