@@ -29,13 +29,18 @@ Endpoints (the stored results' in :mod:`ripplelab.server.routes.result_figures`)
 - ``GET /figures/compare?jobs=1,2[,...]&calibrations=3[,...]`` — at least two results
   overlaid, their metrics side by side.
 
-Errors: 404 an unknown motor, job or calibration; 409 a job that has not succeeded (or
-whose stored results are incomplete); 422 bad input, with a message naming it.
+Every endpoint takes the query of :mod:`ripplelab.server.routes.figure_view`: ``width``
+(the charts' width in CSS pixels, default 1200; line traces are sent with at most two
+points a pixel column, the smallest and the largest of each), ``full=true`` (every point),
+``keys=a,b`` (only these figures), ``first=N`` (the rest as stubs) and ``x0``, ``x1`` (a
+zoomed x range).
+
+Errors: 404 an unknown motor, job, calibration or figure key; 409 a job that has not
+succeeded (or whose stored results are incomplete); 422 bad input, with a message naming it.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 from typing import Annotated, Any, Literal
@@ -60,6 +65,7 @@ from ..schemas import (
     spec_dict,
 )
 from ._responses import IdPath, errors
+from .figure_view import FigureViewDep, send
 
 log = logging.getLogger("ripplelab.figures")
 
@@ -76,8 +82,23 @@ class FigurePublic(BaseModel):
     key: str
     title: str
     thesis: str = Field(description="The thesis figure or table the chart corresponds to.")
-    figure: dict[str, Any] = Field(description="A plotly figure (data, layout) as JSON.")
+    figure: dict[str, Any] | None = Field(
+        None, description="A plotly figure (data, layout) as JSON; none in a stub."
+    )
     wide: bool = Field(False, description="Drawn across the page's width (3D surfaces).")
+    decimated: bool = Field(
+        False,
+        description="Its line traces are cut to the chart's width: the smallest and the "
+        "largest point of every pixel column (full=true sends every point).",
+    )
+    resolution: dict[str, int] | None = Field(
+        None,
+        description="What the traces were cut to: the plot area's pixel columns, the "
+        "points of the longest trace, the most points a trace was sent with.",
+    )
+    x_range: list[float] | None = Field(None, description="The x range asked for (x0, x1).")
+    stub: bool = Field(False, description="Only the card (first=N): ask for it with keys=.")
+    height: int | None = Field(None, description="A stub's chart height in pixels.")
 
 
 class TablePublic(BaseModel):
@@ -126,10 +147,6 @@ class WaveformFigureRequest(WaveformRequest):
         return v
 
 
-def send(fs: FigureSet) -> Response:
-    return Response(json.dumps(fs.to_dict(), allow_nan=False), media_type="application/json")
-
-
 def conflict(msg: str) -> HTTPException:
     return HTTPException(status_code=409, detail=msg)
 
@@ -138,16 +155,17 @@ def conflict(msg: str) -> HTTPException:
 # Motor
 
 
-def _motor_set(m, name: str) -> Response:
+def _motor_set(m, name: str, view) -> Response:
     try:
-        return send(motor_figures(m.P, m.K, m.tau_cog, name=name))
+        fs = motor_figures(m.P, m.K, m.tau_cog, name=name)
     except ValueError as e:
         raise unprocessable(str(e)) from None
+    return send(fs, view)
 
 
 @router.post("/motor", response_model=FigureSetPublic)
 def motor_description_figures(
-    req: MotorFigureRequest, motors: MotorStoreDep, settings: SettingsDep
+    req: MotorFigureRequest, motors: MotorStoreDep, settings: SettingsDep, view: FigureViewDep
 ) -> Response:
     """Back EMF and cogging of a described motor against electrical and mechanical angle,
     and their spectra (figs 7.3, 7.10, 7.12, 7.13, 7.16). Stores nothing."""
@@ -159,17 +177,19 @@ def motor_description_figures(
     if m.n_enc > settings.max_encoder_states:
         raise unprocessable("encoder_states above the server's limit", ("body", "motor"))
     name = req.motor.name or (req.motor.preset if isinstance(req.motor, MotorFromPreset) else "")
-    return _motor_set(m, name or m.name)
+    return _motor_set(m, name or m.name, view)
 
 
 @router.get("/motors/{motor_id:int}", response_model=FigureSetPublic)
-def stored_motor_figures(motor_id: IdPath, session: SessionDep, motors: MotorStoreDep) -> Response:
+def stored_motor_figures(
+    motor_id: IdPath, session: SessionDep, motors: MotorStoreDep, view: FigureViewDep
+) -> Response:
     """The motor figures of a stored motor."""
     found = motors.load(session=session, motor_id=motor_id)
     if found is None:
         raise not_found("motor", motor_id)
     row, m = found
-    return _motor_set(m, row.name)
+    return _motor_set(m, row.name, view)
 
 
 # ----------------------------------------------------------------------------------------
@@ -178,7 +198,11 @@ def stored_motor_figures(motor_id: IdPath, session: SessionDep, motors: MotorSto
 
 @router.post("/waveform", response_model=FigureSetPublic)
 def waveform_figure_set(
-    req: WaveformFigureRequest, session: SessionDep, motors: MotorStoreDep, settings: SettingsDep
+    req: WaveformFigureRequest,
+    session: SessionDep,
+    motors: MotorStoreDep,
+    settings: SettingsDep,
+    view: FigureViewDep,
 ) -> Response:
     """Per-phase current (figs 4.1, 4.2, 4.6), torque output (eq. 2.3) and metrics of a
     method, with other methods overlaid; the same computation as ``POST /waveforms``
@@ -247,13 +271,13 @@ def waveform_figure_set(
             }
         )
     fs = waveform_figures(out, pole_pairs=motor.P, motor_name=name, validate=False)
-    return send(fs)
+    return send(fs, view)
 
 
 # ----------------------------------------------------------------------------------------
 # Studies (chapter 4), computed once per process
 
-_studies: dict[str, bytes] = {}
+_studies: dict[str, FigureSet] = {}
 _studies_lock = threading.Lock()
 
 
@@ -267,20 +291,19 @@ StudyName = Literal[tuple(THESIS_REF)]  # type: ignore[valid-type]
 
 
 @router.get("/studies", response_model=FigureSetPublic)
-def studies(name: StudyName | None = None) -> Response:
+def studies(view: FigureViewDep, name: StudyName | None = None) -> Response:
     """Tables 4.1–4.3 with the thesis's numbers beside and figs 4.1–4.7 (one study with
-    ``name``). The studies are deterministic: computed at the first request, then served
-    from memory."""
+    ``name``). The studies are deterministic: computed at the first request, then kept in
+    memory."""
     key = name or "*"
     with _studies_lock:
-        body = _studies.get(key)
-        if body is None:
+        fs = _studies.get(key)
+        if fs is None:
             fs = FigureSet()
             for n in [name] if name else list(THESIS_REF):
                 fs.extend(study_figures(_study_doc(n)))
-            body = json.dumps(fs.to_dict(), allow_nan=False).encode()
-            _studies[key] = body
-    return Response(body, media_type="application/json")
+            _studies[key] = fs
+    return send(fs, view)
 
 
 __all__ = ["router"]

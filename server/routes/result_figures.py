@@ -25,7 +25,8 @@ from ..jobs.kinds import KINDS
 from ..models import Calibration, Job, JobState
 from ..stored import StoredJobFiles, StoredResultError
 from ._responses import IdPath, errors
-from .figures import FigureSetPublic, conflict, send
+from .figure_view import FigureViewDep, send
+from .figures import FigureSetPublic, conflict
 
 router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 404, 409, 413))
 
@@ -52,7 +53,11 @@ def _drawable() -> list[str]:
 
 @router.get("/jobs/{job_id:int}", response_model=FigureSetPublic)
 def job_figures(
-    job_id: IdPath, session: SessionDep, settings: SettingsDep, motors: MotorStoreDep
+    job_id: IdPath,
+    session: SessionDep,
+    settings: SettingsDep,
+    motors: MotorStoreDep,
+    view: FigureViewDep,
 ) -> Response:
     """The figures of a succeeded job, drawn by its kind (``GET /jobs/kinds`` says which
     kinds have figures)."""
@@ -71,7 +76,7 @@ def job_figures(
         raise conflict(str(e)) from None
     except ValueError as e:  # stored results the builders cannot read
         raise conflict(f"job {job_id}: {e}") from None
-    return send(fs)
+    return send(fs, view)
 
 
 # ----------------------------------------------------------------------------------------
@@ -139,7 +144,11 @@ def _calibration_parts(session, settings, motors, c: Calibration) -> dict[str, A
 
 @router.get("/calibrations/{calibration_id:int}", response_model=FigureSetPublic)
 def calibration_figure_set(
-    calibration_id: IdPath, session: SessionDep, settings: SettingsDep, motors: MotorStoreDep
+    calibration_id: IdPath,
+    session: SessionDep,
+    settings: SettingsDep,
+    motors: MotorStoreDep,
+    view: FigureViewDep,
 ) -> Response:
     """alpha, beta, epsilon and the cogging estimate of a calibration, with what its job
     stored: the cogging of every set-point (figs 7.21, 7.22), the decoupled torque (figs
@@ -158,7 +167,7 @@ def calibration_figure_set(
         )
     except ValueError as e:
         raise conflict(f"calibration {calibration_id}: {e}") from None
-    return send(fs)
+    return send(fs, view)
 
 
 # ----------------------------------------------------------------------------------------
@@ -216,6 +225,7 @@ def compare(
     session: SessionDep,
     settings: SettingsDep,
     motors: MotorStoreDep,
+    view: FigureViewDep,
     jobs: IdList = None,
     calibrations: IdList = None,
 ) -> Response:
@@ -235,7 +245,7 @@ def compare(
         fs = compare_figures(items)
     except ValueError as e:
         raise unprocessable(str(e), ("query",)) from None
-    return send(fs)
+    return send(fs, view)
 
 
 __all__ = ["router"]

@@ -92,9 +92,10 @@ def stored_job(
 
 
 def test_waveform_figures_tdm_flat_sin_not_on_the_cdu_motor(client):
-    """At 4096 states TDM's torque (eq. 2.3) is the reference at every state; SIN ripples."""
+    """At 4096 states TDM's torque (eq. 2.3) is the reference at every state; SIN ripples
+    (every point: full=true)."""
     body = {"motor": {"preset": "cdu"}, "method": "tdm", "tau_ref": 3.0, "overlay": ["SIN"]}
-    d = checked(client.post(f"{FIG}/waveform", json=body))
+    d = checked(client.post(f"{FIG}/waveform?full=true", json=body))
     tdm = values(trace(d, "torque", "TDM torque")["y"])
     sin = values(trace(d, "torque", "SIN torque")["y"])
     assert tdm.size == 4096 and np.ptp(tdm) < 3e-5 and np.ptp(sin) > 0.15
@@ -198,10 +199,11 @@ def _array(client, job_id: int, name: str) -> np.ndarray:
 
 
 def test_rig_job_figures_are_its_logs(client):
-    """A real rig run: the torque, current and tracking traces are the stored logs."""
+    """A real rig run: the torque, current and tracking traces are the stored logs (every
+    point: full=true)."""
     job = _submit(client, "rig", {"method": "tdm", "tau_ref": 2.0, "f_hz": 1.0, "revs": 1})
     assert job["state"] == "succeeded", job
-    d = checked(client.get(f"{FIG}/jobs/{job['id']}"))
+    d = checked(client.get(f"{FIG}/jobs/{job['id']}", params={"full": "true"}))
     tau = _array(client, job["id"], "tau_meas")
     i_fb = _array(client, job["id"], "i_fb")
     assert_allclose(

@@ -70,7 +70,7 @@ def _array(c: TestClient, job_id: int, name: str) -> np.ndarray:
 
 def test_campaign_calibration_draws_h1_and_the_decoupled_torque(served):
     c, ids = served
-    d = c.get(f"{FIG}/calibrations/{ids['calibration']}").json()
+    d = c.get(f"{FIG}/calibrations/{ids['calibration']}", params={"full": "true"}).json()
     check_figure_set(_as_set(d))
     # fig. 7.18: |H1| over the kept orders is the system gain epsilon (its real part's mean,
     # eq. 5.29), with the coherence of eq. 5.30 at least the campaign's 0.9 threshold
@@ -106,7 +106,7 @@ def test_campaign_calibration_draws_h1_and_the_decoupled_torque(served):
 
 def test_campaign_figures_carry_the_currents_of_fig_7_26(served):
     c, ids = served
-    d = c.get(f"{FIG}/jobs/{ids['job']}").json()
+    d = c.get(f"{FIG}/jobs/{ids['job']}", params={"full": "true"}).json()  # every point
     check_figure_set(_as_set(d))
     cur = _array(c, ids["job"], "currents_phase_a")  # (n_cfg, n_t, n_enc)
     assert cur.shape == (2, 2, 4096)
