@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from webkit import ROOT, launch, seed, start_server, wait_ready  # noqa: E402
+from webkit import ROOT, draw_all, launch, seed, start_server, wait_ready  # noqa: E402
 
 
 def views(ids: dict[str, int]) -> list[tuple[str, str, int]]:
@@ -59,8 +59,8 @@ def main(out: Path) -> None:
                     page = contexts[width].new_page()
                     page.goto(server.url + path, wait_until="domcontentloaded", timeout=180_000)
                     wait_ready(page)
-                    # WebGL surfaces (SwiftShader) and responsive redraws
-                    page.wait_for_timeout(10_000 if name == "campaign" else 1500)
+                    draw_all(page)  # the charts below the fold are drawn as they come near
+                    page.wait_for_timeout(1500)  # responsive redraws
                     target = out / f"{name}.png"
                     page.screenshot(path=str(target), full_page=True)
                     print(f"{target.relative_to(ROOT) if target.is_relative_to(ROOT) else target}")

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 
 import pytest
-from webkit import PAGES, page_url, wait_ready
+from webkit import PAGES, draw_all, page_url, wait_ready
 
 AXE = Path(__file__).resolve().parent / "node_modules" / "axe-core" / "axe.min.js"
 
@@ -63,6 +63,7 @@ def test_no_page_violates_a_wcag_2_a_or_aa_rule(page, web_server, seeded, name):
     _need_axe()
     page.goto(page_url(web_server.url, name, seeded), wait_until="domcontentloaded")
     wait_ready(page)
+    draw_all(page)  # every chart, those below the fold drawn as they come near
     page.wait_for_timeout(500)  # plotly's responsive redraw and late rows
     violations = axe_violations(page)
     assert not violations, f"/{name}:\n{readable(violations)}"
@@ -74,6 +75,7 @@ def test_a_tolerance_study_on_the_campaign_page_violates_no_rule(page, web_serve
     _need_axe()
     page.goto(f"{web_server.url}/campaign?job={seeded['tolerance']}", wait_until="domcontentloaded")
     wait_ready(page)
+    draw_all(page)
     page.wait_for_timeout(500)
     violations = axe_violations(page)
     assert not violations, f"/campaign (tolerance):\n{readable(violations)}"

@@ -11,7 +11,7 @@ import numpy as np
 from webkit import open_page, wait_ready
 
 TRACES = """(id) => document.querySelector(id)._fullData.map(t => ({
-  name: t.name, y: Array.from(t.y)}))"""
+  name: t.name, x: Array.from(t.x), y: Array.from(t.y)}))"""
 
 
 def _open(page, base: str, query: str) -> None:
@@ -30,17 +30,28 @@ def _redraw(page, action) -> None:
     page.wait_for_function("() => window.__drawn === true", timeout=120_000)
 
 
-def _trace(page, chart: str, prefix: str) -> np.ndarray:
+def _xy(page, chart: str, prefix: str) -> tuple[np.ndarray, np.ndarray]:
     for t in page.evaluate(TRACES, f"#fig-{chart}-chart"):
         if t["name"].startswith(prefix):
-            return np.asarray(t["y"], dtype=float)
+            return np.asarray(t["x"], dtype=float), np.asarray(t["y"], dtype=float)
     raise AssertionError(f"no trace {prefix!r} on the {chart} chart")
+
+
+def _trace(page, chart: str, prefix: str) -> np.ndarray:
+    """A plotted trace on a grid of 720 mechanical angles (each trace is drawn from the
+    smallest and largest of its states in every pixel column, at their own angles)."""
+    x, y = _xy(page, chart, prefix)
+    return np.interp(np.linspace(0.0, 359.0, 720), x, y)
 
 
 def test_changing_the_method_changes_the_plotted_current(page, web_server):
     _open(page, web_server.url, "motor=cdu&method=sin&tau=2")
+    x, _ = _xy(page, "current", "SIN i_a")
+    # the cdu motor's 4096 encoder states, at most two a pixel column of the chart
+    width = page.evaluate("() => document.querySelector('#fig-current-chart').clientWidth")
+    assert len(x) <= 2 * (width - 90) + 2 < 4096 and x[-1] == 360 * 4095 / 4096
+    assert "of 4,096 points" in page.locator("#fig-current .chart-note").inner_text()
     i_sin = _trace(page, "current", "SIN i_a")
-    assert i_sin.shape == (4096,)  # every encoder state of the cdu motor
     _redraw(page, lambda: page.select_option("#method", "tdm"))
     i_tdm = _trace(page, "current", "TDM i_a")
     assert "method=tdm" in page.url
@@ -56,7 +67,8 @@ def test_changing_the_method_changes_the_plotted_current(page, web_server):
 
 def test_on_cdu_tdm_torque_is_flat_and_sin_torque_is_not(page, web_server):
     _open(page, web_server.url, "motor=cdu&method=tdm&tau=2")
-    tau_tdm = _trace(page, "torque", "TDM")
+    # every point drawn (each column's smallest and largest state) is the reference
+    tau_tdm = _xy(page, "torque", "TDM")[1]
     np.testing.assert_allclose(tau_tdm, 2.0, atol=2e-5)  # float32 payload, 2 Nm reference
     _redraw(page, lambda: page.select_option("#method", "sin"))
     tau_sin = _trace(page, "torque", "SIN")
@@ -103,7 +115,7 @@ def test_the_explorer_refuses_a_set_point_beyond_the_inputs_limits(page, web_ser
         "request",
         lambda r: (
             sent.append(json.loads(r.post_data or "{}"))
-            if r.url.endswith("/figures/waveform")
+            if "/figures/waveform?" in r.url
             else None
         ),
     )

@@ -7,7 +7,16 @@ page: integers in full."""
 from __future__ import annotations
 
 import pytest
-from webkit import CHART_PAGES, PAGES, Watch, is_local, open_page, page_url, wait_ready
+from webkit import (
+    CHART_PAGES,
+    PAGES,
+    Watch,
+    draw_all,
+    is_local,
+    open_page,
+    page_url,
+    wait_ready,
+)
 
 from ripplelab.server import webapp
 from ripplelab.server.jobs.kinds import kinds_on_page, result_pages
@@ -39,6 +48,7 @@ def _check_page(page, url: str, name: str) -> None:
     wait_ready(page)
     page.wait_for_timeout(300)  # late console errors
     if name in CHART_PAGES or name == "compare":
+        draw_all(page)  # those below the fold are drawn as they come near
         n = page.locator(".js-plotly-plot").count()
         assert n > 0, f"/{name} drew no chart"
         # every chart has real data: a trace with points

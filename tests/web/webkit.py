@@ -104,10 +104,16 @@ class Watch:
     def attach(self, page) -> Watch:
         page.on("console", lambda m: self.console.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: self.errors.append(str(e)))
-        page.on("requestfailed", lambda r: self.failed.append(f"{r.url}: {r.failure}"))
+        page.on("requestfailed", self._failed)
         page.on("request", lambda r: None if is_local(r.url) else self.outside.append(r.url))
         page.on("response", self._response)
         return self
+
+    def _failed(self, r) -> None:
+        # the page's own cancellation (the explorer aborts a request its inputs outdated)
+        # is no failure of the server or the network
+        if r.failure != "net::ERR_ABORTED":
+            self.failed.append(f"{r.url}: {r.failure}")
 
     def _response(self, r) -> None:
         if r.status >= 400 and r.status not in self.expected_http:
@@ -129,6 +135,28 @@ class Watch:
 def wait_ready(page, timeout_ms: float = 180_000) -> None:
     """Until the page's first view is drawn (``body[data-ready="1"]``)."""
     page.wait_for_selector("body[data-ready='1']", timeout=timeout_ms, state="attached")
+
+
+DRAW_ALL = """async () => {
+  const cards = Array.from(document.querySelectorAll('.card'))
+    .filter(c => c.querySelector('.chart'));
+  for (const c of cards) {
+    c.scrollIntoView({block: 'center'});
+    await new Promise(r => requestAnimationFrame(() => setTimeout(r, 0)));
+  }
+  return cards.length;
+}"""
+
+
+def draw_all(page, timeout_ms: float = 180_000) -> int:
+    """Scroll every chart's card into view, as a person reading down the page (a chart is
+    drawn when its card comes near), and wait until each is drawn; the number of charts."""
+    n = page.evaluate(DRAW_ALL)
+    page.wait_for_function(
+        "n => document.querySelectorAll('.card[data-drawn]').length >= n", arg=n, timeout=timeout_ms
+    )
+    page.evaluate("() => window.scrollTo(0, 0)")
+    return n
 
 
 def open_page(page, base: str, path: str) -> None:

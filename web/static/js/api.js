@@ -37,10 +37,12 @@ function token() {
   }
 }
 
-/** fetch on the API: JSON in and out; an ApiError carrying the API's message otherwise. */
-export async function api(path, { method = "GET", body, form, headers = {}, cache } = {}) {
+/** fetch on the API: JSON in and out; an ApiError carrying the API's message otherwise.
+ * `signal` (an AbortController's) cancels the request: it then rejects with the AbortError. */
+export async function api(path, { method = "GET", body, form, headers = {}, cache, signal } = {}) {
   const opts = { method, headers: { Accept: "application/json", ...headers } };
   if (cache) opts.cache = cache;
+  if (signal) opts.signal = signal;
   if (method !== "GET" && token()) opts.headers.Authorization = `Bearer ${token()}`;
   if (form) opts.body = form;
   else if (body !== undefined) {
@@ -51,6 +53,7 @@ export async function api(path, { method = "GET", body, form, headers = {}, cach
   try {
     r = await fetch(API + path, opts);
   } catch (e) {
+    if (e.name === "AbortError") throw e;
     throw new ApiError(0, `the server cannot be reached (${e.message})`, null);
   }
   const text = await r.text();
@@ -98,4 +101,19 @@ function askToken() {
 /** A motor choice as the API's body fields: `{motor: {preset}}` or `{motor_id}`. */
 export function motorBody(choice) {
   return /^\d+$/.test(String(choice)) ? { motor_id: Number(choice) } : { motor: { preset: choice } };
+}
+
+/** A figures endpoint as a board's source: `source(query, opts)` asks `path` for the figures
+ * that `query` names (width, first, keys, full, x0, x1: see docs/dashboard.md), with the body
+ * `body` when it is a POST. */
+export function figureSource(path, { method = "GET", body } = {}) {
+  return (query = {}, opts = {}) => {
+    const q = new URLSearchParams();
+    for (const [k, v] of Object.entries(query)) {
+      if (v !== undefined && v !== null && v !== "") q.set(k, String(v));
+    }
+    const sep = path.includes("?") ? "&" : "?";
+    const s = q.toString();
+    return api(`${path}${s ? sep + s : ""}`, { method, body, ...opts });
+  };
 }

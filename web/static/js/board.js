@@ -1,12 +1,46 @@
 // The figure board: the figures and tables of a FigureSet in cards, each chart drawn with
 // Plotly.react (Plotly is the global of /static/vendor/plotly.min.js) and offered as CSV.
+//
+// A board shows what its source gives (`show(source)`, a figures endpoint: api.js's
+// figureSource): the first chart in full and the others as cards (stubs); the first is drawn
+// at once, every other when its card comes near the viewport (IntersectionObserver), asked
+// for then (`keys=`). The server cuts line traces to the width of the board's charts (the
+// smallest and largest point of each pixel column: the card says so); a zoom fetches the
+// visible range again (zoom.js), the CSV button the full data (`full=true`).
 
-import { PLOT_CONFIG, chartLayout, fitLegend } from "./charts.js";
+import { PLOT_CONFIG, chartLayout, fitLegend, whenPlotly } from "./charts.js";
 import { download, figureCsv, tableCsv } from "./csv.js";
 import { h } from "./dom.js";
 import { renderTable } from "./tables.js";
+import { followZoom, unfollowZoom } from "./zoom.js";
 
+const NEAR = "50% 0px"; // a chart is drawn when its card comes within half a screen
 const slug = (s) => String(s).toLowerCase().replace(/[^a-z0-9]+/g, "-").replace(/^-|-$/g, "") || "data";
+const count = (n) => Number(n).toLocaleString("en");
+
+const WEBGL = new Set(["surface", "mesh3d", "scatter3d", "cone", "streamtube", "isosurface", "volume", "scattergl"]);
+const usesWebGL = (f) => Boolean(f && f.figure && (f.figure.data || []).some((t) => WEBGL.has(t.type)));
+
+/** Two traces' JSON alike (their typed arrays' base64 compared as strings): a trace received
+ * again as it was drawn is handed to plotly as the object it already has. */
+function equal(a, b) {
+  if (a === b) return true;
+  if (typeof a !== "object" || typeof b !== "object" || a === null || b === null) return false;
+  if (Array.isArray(a) !== Array.isArray(b)) return false;
+  const ka = Object.keys(a);
+  if (ka.length !== Object.keys(b).length) return false;
+  return ka.every((k) => equal(a[k], b[k]));
+}
+
+/** What a card says of its chart's resolution ("" when every point is drawn). */
+function resolutionNote(f) {
+  const r = f.resolution;
+  if (f.x_range && !f.decimated) return "Every point of the zoomed range (double-click for the whole chart).";
+  if (!f.decimated || !r) return "";
+  const zoom = f.x_range ? "Zoomed" : "Zoom in for every point";
+  return `Drawn from ${count(r.points)} of ${count(r.full_points)} points a trace: the lowest and ` +
+    `highest of each of ${r.columns} pixel columns. ${zoom}; the CSV holds every point.`;
+}
 
 /** Figures and tables of a FigureSet in cards; charts keep their element between renders
  * so that Plotly.react only updates them. */
@@ -18,31 +52,69 @@ export class Board {
     this.groups = groups; // key prefix -> label of the chooser (one chart, one WebGL context)
     this.choice = new Map();
     this.cards = new Map();
-    this.data = new Map();
+    this.data = new Map(); // card id -> the figure (or stub, or table) it shows
+    this.members = new Map(); // card id of a group -> its members
     this.seq = 0;
+    this.source = null;
+    this.width = 0;
+    this.waiting = new Set(); // card ids to draw when near
+    this.batch = new Set(); // card ids whose figures are to be asked for together
+    this.observer = typeof IntersectionObserver === "function"
+      ? new IntersectionObserver((entries) => this._near(entries), { rootMargin: NEAR })
+      : null;
+  }
+
+  /** The width (CSS pixels) of a chart in one column of the board's grid (measured again
+   * when the board's size changes). */
+  chartWidth() {
+    if (this.columnWidth) return this.columnWidth;
+    const tracks = getComputedStyle(this.root).gridTemplateColumns || "";
+    const first = parseFloat(tracks.split(" ")[0]);
+    const w = Number.isFinite(first) && first > 0 ? first : this.root.clientWidth || 1000;
+    this.columnWidth = Math.max(100, Math.min(8000, Math.round(w - 2))); // less the card's border
+    if (!this.resized && typeof ResizeObserver === "function") {
+      this.resized = new ResizeObserver(() => { this.columnWidth = 0; });
+      this.resized.observe(this.root);
+    }
+    return this.columnWidth;
   }
 
   clear(message) {
     for (const card of this.cards.values()) {
       const chart = card.querySelector(".chart");
       if (chart && window.Plotly) Plotly.purge(chart);
+      if (chart) unfollowZoom(chart);
     }
+    if (this.observer) this.observer.disconnect();
+    this.waiting.clear();
+    this.batch.clear();
     this.cards.clear();
     this.data.clear();
+    this.members.clear();
     this.root.replaceChildren();
     if (message) this.root.append(h("div", { class: "empty wide" }, message));
   }
 
-  _card(id, title, thesis, wide, onCsv, name) {
+  /** Ask `source` for the figures (`first` in full, the others as stubs; all in full when
+   * `first` is null) at the width of the board's charts and draw them: resolves when the
+   * first are drawn (then fires `rl:rendered`). `opts` go to the source (`signal`). */
+  async show(source, { first = 1, tablesFirst = true, tag = "", opts = {} } = {}) {
+    const asked = (this.asked = (this.asked || 0) + 1);
+    const width = this.chartWidth();
+    const set = await source({ width, first }, opts);
+    if (asked !== this.asked) return; // a later view was asked for meanwhile
+    this.source = source;
+    this.width = width;
+    await this.render(set, { tablesFirst, tag, eager: first ?? Infinity });
+  }
+
+  _card(id, title, thesis, wide, name) {
     let card = this.cards.get(id);
     if (!card) {
       const head = h("div", { class: "card-head" },
         h("h3", { id: `${id}-title` }),
         h("span", { class: "badge" }),
-        h("button", {
-          type: "button", class: "secondary small csv",
-          onclick: () => onCsv(this.data.get(id)),
-        }, "CSV"));
+        h("button", { type: "button", class: "secondary small csv", onclick: () => this._csv(id) }, "CSV"));
       card = h("section", { class: "card", id, "aria-labelledby": `${id}-title` }, head);
       this.cards.set(id, card);
     }
@@ -55,41 +127,83 @@ export class Board {
     return card;
   }
 
-  _chooser(card, id, item, chart) {
+  /** The CSV of a card: a table's rows, a chart's every point (asked for at full
+   * resolution when the chart was cut to its width or is not loaded yet). */
+  async _csv(id) {
+    const item = this.data.get(id);
+    if (!item) return;
+    if (item.columns) {
+      download(`${slug(item.key)}.csv`, tableCsv(item));
+      return;
+    }
+    let f = item;
+    if ((f.stub || f.decimated || f.x_range) && this.source) {
+      try {
+        f = (await this.source({ full: true, keys: item.key })).figures[0];
+      } catch (e) {
+        this._say(id, `The CSV cannot be made: ${e.message}`);
+        return;
+      }
+    }
+    download(`${slug(f.key)}.csv`, figureCsv(f.figure));
+  }
+
+  _say(id, text) {
+    const card = this.cards.get(id);
+    if (!card) return;
+    let note = card.querySelector(".chart-note");
+    if (!note) {
+      note = h("p", { class: "chart-note muted small" });
+      card.querySelector(".card-head").after(note);
+    }
+    note.textContent = text;
+    note.hidden = !text;
+  }
+
+  _chooser(card, id, item) {
     let sel = card.querySelector("select.chooser");
     if (!sel) {
       sel = h("select", { class: "chooser", id: `${id}-choose`, "aria-label": this.groups[item.group] });
       sel.style.width = "auto";
       card.querySelector(".card-head").insertBefore(sel, card.querySelector(".badge"));
       sel.addEventListener("change", () => {
-        const f = sel._members.find((m) => m.key === sel.value);
+        const f = this.members.get(id).find((m) => m.key === sel.value);
         this.choice.set(id, f.key);
-        this.data.set(id, f);
-        card.querySelector("h3").textContent = f.title;
-        const badge = card.querySelector(".badge");
-        badge.textContent = f.thesis || "";
-        badge.hidden = !f.thesis;
-        const lay = chartLayout(f, chart.clientWidth, chart._legendFit);
-        chart.style.height = `${lay.height}px`;
-        const data = f.figure.data || [];
-        Plotly.react(chart, data, lay, PLOT_CONFIG).then(() => fitLegend(chart, data, lay));
+        this._show(id, f);
+        this._want(id);
       });
     }
-    sel._members = item.members;
     sel.replaceChildren(...item.members.map((m) =>
       h("option", { value: m.key }, m.key.slice(item.group.length).replace(/_/g, " "))));
     sel.value = this.choice.get(id);
   }
 
-  /** Draw a FigureSet; resolves when every chart is drawn (then fires `rl:rendered`). */
-  async render(set, { tablesFirst = true, tag = "" } = {}) {
+  /** Put figure (or stub) `f` in card `id`: its title, badge and chart height. */
+  _show(id, f) {
+    const card = this.cards.get(id);
+    this.data.set(id, f);
+    card.querySelector("h3").textContent = f.title;
+    const badge = card.querySelector(".badge");
+    badge.textContent = f.thesis || "";
+    badge.hidden = !f.thesis;
+    const chart = card.querySelector(".chart");
+    if (f.stub && !chart.classList.contains("js-plotly-plot")) chart.style.height = `${f.height || 420}px`;
+  }
+
+  /** Draw a FigureSet; resolves when its first `eager` charts are drawn (then fires
+   * `rl:rendered`); the others are drawn when their cards come near the viewport.
+   * `source`: where the set came from (the CSV's full data, zoomed ranges, stubs). */
+  async render(set, { tablesFirst = true, tag = "", eager = Infinity, source = null } = {}) {
     const seq = ++this.seq;
+    if (source) {
+      this.source = source;
+      this.width = this.chartWidth();
+    }
     const order = [];
     const tables = (set.tables || []).map((t) => {
       const id = `${this.prefix}tbl-${slug(t.key)}`;
       this.data.set(id, t);
-      const card = this._card(id, t.title, t.thesis, t.wide || t.columns.length > 6, (tt) =>
-        download(`${slug(tt.key)}.csv`, tableCsv(tt)), t.title);
+      const card = this._card(id, t.title, t.thesis, t.wide || t.columns.length > 6, t.title);
       let wrap = card.querySelector(".table-wrap");
       if (!wrap) {
         wrap = h("div", { class: "table-wrap" });
@@ -98,7 +212,6 @@ export class Board {
       wrap.replaceChildren(renderTable(t, { noise: this.noise }));
       return card;
     });
-    const draws = [];
     // figures whose key starts with a group's prefix share one card and a chooser
     const items = [];
     const groupOf = new Map();
@@ -115,17 +228,22 @@ export class Board {
       }
       groupOf.get(p).members.push(f);
     }
-    const figs = items.map((item) => {
+    if (this.observer) this.observer.disconnect();
+    this.waiting.clear();
+    this.batch.clear();
+    const now = [];
+    const figs = items.map((item, k) => {
       const id = `${this.prefix}fig-${slug(item.key)}`;
       let f = item;
       if (item.group) {
         const want = this.choice.get(id);
         f = item.members.find((m) => m.key === want) || item.members[0];
         this.choice.set(id, f.key);
+        this.members.set(id, item.members);
+      } else {
+        this.members.delete(id);
       }
-      this.data.set(id, f);
-      const card = this._card(id, f.title, f.thesis, Boolean(f.wide), (ff) =>
-        download(`${slug(ff.key)}.csv`, figureCsv(ff.figure)), f.title);
+      const card = this._card(id, f.title, f.thesis, Boolean(f.wide), f.title);
       let chart = card.querySelector(".chart");
       if (!chart) {
         // an interactive chart (plotly's mode bar, zoom, hover): a figure named by the card's
@@ -133,11 +251,10 @@ export class Board {
         chart = h("div", { class: "chart", role: "figure", id: `${id}-chart`, "aria-labelledby": `${id}-title` });
         card.append(chart);
       }
-      if (item.group) this._chooser(card, id, item, chart);
-      const wide = Boolean(f.wide) || window.innerWidth < 900;
-      const layout = chartLayout(f, (this.root.clientWidth || 1000) / (wide ? 1 : 2), chart._legendFit);
-      chart.style.height = `${layout.height}px`;
-      draws.push([chart, f.figure.data || [], layout]);
+      if (item.group) this._chooser(card, id, item);
+      this._show(id, f);
+      if (k < eager) now.push(id);
+      else this.waiting.add(id);
       return card;
     });
     order.push(...(tablesFirst ? [...tables, ...figs] : [...figs, ...tables]));
@@ -145,10 +262,14 @@ export class Board {
     for (const [id, card] of this.cards) {
       if (!keep.has(id)) {
         const chart = card.querySelector(".chart");
-        if (chart) Plotly.purge(chart);
+        if (chart) {
+          if (window.Plotly) Plotly.purge(chart);
+          unfollowZoom(chart);
+        }
         card.remove();
         this.cards.delete(id);
         this.data.delete(id);
+        this.members.delete(id);
       }
     }
     const empty = this.root.querySelector(":scope > .empty");
@@ -158,11 +279,124 @@ export class Board {
     });
     if (!order.length) this.root.append(h("div", { class: "empty wide" }, "Nothing to show for this selection."));
     // drawn once in the document, so that each chart takes its card's width
-    await Promise.all(draws.map(([chart, data, layout]) => Plotly.react(chart, data, layout, PLOT_CONFIG)));
-    await Promise.all(draws.map(([chart, data, layout]) => fitLegend(chart, data, layout)));
+    await Promise.all([
+      this._drawAll(now.filter((id) => !this.data.get(id).stub), seq),
+      ...now.filter((id) => this.data.get(id).stub).map((id) => this._want(id, seq)),
+    ]);
+    for (const id of this.waiting) {
+      if (this.observer) this.observer.observe(this.cards.get(id));
+      else this._want(id, seq);
+    }
     if (seq === this.seq) {
       document.body.dataset.rendered = String(Number(document.body.dataset.rendered || 0) + 1);
       document.dispatchEvent(new CustomEvent("rl:rendered", { detail: { figures: figs.length, tag } }));
     }
+  }
+
+  _near(entries) {
+    const ids = [];
+    for (const e of entries) {
+      const id = e.target.id;
+      if (!e.isIntersecting || !this.waiting.has(id)) continue;
+      this.waiting.delete(id);
+      this.observer.unobserve(e.target);
+      ids.push(id);
+    }
+    const loaded = ids.filter((id) => !this.data.get(id).stub);
+    ids.filter((id) => this.data.get(id).stub).forEach((id) => this._want(id, this.seq));
+    this._drawAll(loaded, this.seq);
+  }
+
+  /** Draw the charts of cards `ids`: the 2D ones first, then (after they are painted) the
+   * WebGL ones, which take seconds each in a software renderer. */
+  async _drawAll(ids, seq) {
+    const gl = ids.filter((id) => usesWebGL(this.data.get(id)));
+    await Promise.all(ids.filter((id) => !gl.includes(id)).map((id) => this._draw(id, this.data.get(id), seq)));
+    for (const id of gl) {
+      await new Promise((resolve) => requestAnimationFrame(() => setTimeout(resolve, 0)));
+      await this._draw(id, this.data.get(id), seq);
+    }
+  }
+
+  /** Draw card `id`'s chart, asking for its figure first when the card holds a stub (the
+   * stubs wanted at the same moment in one request). */
+  async _want(id, seq = this.seq) {
+    const f = this.data.get(id);
+    if (!f) return;
+    if (!f.stub) {
+      await this._draw(id, f, seq);
+      return;
+    }
+    this.batch.add(id);
+    if (this.batch.size === 1) {
+      this.pendingBatch = new Promise((resolve) => setTimeout(() => resolve(this._fetch(seq)), 0));
+    }
+    await this.pendingBatch;
+  }
+
+  async _fetch(seq) {
+    const ids = [...this.batch];
+    this.batch.clear();
+    const keys = [...new Set(ids.map((id) => this.data.get(id).key))];
+    let set;
+    try {
+      set = await this.source({ width: this.width, keys: keys.join(",") });
+    } catch (e) {
+      ids.forEach((id) => this._say(id, `This chart cannot be drawn: ${e.message}`));
+      return;
+    }
+    if (seq !== this.seq) return; // another view was drawn meanwhile
+    const byKey = new Map(set.figures.map((f) => [f.key, f]));
+    for (const [id, members] of this.members) {
+      this.members.set(id, members.map((m) => byKey.get(m.key) || m));
+    }
+    const drawn = ids.filter((id) => {
+      const f = byKey.get(this.data.get(id).key);
+      if (f) this._show(id, f);
+      return Boolean(f);
+    });
+    await this._drawAll(drawn, seq);
+  }
+
+  /** Plotly.react of figure `f` in card `id`: the traces whose JSON is that of the trace
+   * already drawn in their place are handed over unchanged (plotly then has nothing to
+   * update for them), and a chart whose traces and layout are all unchanged is not
+   * redrawn at all. */
+  async _draw(id, f, seq) {
+    const card = this.cards.get(id);
+    if (!card || seq !== this.seq || this.data.get(id) !== f) return;
+    const chart = card.querySelector(".chart");
+    const layout = chartLayout(f, chart.clientWidth || this.width, chart._legendFits);
+    const sent = chart._sent || [];
+    const given = f.figure.data || [];
+    const data = given.map((t, k) => (sent[k] && equal(sent[k].json, t) ? sent[k].trace : t));
+    const layoutSig = JSON.stringify(layout);
+    const same = chart._layoutSig === layoutSig && data.length === sent.length &&
+      data.every((t, k) => t === sent[k].trace);
+    if (!same) {
+      await whenPlotly();
+      if (seq !== this.seq) return;
+      chart.style.height = `${layout.height}px`;
+      await Plotly.react(chart, data, layout, PLOT_CONFIG);
+      await fitLegend(chart, data, layout);
+      chart._sent = data.map((t, k) => ({ json: given[k], trace: t }));
+      chart._layoutSig = layoutSig;
+    }
+    card.dataset.drawn = String(Math.round(performance.now())); // ms since navigation
+    this._say(id, resolutionNote(f));
+    if ((f.decimated || f.x_range) && this.source) {
+      const source = this.source;
+      followZoom(chart, {
+        fetchRange: async (x0, x1) => (await source({ width: this.width, keys: f.key, x0, x1 })).figures[0],
+        whole: () => f,
+        drawn: (entry, err) => {
+          if (err) this._say(id, `The zoomed range cannot be drawn: ${err.message}`);
+          else if (entry) this._say(id, resolutionNote(entry));
+          chart._sent = null; // what is drawn is no longer f
+          chart._layoutSig = null;
+        },
+      });
+    }
+    chart.dispatchEvent(new CustomEvent("rl:drawn", { bubbles: true, detail: { key: f.key } }));
   }
 }

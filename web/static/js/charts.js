@@ -1,6 +1,17 @@
 // A chart in its card: plotly's options and the chart's layout (the card's heading carries
 // the title, the width follows the card, a legend below the chart gets the room its rows need).
 
+/** Resolves when plotly.js is there: the pages load it (deferred) after their own module,
+ * which asks for its data meanwhile; deferred scripts have all run at DOMContentLoaded. */
+export function whenPlotly() {
+  if (window.Plotly) return Promise.resolve(window.Plotly);
+  return new Promise((resolve, reject) => {
+    const done = () => (window.Plotly ? resolve(window.Plotly) : reject(new Error("plotly.js did not load")));
+    if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", done, { once: true });
+    else window.addEventListener("load", done, { once: true });
+  });
+}
+
 export const PLOT_CONFIG = {
   responsive: true,
   displaylogo: false,
@@ -8,8 +19,8 @@ export const PLOT_CONFIG = {
 };
 
 /** A figure's layout for its card: the card's heading carries the title, the width follows
- * the card. */
-export function chartLayout(f, width = 0, fit = null) {
+ * the card. `fits`: the legend margins measured on the chart before (fitLegend), by legend. */
+export function chartLayout(f, width = 0, fits = null) {
   const layout = { ...(f.figure.layout || {}), title: undefined, autosize: true };
   delete layout.width;
   if (!layout.height) layout.height = 380;
@@ -17,23 +28,26 @@ export function chartLayout(f, width = 0, fit = null) {
   margin.t = Math.min(margin.t === undefined ? 40 : margin.t, 36);
   if (window.innerWidth < 560) Object.assign(margin, { l: Math.min(margin.l ?? 60, 56), r: 12 });
   layout.margin = margin;
-  legendBelow(layout, f.figure.data || [], width || 520, fit);
+  legendBelow(layout, f.figure.data || [], width || 520, fits);
   return layout;
 }
 
 const legendSigs = new WeakMap(); // layout -> its legend entries, for fitLegend
+const measured = new WeakSet(); // layouts whose legend margin was measured before
 
 /** After drawing: when the legend below the chart came out taller than the margin made
  * for it (plotly wraps and groups the entries its own way), grow the margin and the chart
  * by the difference, so the legend stays under the x axis's title. The measured margin is
- * kept on the chart and used by the next draw with the same legend entries, which then
- * needs no second pass. */
+ * kept on the chart for each legend it has shown (`chart._legendFits`) and used by a later
+ * draw with the same entries, which then needs no second pass. */
 export function fitLegend(chart, data, layout) {
   if (!layout.legend || layout.legend.yref !== "container") return null;
+  if (measured.has(layout)) return null; // its margin is the one measured for this legend
   const lg = chart.querySelector(".legend");
   if (!lg || !lg.getBBox) return null;
   const need = Math.ceil(lg.getBBox().height) + 64;
-  chart._legendFit = { sig: legendSigs.get(layout), b: need };
+  if (!chart._legendFits) chart._legendFits = new Map();
+  chart._legendFits.set(legendSigs.get(layout), need);
   const extra = need - layout.margin.b;
   if (extra <= 4 && extra >= -30) return null; // fits (a little room to spare is fine)
   layout.margin = { ...layout.margin, b: need };
@@ -45,9 +59,9 @@ export function fitLegend(chart, data, layout) {
 }
 
 /** A horizontal legend below the chart sits at the bottom of the figure, under the x
- * axis's title, with the bottom margin grown to hold its rows (the last measured margin
- * for the same entries, else an estimate from the entries and the chart's width). */
-function legendBelow(layout, data, width, fit) {
+ * axis's title, with the bottom margin grown to hold its rows (the margin measured for the
+ * same entries, else an estimate from the entries and the chart's width). */
+function legendBelow(layout, data, width, fits) {
   const lg = layout.legend || {};
   if (lg.orientation !== "h" || !(lg.y < 0) || layout.showlegend === false) return;
   const shown = data.filter((t) => t.showlegend !== false && t.name);
@@ -57,34 +71,62 @@ function legendBelow(layout, data, width, fit) {
   const m = layout.margin;
   const base = m.b ?? 60;
   let b;
-  if (fit && fit.sig === sig) {
-    b = fit.b;
+  if (fits && fits.has(sig)) {
+    b = fits.get(sig);
+    measured.add(layout);
   } else {
-    // entries of one legend group stack in a column; groups and ungrouped entries wrap
-    const cols = new Map();
-    shown.forEach((t, k) => {
-      const g = t.legendgroup || `#${k}`;
-      cols.set(g, [...(cols.get(g) || []), String(t.name)]);
-    });
-    const usable = Math.max(width - 40, 160);
-    let lines = 0;
-    let rowTall = 0;
-    let used = 0;
-    for (const col of cols.values()) {
-      const w = 46 + 6.4 * Math.max(...col.map((n) => n.length)); // symbol, gap, 12 px font
-      if (used && used + w > usable) {
-        lines += rowTall;
-        rowTall = 0;
-        used = 0;
-      }
-      used += w;
-      rowTall = Math.max(rowTall, col.length);
-    }
-    lines += rowTall;
-    b = 64 + 20 * lines + 10;
+    b = 64 + legendRows(shown, width - (m.l ?? 80) - (m.r ?? 80));
   }
   legendSigs.set(layout, sig);
   m.b = Math.max(base, b);
   layout.legend = { ...lg, yref: "container", y: 0, yanchor: "bottom", x: 0, xanchor: "left" };
   layout.height += Math.max(0, m.b - Math.max(base, 84));
+}
+
+let measure = null;
+
+/** The width of a legend entry's text in plotly's 12 px legend font, as this browser sets
+ * it. */
+function textWidth(text) {
+  if (!measure) {
+    measure = document.createElement("canvas").getContext("2d");
+    measure.font = '12px "Open Sans", verdana, arial, sans-serif';
+  }
+  return measure.measureText(text).width;
+}
+
+const ENTRY_H = 19; // plotly's legend entry of one line of 12 px text
+const entryW = (t) => 40 + textWidth(String(t.name)) + 5; // symbol and gap, text, item gap
+
+/** The height (pixels) of a horizontal legend of `shown` traces in a plot area `width`
+ * wide, laid out as plotly does: without legend groups, every entry as wide as the widest
+ * (unless all fit on one row), rows wrapping; with groups, each group a column of its
+ * entries, columns wrapping. */
+function legendRows(shown, width) {
+  const maxWidth = Math.max(width, 100);
+  if (!shown.some((t) => t.legendgroup)) {
+    const widths = shown.map(entryW);
+    if (widths.reduce((a, w) => a + w, 0) < maxWidth) return ENTRY_H + 8;
+    const perRow = Math.max(1, Math.floor((maxWidth - 1) / Math.max(...widths)));
+    return ENTRY_H * Math.ceil(shown.length / perRow) + 8;
+  }
+  const cols = new Map();
+  shown.forEach((t, k) => {
+    const g = t.legendgroup || `#${k}`;
+    cols.set(g, [...(cols.get(g) || []), t]);
+  });
+  let height = 0;
+  let rowTall = 0;
+  let used = 0;
+  for (const col of cols.values()) {
+    const w = Math.max(...col.map(entryW));
+    if (used && used + w > maxWidth) {
+      height += ENTRY_H * rowTall + 10; // plotly's gap between rows of groups
+      rowTall = 0;
+      used = 0;
+    }
+    used += w;
+    rowTall = Math.max(rowTall, col.length);
+  }
+  return height + ENTRY_H * rowTall + 8;
 }

@@ -2,7 +2,7 @@
 // picker of the succeeded jobs of the page's kinds (PAGE_KINDS of the server's registry;
 // ?job=ID in the URL) and GET /figures/jobs/{id}.
 
-import { api, list } from "./api.js";
+import { api, figureSource, list } from "./api.js";
 import { Board } from "./board.js";
 import { $, fillSelect, fmt, h, say } from "./dom.js";
 import { busy, frame, pageLabel, ready } from "./frame.js";
@@ -38,7 +38,9 @@ export function jobPage({ page, groups = {}, onShow = null }) {
     $("#job-info").replaceChildren(h("dl", { class: "kv" }, rows.flatMap(([k, v]) => [h("dt", {}, k), h("dd", {}, v)])));
   }
 
-  async function show(id) {
+  /** Show job `id` (its row from `asked` when already asked for): its parameters, then its
+   * figures, the first chart before the others (Board.show). */
+  async function show(id, asked = null) {
     if (!id) {
       const what = kinds.map(kindName).join(" or ");
       board.clear(`No finished ${what} yet: start one from the Jobs page.`);
@@ -47,24 +49,26 @@ export function jobPage({ page, groups = {}, onShow = null }) {
     setParams({ job: id });
     $("#compare-link").href = `/compare?jobs=${id}`;
     try {
-      const job = await busy(api(`/jobs/${id}`));
+      const job = await busy(asked || api(`/jobs/${id}`));
       if (!kinds.includes(job.kind)) {
-        wrongKind(job);
+        await wrongKind(job);
         return;
       }
       if (onShow) onShow(id, job);
-      const set = await busy(api(`/figures/jobs/${id}`));
       describe(job);
       say(msg, "");
-      await board.render(set);
+      await busy(board.show(figureSource(`/figures/jobs/${id}`)));
     } catch (e) {
       say(msg, e.message, "error");
       board.clear();
     }
   }
 
+  let listed = Promise.resolve();
+
   /** A job of another kind asked for (?job=ID): say so and link the page that shows it. */
-  function wrongKind(job) {
+  async function wrongKind(job) {
+    await listed;
     const here = kinds.map(kindWords).join(" or ");
     const other = RESULT_PAGE[job.kind];
     say(msg, `Job ${job.id} is ${kindWords(job.kind)}, not ${here}.`, "error");
@@ -79,22 +83,34 @@ export function jobPage({ page, groups = {}, onShow = null }) {
 
   select.addEventListener("change", () => show(select.value));
 
-  (async () => {
-    const want = params().job;
+  /** The picker's jobs; false when they cannot be listed (the error said). */
+  async function fillPicker(want) {
     let jobs = [];
     try {
       const all = await Promise.all(kinds.map((k) => list(`/jobs?kind=${k}&state=succeeded`)));
       jobs = all.flat().sort((a, b) => b.id - a.id);
     } catch (e) {
       say(msg, e.message, "error");
-      ready();
-      return;
+      return false;
     }
     const options = jobs.map((j) => [String(j.id), jobLabel(j, false)]);
     if (want && !options.some(([v]) => v === want)) options.unshift([want, `#${want}`]);
     fillSelect(select, options, want);
     select.disabled = !options.length;
-    await show(select.value);
+    return true;
+  }
+
+  (async () => {
+    const want = params().job;
+    if (!want) {
+      if (await fillPicker()) await show(select.value);
+      ready();
+      return;
+    }
+    // a job named in the URL: its row and figures are asked for beside the picker's list
+    const picker = fillPicker(want);
+    listed = picker;
+    await Promise.all([picker, show(want, api(`/jobs/${want}`))]);
     ready();
   })();
 }

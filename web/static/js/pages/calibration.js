@@ -1,7 +1,7 @@
 // Calibration: a stored calibration's alpha, beta, epsilon and figures (figs 7.17-7.22 as far
 // as stored), its exports, and the upload of rig logs that runs a calibration job.
 
-import { api, list } from "../api.js";
+import { api, figureSource, list } from "../api.js";
 import { Board } from "../board.js";
 import { $, fillSelect, fmt, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
@@ -81,9 +81,8 @@ async function show(id) {
   const c = cals.find((x) => String(x.id) === String(id));
   if (c) info(c);
   try {
-    const set = await busy(api(`/figures/calibrations/${id}`));
     say(msg, "");
-    await board.render(set);
+    await busy(board.show(figureSource(`/figures/calibrations/${id}`)));
   } catch (e) {
     say(msg, e.message, "error");
     board.clear();

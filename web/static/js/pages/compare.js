@@ -1,6 +1,6 @@
 // Compare: GET /figures/compare?jobs=..&calibrations=.. for the results ticked (in the URL).
 
-import { api, list } from "../api.js";
+import { figureSource, list } from "../api.js";
 import { Board } from "../board.js";
 import { $, $$, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
@@ -131,9 +131,9 @@ async function draw() {
   if (jobs.length) qs.set("jobs", jobs.join(","));
   if (cals.length) qs.set("calibrations", cals.join(","));
   try {
-    const set = labelMetrics(await busy(api(`/figures/compare?${qs}`)));
+    const figures = figureSource(`/figures/compare?${qs}`);
     say(msg, "");
-    await board.render(set);
+    await busy(board.show(async (query, opts) => labelMetrics(await figures(query, opts))));
   } catch (e) {
     say(msg, e.message, "error");
   }

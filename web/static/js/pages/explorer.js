@@ -1,7 +1,8 @@
-// Method explorer: POST /figures/waveform on every input change (debounced while typing),
-// the per-phase current and torque output (figs 4.1, 4.2, 4.6) and the metrics table.
+// Method explorer: POST /figures/waveform on every input change (debounced while typing;
+// a request still in flight is aborted), the per-phase current and torque output (figs 4.1,
+// 4.2, 4.6) and the metrics table.
 
-import { api, list, motorBody } from "../api.js";
+import { api, figureSource, list, motorBody } from "../api.js";
 import { Board } from "../board.js";
 import { $, debounce, fillSelect, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
@@ -64,15 +65,10 @@ function syncControls() {
   $("#fdm-options").classList.toggle("muted", !fdm);
 }
 
-// one request at a time; changes made meanwhile are sent together when it returns
-let inflight = false;
-let pending = false;
+// the newest input wins: a request still in flight when the inputs change is aborted
+let inflight = null;
 
 async function draw() {
-  if (inflight) {
-    pending = true;
-    return;
-  }
   const s = state();
   if (s.tau === "" || !Number.isFinite(Number(s.tau))) {
     say(el.msg, "Enter a torque set-point in Nm.", "error");
@@ -91,21 +87,22 @@ async function draw() {
     return;
   }
   el.tau.removeAttribute("aria-invalid");
-  setParams(s);
-  inflight = true;
+  if (inflight) inflight.abort();
+  const mine = new AbortController();
+  inflight = mine;
+  // both charts in full (both are in view): the traces cut to the charts' width
+  const source = figureSource("/figures/waveform", { method: "POST", body: body(s) });
   try {
-    const set = await busy(api("/figures/waveform", { method: "POST", body: body(s) }));
+    const shown = board.show(source, { first: null, tablesFirst: false, tag: JSON.stringify(s), opts: { signal: mine.signal } });
+    setParams(s); // while the request is on its way
+    await busy(shown);
+    if (mine.signal.aborted) return;
     say(el.msg, "");
-    await board.render(set, { tablesFirst: false, tag: JSON.stringify(s) });
     document.body.dataset.view = JSON.stringify(s); // the inputs the charts show
   } catch (e) {
-    say(el.msg, e.message, "error");
+    if (e.name !== "AbortError") say(el.msg, e.message, "error");
   } finally {
-    inflight = false;
-    if (pending) {
-      pending = false;
-      draw();
-    }
+    if (inflight === mine) inflight = null;
   }
 }
 

@@ -1,7 +1,7 @@
 // Motor: the back EMF and cogging of a preset, a stored motor or a harmonic description
 // (figs 7.3, 7.10, 7.12, 7.13, 7.16), and the forms that create motors.
 
-import { api, list } from "../api.js";
+import { api, figureSource, list } from "../api.js";
 import { Board } from "../board.js";
 import { $, $$, fillSelect, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
@@ -19,27 +19,27 @@ let presets = [];
 
 async function show(choice, spec) {
   const msg = $("#msg");
-  let set;
+  let source;
+  let info;
+  if (spec) {
+    source = figureSource("/figures/motor", { method: "POST", body: { motor: spec } });
+    info = `Preview of "${spec.name || "motor"}" (not stored).`;
+  } else if (/^\d+$/.test(choice)) {
+    source = figureSource(`/figures/motors/${choice}`);
+    const m = stored.find((x) => String(x.id) === choice);
+    info = m
+      ? `#${m.id} ${m.name}: ${m.pole_pairs} pole pairs, ${m.encoder_states} encoder states, from ${m.source}.`
+      : "";
+  } else {
+    source = figureSource("/figures/motor", { method: "POST", body: { motor: { preset: choice } } });
+    info = `The built-in ${choice} motor (preset).`;
+  }
   try {
-    if (spec) {
-      set = await busy(api("/figures/motor", { method: "POST", body: { motor: spec } }));
-      setParams({ spec: JSON.stringify(spec) });
-      $("#motor-info").textContent = `Preview of "${spec.name || "motor"}" (not stored).`;
-    } else if (/^\d+$/.test(choice)) {
-      set = await busy(api(`/figures/motors/${choice}`));
-      setParams({ motor: choice });
-      const m = stored.find((x) => String(x.id) === choice);
-      $("#motor-info").textContent = m
-        ? `#${m.id} ${m.name}: ${m.pole_pairs} pole pairs, ${m.encoder_states} encoder states, from ${m.source}.`
-        : "";
-    } else {
-      set = await busy(api("/figures/motor", { method: "POST", body: { motor: { preset: choice } } }));
-      setParams({ motor: choice });
-      $("#motor-info").textContent = `The built-in ${choice} motor (preset).`;
-    }
+    await busy(board.show(source));
+    setParams(spec ? { spec: JSON.stringify(spec) } : { motor: choice });
+    $("#motor-info").textContent = info;
     $("#to-explorer").href = spec ? "/explorer" : `/explorer?motor=${encodeURIComponent(choice)}`;
     say(msg, "");
-    await board.render(set);
   } catch (e) {
     say(msg, e.message, "error");
   }

@@ -1,7 +1,7 @@
 // Studies: GET /figures/studies, grouped by study (its tables with the thesis's numbers,
 // then its charts).
 
-import { api } from "../api.js";
+import { figureSource } from "../api.js";
 import { Board } from "../board.js";
 import { $, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
@@ -28,9 +28,14 @@ async function load() {
   setParams({ study: name });
   const msg = $("#msg");
   say(msg, "Computing the studies (the first request after a start takes a while)…", "info");
+  const source = figureSource(`/figures/studies${name ? `?name=${encodeURIComponent(name)}` : ""}`);
+  const root = $("#sections");
+  const probe = new Board(root.appendChild(h("div", { class: "board" }))); // the charts' width
+  const width = probe.chartWidth();
+  probe.root.remove();
   let set;
   try {
-    set = await busy(api(`/figures/studies${name ? `?name=${encodeURIComponent(name)}` : ""}`));
+    set = await busy(source({ width }));
   } catch (e) {
     say(msg, e.message, "error");
     return;
@@ -44,7 +49,6 @@ async function load() {
   };
   set.tables.forEach((t) => add("tables", { ...t, wide: true }));
   set.figures.forEach((f) => add("figures", f));
-  const root = $("#sections");
   root.replaceChildren();
   boards.forEach((b) => b.clear());
   boards = [];
@@ -57,7 +61,8 @@ async function load() {
     // the column, and at least 1: the tables are percentages of the reference, or amperes)
     const b = new Board(grid, { prefix: `${g}-`, noise: { rel: 1e-9, floor: 1 } });
     boards.push(b);
-    draws.push(b.render(items));
+    // the first chart of the page at once, the others as they scroll near
+    draws.push(b.render(items, { source, eager: draws.length ? 0 : 1 }));
   }
   await Promise.all(draws);
 }
