@@ -92,13 +92,11 @@ def run(args) -> int:
 
     from ripplelab.sim.ptd.calibration_file import save_calibration
     from ripplelab.sim.ptd.log_calibration import SENSOR_REFERENCE, TRUE_REFERENCE, calibrate_log
-    from ripplelab.sim.ptd.logs import read_emf
 
     plot = check_plot_path(args.plot)
     if args.pole_pairs is not None and args.pole_pairs < 1:
         raise ValueError(f"--pole-pairs must be at least 1, got {args.pole_pairs}")
-    K = read_emf(args.emf)
-    log = _read_log(args.log, args.encoder_states, K.shape[0])
+    log, K = _read_files(args.log, args.emf, args.encoder_states)
     method = args.method
     res = calibrate_log(
         log,
@@ -164,18 +162,24 @@ def run(args) -> int:
     return 0
 
 
-def _read_log(path: str, encoder_states: int | None, table_states: int):
-    """The log at ``encoder_states``; when not given, at the back-EMF table's
-    ``table_states`` (one row per state) if every run covers exactly those, else at the
-    power of two above the log's largest state (``sim.ptd.logs.read_log``'s default)."""
-    from ripplelab.sim.ptd.logs import read_log
+def _read_files(log_path: str, emf_path: str, encoder_states: int | None):
+    """The log and the back-EMF table, the log read first (its errors said first). The
+    log at ``encoder_states``; when not given, at the power of two above its largest state
+    (``sim.ptd.logs.read_log``'s default), or else at the table's states (one row per
+    state) if every run covers exactly those; a log on neither keeps the first refusal."""
+    from ripplelab.sim.ptd.logs import read_emf, read_log
 
     if encoder_states is not None:
-        return read_log(path, encoder_states=encoder_states)
+        return read_log(log_path, encoder_states=encoder_states), read_emf(emf_path)
     try:
-        return read_log(path, encoder_states=table_states)
-    except ValueError:  # not the table's resolution (e.g. a table to resample): the default
-        return read_log(path)
+        log = read_log(log_path)
+    except ValueError as first:
+        try:
+            K = read_emf(emf_path)
+            return read_log(log_path, encoder_states=K.shape[0]), K
+        except ValueError:
+            raise first from None
+    return log, read_emf(emf_path)
 
 
 def _figures(res, log):

@@ -201,8 +201,8 @@ def _checked_files(settings, log, log_bytes: bytes, emf, emf_bytes, encoder_stat
     except HTTPException as first:
         if encoder_states is not None or emf_bytes is None:
             raise
-        K = _checked_emf(settings, emf_bytes, emf.filename or "emf")
         try:
+            K = _checked_emf(settings, emf_bytes, emf.filename or "emf")
             return _checked_log(settings, log_bytes, log_name, K.shape[0]), K
         except HTTPException:
             raise first from None
