@@ -73,7 +73,11 @@ export class Board {
     const w = Number.isFinite(first) && first > 0 ? first : this.root.clientWidth || 1000;
     this.columnWidth = Math.max(100, Math.min(8000, Math.round(w - 2))); // less the card's border
     if (!this.resized && typeof ResizeObserver === "function") {
-      this.resized = new ResizeObserver(() => { this.columnWidth = 0; });
+      let seen = this.root.clientWidth;
+      this.resized = new ResizeObserver(() => {
+        if (this.root.clientWidth !== seen) this.columnWidth = 0; // not a change of height
+        seen = this.root.clientWidth;
+      });
       this.resized.observe(this.root);
     }
     return this.columnWidth;
@@ -170,6 +174,7 @@ export class Board {
         const f = this.members.get(id).find((m) => m.key === sel.value);
         this.choice.set(id, f.key);
         this._show(id, f);
+        this.waiting.delete(id);
         this._want(id);
       });
     }

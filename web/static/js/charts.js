@@ -7,8 +7,14 @@ export function whenPlotly() {
   if (window.Plotly) return Promise.resolve(window.Plotly);
   return new Promise((resolve, reject) => {
     const done = () => (window.Plotly ? resolve(window.Plotly) : reject(new Error("plotly.js did not load")));
-    if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", done, { once: true });
-    else window.addEventListener("load", done, { once: true });
+    // readyState is "interactive" before the deferred scripts run: wait for the first of
+    // DOMContentLoaded (they have run) and the window's load (it had fired already)
+    if (document.readyState === "complete") {
+      done();
+      return;
+    }
+    document.addEventListener("DOMContentLoaded", done, { once: true });
+    window.addEventListener("load", done, { once: true });
   });
 }
 
