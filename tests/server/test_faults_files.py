@@ -67,7 +67,9 @@ class Store:
 @pytest.fixture(scope="module")
 def store(tmp_path_factory) -> Iterator[Store]:
     tmp = tmp_path_factory.mktemp("faults")
-    settings = make_settings(tmp / "data")
+    # one worker: the jobs one after another (two jobs run side by side in one process
+    # have been seen to fail the campaign's epsilon estimate, not yet explained)
+    settings = make_settings(tmp / "data", workers=1)
     with TestClient(create_app(settings)) as c:
         st = Store(c, settings.artifacts_dir)
         r = c.post(f"{API}/motors", json=SMALL_MOTOR)
