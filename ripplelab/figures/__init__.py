@@ -27,12 +27,16 @@ first access): a job worker that imports :mod:`.calibration_arrays` stays withou
 
 import importlib
 
-_COMMON = ("Chart", "FigureSet", "Table", "figure_dict", "to_html", "values", "write_html")
+_LAZY = {
+    **dict.fromkeys(("Chart", "FigureSet", "Table", "figure_dict", "values"), "._common"),
+    **dict.fromkeys(("to_html", "write_html"), ".html"),
+}
+"""Each public name and the module that defines it."""
 
 
 def __getattr__(name: str):
-    if name in _COMMON:
-        return getattr(importlib.import_module("._common", __name__), name)
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
