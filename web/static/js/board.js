@@ -105,7 +105,9 @@ export class Board {
   async show(source, { first = 1, tablesFirst = true, tag = "", opts = {} } = {}) {
     const asked = (this.asked = (this.asked || 0) + 1);
     const width = this.chartWidth();
-    const set = await source({ width, first }, opts);
+    const answer = source({ width, first }, opts);
+    whenPlotly().catch(() => {}); // compiled while the server builds the figures
+    const set = await answer;
     if (asked !== this.asked) return; // a later view was asked for meanwhile
     this.source = source;
     this.width = width;

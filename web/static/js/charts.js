@@ -1,21 +1,24 @@
 // A chart in its card: plotly's options and the chart's layout (the card's heading carries
 // the title, the width follows the card, a legend below the chart gets the room its rows need).
 
-/** Resolves when plotly.js is there: the pages load it (deferred) after their own module,
- * which asks for its data meanwhile; deferred scripts have all run at DOMContentLoaded. */
+const PLOTLY = "/static/vendor/plotly.min.js";
+let plotly = null;
+
+/** plotly.js (the global `Plotly`), loaded once: a page loads it when it has asked for its
+ * first figures, so that its 4.8 MB compile while the server builds them, and never stands
+ * between the page's first requests. */
 export function whenPlotly() {
   if (window.Plotly) return Promise.resolve(window.Plotly);
-  return new Promise((resolve, reject) => {
-    const done = () => (window.Plotly ? resolve(window.Plotly) : reject(new Error("plotly.js did not load")));
-    // readyState is "interactive" before the deferred scripts run: wait for the first of
-    // DOMContentLoaded (they have run) and the window's load (it had fired already)
-    if (document.readyState === "complete") {
-      done();
-      return;
-    }
-    document.addEventListener("DOMContentLoaded", done, { once: true });
-    window.addEventListener("load", done, { once: true });
-  });
+  if (!plotly) {
+    plotly = new Promise((resolve, reject) => {
+      const script = document.createElement("script");
+      script.src = PLOTLY;
+      script.onload = () => (window.Plotly ? resolve(window.Plotly) : reject(new Error("plotly.js did not load")));
+      script.onerror = () => reject(new Error("plotly.js could not be loaded"));
+      document.head.append(script);
+    });
+  }
+  return plotly;
 }
 
 export const PLOT_CONFIG = {

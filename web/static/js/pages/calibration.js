@@ -155,11 +155,10 @@ $("#upload").addEventListener("submit", async (ev) => {
 (async () => {
   const q = params();
   try {
-    const [fmts, motors] = await Promise.all([exportFormats(), list("/motors")]);
+    const [fmts, motors] = await Promise.all([exportFormats(), list("/motors"), loadList(q.calibration)]);
     formats = fmts;
     fillSelect($("#u-motor"), [["", "(none: the uploaded back EMF)"],
       ...motors.map((m) => [String(m.id), `#${m.id} ${m.name} · ${m.encoder_states} states`])]);
-    await loadList(q.calibration);
   } catch (e) {
     say(msg, e.message, "error");
     ready();

@@ -3,6 +3,7 @@
 
 import { figureSource } from "../api.js";
 import { Board } from "../board.js";
+import { whenPlotly } from "../charts.js";
 import { $, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
 import { params, setParams } from "../url.js";
@@ -35,7 +36,9 @@ async function load() {
   probe.root.remove();
   let set;
   try {
-    set = await busy(source({ width }));
+    const answer = source({ width });
+    whenPlotly().catch(() => {}); // compiled while the server computes the studies
+    set = await busy(answer);
   } catch (e) {
     say(msg, e.message, "error");
     return;
