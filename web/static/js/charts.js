@@ -37,6 +37,13 @@ export function chartLayout(f, width = 0, fits = null) {
   margin.t = Math.min(margin.t === undefined ? 40 : margin.t, 36);
   if (window.innerWidth < 560) Object.assign(margin, { l: Math.min(margin.l ?? 60, 56), r: 12 });
   layout.margin = margin;
+  // tick labels sit in the margins, never past the chart's edge: plotly need not measure
+  // each against it at every draw (its "hide past div", a good part of a redraw's time)
+  for (const k of Object.keys(layout)) {
+    if (/^[xy]axis\d*$/.test(k) && layout[k] && layout[k].ticklabeloverflow === undefined) {
+      layout[k] = { ...layout[k], ticklabeloverflow: "allow" };
+    }
+  }
   legendBelow(layout, f.figure.data || [], width || 520, fits);
   return layout;
 }
