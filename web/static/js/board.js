@@ -17,6 +17,9 @@ import { followZoom, unfollowZoom } from "./zoom.js";
 const NEAR = "50% 0px"; // a chart is drawn when its card comes within half a screen
 const slug = (s) => String(s).toLowerCase().replace(/[^a-z0-9]+/g, "-").replace(/^-|-$/g, "") || "data";
 const count = (n) => Number(n).toLocaleString("en");
+const setText = (el, text) => {
+  if (el.textContent !== text) el.textContent = text;
+};
 
 const WEBGL = new Set(["surface", "mesh3d", "scatter3d", "cone", "streamtube", "isosurface", "volume", "scattergl"]);
 const usesWebGL = (f) => Boolean(f && f.figure && (f.figure.data || []).some((t) => WEBGL.has(t.type)));
@@ -124,13 +127,21 @@ export class Board {
       card = h("section", { class: "card", id, "aria-labelledby": `${id}-title` }, head);
       this.cards.set(id, card);
     }
-    card.querySelector("h3").textContent = title;
-    const badge = card.querySelector(".badge");
-    badge.textContent = thesis || "";
-    badge.hidden = !thesis;
-    card.querySelector(".csv").setAttribute("aria-label", `Download the data of ${name} as CSV`);
+    this._label(card, title, thesis);
+    const csv = card.querySelector(".csv");
+    const label = `Download the data of ${name} as CSV`;
+    if (csv.getAttribute("aria-label") !== label) csv.setAttribute("aria-label", label);
     card.classList.toggle("wide", Boolean(wide));
     return card;
+  }
+
+  /** A card's heading and thesis badge (the DOM written only where it changes: a redraw
+   * of the explorer rewrites nothing it need not lay out again). */
+  _label(card, title, thesis) {
+    setText(card.querySelector("h3"), title);
+    const badge = card.querySelector(".badge");
+    setText(badge, thesis || "");
+    if (badge.hidden !== !thesis) badge.hidden = !thesis;
   }
 
   /** The CSV of a card: a table's rows, a chart's every point (asked for at full
@@ -162,8 +173,8 @@ export class Board {
       note = h("p", { class: "chart-note muted small" });
       card.querySelector(".card-head").after(note);
     }
-    note.textContent = text;
-    note.hidden = !text;
+    setText(note, text);
+    if (note.hidden !== !text) note.hidden = !text;
   }
 
   _chooser(card, id, item) {
@@ -189,10 +200,7 @@ export class Board {
   _show(id, f) {
     const card = this.cards.get(id);
     this.data.set(id, f);
-    card.querySelector("h3").textContent = f.title;
-    const badge = card.querySelector(".badge");
-    badge.textContent = f.thesis || "";
-    badge.hidden = !f.thesis;
+    this._label(card, f.title, f.thesis);
     const chart = card.querySelector(".chart");
     if (f.stub && !chart.classList.contains("js-plotly-plot")) chart.style.height = `${f.height || 420}px`;
   }
@@ -216,7 +224,8 @@ export class Board {
         wrap = h("div", { class: "table-wrap" });
         card.append(wrap);
       }
-      wrap.replaceChildren(renderTable(t, { noise: this.noise }));
+      if (!equal(wrap._table, t)) wrap.replaceChildren(renderTable(t, { noise: this.noise }));
+      wrap._table = t;
       return card;
     });
     // figures whose key starts with a group's prefix share one card and a chooser
@@ -383,7 +392,7 @@ export class Board {
     if (!same) {
       await whenPlotly();
       if (seq !== this.seq) return;
-      chart.style.height = `${layout.height}px`;
+      if (chart.style.height !== `${layout.height}px`) chart.style.height = `${layout.height}px`;
       await Plotly.react(chart, data, layout, PLOT_CONFIG);
       await fitLegend(chart, data, layout);
       chart._sent = data.map((t, k) => ({ json: given[k], trace: t }));
