@@ -215,6 +215,7 @@ export class Board {
       this.width = this.chartWidth();
     }
     const order = [];
+    const fills = []; // the tables' rows: below the charts, filled in once they are drawn
     const tables = (set.tables || []).map((t) => {
       const id = `${this.prefix}tbl-${slug(t.key)}`;
       this.data.set(id, t);
@@ -224,10 +225,15 @@ export class Board {
         wrap = h("div", { class: "table-wrap" });
         card.append(wrap);
       }
-      if (!equal(wrap._table, t)) wrap.replaceChildren(renderTable(t, { noise: this.noise }));
-      wrap._table = t;
+      fills.push(() => {
+        if (!equal(wrap._table, t)) wrap.replaceChildren(renderTable(t, { noise: this.noise }));
+        wrap._table = t;
+      });
       return card;
     });
+    // tables above the charts are filled at once; below them, after the charts' draws,
+    // which would otherwise lay the new rows out again at each of their measurements
+    if (tablesFirst) fills.splice(0).forEach((fill) => fill());
     // figures whose key starts with a group's prefix share one card and a chooser
     const items = [];
     const groupOf = new Map();
@@ -299,6 +305,7 @@ export class Board {
       this._drawAll(now.filter((id) => !this.data.get(id).stub), seq),
       ...now.filter((id) => this.data.get(id).stub).map((id) => this._want(id, seq)),
     ]);
+    if (seq === this.seq) fills.forEach((fill) => fill());
     for (const id of this.waiting) {
       if (this.observer) this.observer.observe(this.cards.get(id));
       else this._want(id, seq);
@@ -327,7 +334,7 @@ export class Board {
    * WebGL ones, which take seconds each in a software renderer. */
   async _drawAll(ids, seq) {
     const gl = ids.filter((id) => usesWebGL(this.data.get(id)));
-    await Promise.all(ids.filter((id) => !gl.includes(id)).map((id) => this._draw(id, this.data.get(id), seq)));
+    for (const id of ids.filter((x) => !gl.includes(x))) await this._draw(id, this.data.get(id), seq);
     for (const id of gl) {
       await new Promise((resolve) => requestAnimationFrame(() => setTimeout(resolve, 0)));
       await this._draw(id, this.data.get(id), seq);
