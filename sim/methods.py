@@ -138,6 +138,14 @@ def _mean_em_torque(tau_ref: float, tau_cog: np.ndarray | None) -> float:
 # Methods
 
 
+def torque_constant(motor: Motor) -> float:
+    """Torque per ampere of q current (Nm/A, amplitude-invariant): ``3/2 mean(k_q)``
+    (eq. 2.42), the constant a drive's field-oriented control divides its torque command
+    by; :func:`sin_current` is ``tau / torque_constant`` on the unit q-axis currents."""
+    _, k_q = _q_frame(motor)
+    return 1.5 * float(np.mean(k_q))
+
+
 def sin_current(
     motor: Motor, tau_ref: float, *, star: bool = False, tau_cog: np.ndarray | None = None
 ) -> np.ndarray:

@@ -213,6 +213,21 @@ def cdu_rig() -> Rig:
     return Rig(plant=Plant(Ko=winding_gain(cs, est)), current_sensor=cs, estimates=est, name="cdu")
 
 
+def ideal_current_sensors(rig: Rig) -> Rig:
+    """``rig`` with current chains that read true: no gain, offset or divider errors,
+    and the controller's estimates equal to the chains' gain and offset (``alpha = 1``,
+    ``beta = 0``, eqs 5.1–5.2); the ADC's noise and quantisation are kept."""
+    cs = rig.current_sensor.replace(
+        e_lem=(0.0, 0.0, 0.0),
+        e_div=(0.0, 0.0, 0.0),
+        e_adc=0.0,
+        V_os=(0.0, 0.0, 0.0),
+        n_os=(0.0, 0.0, 0.0),
+    )
+    est = rig.estimates.replace(G_star=float(cs.G[0]), o_star=float(cs.o[0]))
+    return rig.replace(current_sensor=cs, estimates=est)
+
+
 def rig_for(motor, rig: Rig | None = None) -> Rig:
     """``rig`` (default :func:`cdu_rig`) with an encoder of the motor's table length.
 

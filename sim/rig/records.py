@@ -161,3 +161,74 @@ STATS = np.dtype(
 PROGRESS_STRIDE = 1 << 16
 """Control samples between the kernel's progress writes (a power of two)."""
 assert PROGRESS_STRIDE & (PROGRESS_STRIDE - 1) == 0
+
+# ---- the drive's motion controller (drive mode) -----------------------------------------
+SERVO_OFF = 0  # no motion controller: the reference tables of the current loops (§6.4.3)
+SERVO_TORQUE = 1  # the drive's torque command: ``torque_ff`` plus its compensation
+SERVO_VELOCITY = 2  # velocity PI on the encoder's estimate -> torque command
+SERVO_POSITION = 3  # position P -> velocity PI -> torque command
+PROC_NONE = 0  # no calibration procedure runs in the drive
+PROC_ODRIVE = 1  # ODrive v0.5.x anticogging calibration: one bin per settled position
+PROC_LEARN = 2  # ODrive's on-line learning (auto-anticog): the map follows the velocity error
+COMP_NONE = 0  # no compensation map applied
+COMP_TORQUE_BINS = 1  # map (Nm) of the bin the position estimate is in, added to the torque
+COMP_IQ_LINEAR = 2  # map (A) interpolated on the encoder's count, added to the q current
+MAP_MAX = 4096
+"""Bins of a drive's compensation map at most."""
+
+SERVO = np.dtype(
+    [
+        ("mode", "i8"),  # SERVO_OFF, SERVO_TORQUE, SERVO_VELOCITY, SERVO_POSITION
+        ("tick_num", "i8"),  # the drive ticks tick_num times every tick_den samples
+        ("tick_den", "i8"),
+        ("dt", "f8"),  # the drive's control period (s)
+        ("pll_kp", "f8"),  # encoder estimator: position gain (1/s)
+        ("pll_ki", "f8"),  # ... and velocity gain (1/s^2)
+        ("pll_snap", "?"),  # ... its speed set to 0 below 0.5 dt pll_ki (ODrive's estimator)
+        ("pos_gain", "f8"),  # position loop ((rad/s)/rad)
+        ("vel_gain", "f8"),  # velocity loop (Nm per rad/s)
+        ("vel_int_gain", "f8"),  # velocity integrator (Nm per rad/s per s)
+        ("vel_limit", "f8"),  # velocity command limit (rad/s)
+        ("torque_limit", "f8"),  # torque command limit (Nm)
+        ("kt", "f8"),  # torque per A of q current (Nm/A)
+        ("pos_set", "f8"),  # position set-point (rad, from encoder state 0)
+        ("vel_set", "f8"),  # velocity set-point (rad/s); the position set-point moves with
+        # it in SERVO_POSITION
+        ("torque_ff", "f8"),  # torque feed-forward (Nm)
+        ("proc", "i8"),  # PROC_NONE, PROC_ODRIVE, PROC_LEARN
+        ("comp", "i8"),  # COMP_NONE, COMP_TORQUE_BINS, COMP_IQ_LINEAR
+        ("n_bins", "i8"),  # bins of the map over one revolution
+        ("cal_pos_thr", "f8"),  # PROC_ODRIVE: position error to sample a bin (rad)
+        ("cal_vel_thr", "f8"),  # ... and speed (rad/s)
+        ("learn_gain", "f8"),  # PROC_LEARN: A per (rad/s) of velocity error per s
+        ("learn_max", "f8"),  # ... each bin's limit (A)
+        ("log_stride", "i8"),  # samples between two rows of the drive's log
+    ]
+)
+"""The drive's motion controller and its procedure for one operating point."""
+
+DLOG = np.dtype(
+    [
+        ("t", "f8"),  # time (s)
+        ("pos", "f8"),  # the drive's position estimate (rad)
+        ("vel", "f8"),  # the drive's velocity estimate (rad/s)
+        ("theta", "f8"),  # true position (rad)
+        ("omega", "f8"),  # true speed (rad/s)
+        ("torque_cmd", "f8"),  # torque command with its compensation (Nm)
+        ("vel_int", "f8"),  # velocity integrator's torque (Nm)
+        ("iq_cmd", "f8"),  # q current command (A)
+        ("iq_meas", "f8"),  # q current as the drive measures it (A)
+        ("tau_true", "f8"),  # true motor torque, electromagnetic + cogging (Nm)
+    ]
+)
+"""One row of the drive's log, every ``log_stride`` samples."""
+
+DSTAT = np.dtype(
+    [
+        ("bins_done", "i8"),  # PROC_ODRIVE: bins sampled
+        ("t_done", "f8"),  # PROC_ODRIVE: time the last bin was sampled (s), else 0
+        ("n_ticks", "i8"),  # drive ticks run
+        ("n_limited", "i8"),  # ticks with the torque command at its limit
+    ]
+)
+"""Counters of the drive of one run."""

@@ -35,6 +35,8 @@ from .checks import (
 )
 from .params import Rig
 from .records import (
+    DLOG,
+    DSTAT,
     INIT,
     LOG,
     LOOP_CLOSED,
@@ -44,6 +46,7 @@ from .records import (
     MECH_FREE,
     MECH_LOCKED,
     PARAMS,
+    SERVO,
     STATS,
     TRACE,
 )
@@ -386,18 +389,63 @@ class Batch:
     tables: tuple
     inj: np.ndarray
     n_trace: int = 0
+    drive: DriveArrays | None = None
 
 
-def make_batch(prm, init, refs, tabs, inj=None, *, trace: bool = False) -> Batch:
+@dataclass(frozen=True, slots=True)
+class DriveArrays:
+    """The drive's inputs and outputs of a batch in drive mode (:mod:`sim.rig.kernel.servo`),
+    one row per operating point.
+
+    Parameters
+    ----------
+    drv : ndarray (n_ops,) of SERVO
+    maps : ndarray (n_ops, n_bins) of float
+        Each point's compensation map: read by the drive, and written by its procedure.
+    dlog : ndarray (n_ops, n_dlog) of DLOG
+        The drive's log, written by the kernel.
+    dstat : ndarray (n_ops,) of DSTAT
+        The drive's counters, written by the kernel.
+    uq : ndarray (n_enc, 3)
+        Unit q-axis currents per encoder state (:func:`sim.methods.q_axis`).
+    """
+
+    drv: np.ndarray
+    maps: np.ndarray
+    dlog: np.ndarray
+    dstat: np.ndarray
+    uq: np.ndarray
+
+    def as_args(self) -> tuple:
+        """The kernel's ``dv`` argument."""
+        return (self.drv, self.maps, self.dlog, self.dstat, self.uq)
+
+
+def no_drive(n_ops: int) -> tuple:
+    """The kernel's ``dv`` argument of a batch without a drive: every point
+    ``SERVO_OFF``, empty maps and logs (the same types, so one compiled loop serves)."""
+    return (
+        np.zeros(n_ops, SERVO),
+        np.zeros((n_ops, 1)),
+        np.zeros((n_ops, 0), DLOG),
+        np.zeros(n_ops, DSTAT),
+        np.zeros((1, 3)),
+    )
+
+
+def make_batch(
+    prm, init, refs, tabs, inj=None, *, trace: bool = False, drive: DriveArrays | None = None
+) -> Batch:
     """A :class:`Batch` of the per-point records ``prm`` and ``init`` (sequences or
     arrays) and reference tables; with ``trace``, room for every sample of the longest
-    run. The fixed-point PI's range is checked (:func:`check_pi_exact`)."""
+    run; with ``drive``, in drive mode. The fixed-point PI's range is checked
+    (:func:`check_pi_exact`)."""
     prm = np.ascontiguousarray(np.stack(prm) if not isinstance(prm, np.ndarray) else prm)
     init = np.ascontiguousarray(np.stack(init) if not isinstance(init, np.ndarray) else init)
     check_pi_exact(prm, init)
     inj = np.zeros((0, 3)) if inj is None else np.ascontiguousarray(inj, dtype=float)
     n_trace = int(init["n_steps"].max()) if trace else 0
-    return Batch(prm, init, np.ascontiguousarray(refs), tabs, inj, n_trace)
+    return Batch(prm, init, np.ascontiguousarray(refs), tabs, inj, n_trace, drive)
 
 
 Progress = Callable[[float, str], None]
@@ -434,7 +482,11 @@ def simulate(
     stats = np.zeros(n_ops, STATS)
     K, dK, cog, dcog = batch.tables
     n_cores = numba.get_num_threads() if parallel else 1
-    data = (batch.prm, batch.init, batch.refs, K, dK, cog, dcog, batch.inj, logs, traces, stats)
+    dv = no_drive(n_ops) if batch.drive is None else batch.drive.as_args()
+    data = (
+        *(batch.prm, batch.init, batch.refs, K, dK, cog, dcog, batch.inj),
+        *(logs, traces, stats, dv),
+    )
     calls = []
     for orders in lane_groups(batch.prm, batch.init, n_cores):
         if orders.shape[0] > 1:

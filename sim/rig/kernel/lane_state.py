@@ -24,11 +24,16 @@ _I, _ACC, _D, _KV, _DSUM, _VSUM, _DD = 19, 22, 25, 28, 31, 34, 37  # three rows 
 _KS, _DKS = 40, 43  # the back EMF table's row of the lane's state and its step (three each)
 _COGS, _DCOGS = 46, 47  # the cogging table's entry of the lane's state and its step
 _ACCQ, _C, _R = 48, 51, 54  # fixed-point integral, ADC reading, reference (whole counts)
-_NF = 57
+# the drive's motion controller (drive mode, :mod:`.drive`): position and velocity
+# estimates (counts, counts/s), velocity integrator (Nm), q current command and measured
+# (A), torque command (Nm), position set-point (rad)
+_PEST, _VEST, _VINT, _IQC, _IQM, _TCMD, _PSET = 57, 58, 59, 60, 61, 62, 63
+_NF = 64
 # integer rows
 _OP, _K, _SABS, _S, _NSUM, _NSAT, _NLOG, _NSTEPS, _NLOGR, _SLOG0 = range(10)
 _EV = 10  # the lane has per-lane work this sample
-_NI = 11
+_TACC, _DLN = 11, 12  # the drive's tick accumulator, its log rows written
+_NI = 13
 # noise stream rows: the log's, then one per phase's ADC
 _RNG, _RNGS = 0, 1
 _NU = 4

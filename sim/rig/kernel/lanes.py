@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..records import DELAY_RING, LOOP_CLOSED, LOOP_OFF, PROGRESS_STRIDE
+from ..records import DELAY_RING, LOOP_CLOSED, LOOP_OFF, PROGRESS_STRIDE, SERVO_OFF
 from .lane_state import (
     _ACC,
     _ACCQ,
@@ -43,13 +43,16 @@ from .lane_state import (
     _NSUM,
     _NU,
     _OP,
+    _PEST,
     _PHI,
+    _PSET,
     _R,
     _RNG,
     _RNGS,
     _S,
     _SABS,
     _SLOG0,
+    _TACC,
     _TAU,
     _TCOG,
     _TEM,
@@ -73,6 +76,7 @@ from .lane_state import (
 from .logs import _close_state, _decode, _open_row
 from .noise import _seed
 from .phase import _delayed_duty, _injected, _pi_float, _ring_slots
+from .servo import _drive_refs, _drive_sample
 from .shaft import _housing, _shaft
 
 _PROGRESS_MASK = PROGRESS_STRIDE - 1
@@ -111,15 +115,20 @@ whole vectors."""
 
 
 @njit(cache=True, nogil=True)
-def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, order, n_lanes):
+def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, order, n_lanes):
     """Run the operating points ``order`` (row indices of ``prm``, ``init``, ``refs``,
     ``logs``, ``traces``, ``stats``) in up to ``n_lanes`` (at most :data:`LANES`) lanes;
     see the notes above.
 
     The points share every :data:`~sim.rig.records.PARAMS` field but the brake's
     ``c_brake`` and the drive's ``omega_set`` (:func:`~sim.rig.startup.simulate` groups
-    them so); the other fields are read from the first point.
+    them so); the other fields are read from the first point. ``dv`` is the drive's
+    ``(drv, maps, dlog, dstat, uq)``: its :data:`~sim.rig.records.SERVO` record, map,
+    log and counters per point and the unit q-axis currents; in drive mode (the first
+    point's ``drv["mode"]`` is not ``SERVO_OFF``, :mod:`.drive`) the references come from
+    the drive's motion controller instead of ``refs``.
     """
+    drv, maps, dlog, dstat, uq = dv
     n_ops = order.shape[0]
     L = min(n_lanes, n_ops, LANES)
     if L <= 0:
@@ -161,6 +170,8 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
     loop = prm0["loop"]
     mech = prm0["mech"]
     powered = loop != LOOP_OFF
+    servo = drv[order[0]]["mode"] != SERVO_OFF  # drive mode
+    g_star = 1.0 / w_star
     ntr = traces.shape[1]
     G0, G1, G2 = G[0], G[1], G[2]
     O0, O1, O2 = O[0], O[1], O[2]
@@ -222,8 +233,14 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             I[_S, l] = sl
             _enter_state(F, l, sl, K, dK, cog, dcog)
             enc = _decode(sl, gray)
-            for p in range(3):
-                F[_R + p, l] = np.float64(refs[o, enc, p])
+            if servo:  # the drive's estimator starts at the count, its tick at once
+                F[_PEST, l] = np.float64(sa)
+                F[_PSET, l] = drv[o]["pos_set"]
+                I[_TACC, l] = drv[o]["tick_den"] - drv[o]["tick_num"]
+                _drive_refs(F, l, uq, enc, g_star, o_star, n_max)
+            else:
+                for p in range(3):
+                    F[_R + p, l] = np.float64(refs[o, enc, p])
             seed = ini["seed"]
             U[_RNG, l] = _seed(seed)
             for p in range(3):
@@ -241,6 +258,8 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
             F[_TEM, l] = 0.0
             for p in range(3):
                 F[_KV + p, l] = F[_KS + p, l] + fl * F[_DKS + p, l]
+        if servo:  # the drive's motion controller at its own rate (.servo)
+            _drive_sample(F, I, active, dv, gray, ts, n_per_rad, (w_star, g_star, o_star, n_max))
         if powered:
             # the three phase loops: ADC (eqs 7.12-7.16) and controller (§6.4.3)
             if loop == LOOP_CLOSED and fixed:
@@ -353,8 +372,11 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
                 I[_S, l] = sl
                 _enter_state(F, l, sl, K, dK, cog, dcog)
                 enc = _decode(sl, gray)
-                for p in range(3):
-                    F[_R + p, l] = np.float64(refs[o, enc, p])
+                if servo:
+                    _drive_refs(F, l, uq, enc, g_star, o_star, n_max)
+                else:
+                    for p in range(3):
+                        F[_R + p, l] = np.float64(refs[o, enc, p])
                 j = s_new - I[_SLOG0, l]
                 nl = I[_NLOGR, l]
                 _close_state(logs[o], j, nl, F[_TSUM, l], I[_NSUM, l], dsum_v, vsum_v, l, powered)
@@ -413,15 +435,15 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orde
 
 
 @njit(cache=True, nogil=True)
-def simulate_batch(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, order, n_lanes):
+def simulate_batch(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, order, n_lanes):
     """Run the operating points ``order`` (rows of ``prm``, ``init``, ``refs``, ``logs``)
     on one core, up to ``n_lanes`` at a time (:func:`_run_lanes`)."""
-    _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, order, n_lanes)
+    _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, order, n_lanes)
 
 
 @njit(cache=True, parallel=True, nogil=True)
 def simulate_batch_parallel(
-    prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, orders, n_lanes
+    prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, orders, n_lanes
 ):
     """As :func:`simulate_batch`, one row of ``orders`` (operating points, padded with -1)
     per core."""
@@ -430,4 +452,6 @@ def simulate_batch_parallel(
         m = 0
         while m < row.shape[0] and row[m] >= 0:
             m += 1
-        _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, row[:m], n_lanes)
+        _run_lanes(
+            prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, row[:m], n_lanes
+        )
