@@ -191,6 +191,7 @@ def run_servo(
     position: float = 0.0,
     omega: float = 0.0,
     seed: int = 1,
+    commutation: Motor | None = None,
 ) -> ServoRun:
     """Run ``servo`` on the rig for ``duration`` seconds (or until its procedure ends).
 
@@ -201,7 +202,9 @@ def run_servo(
     run in the drive: ``{"name": "odrive", "pos_thr": rad, "vel_thr": rad/s}`` or
     ``{"name": "learn", "gain": A/(rad/s)/s, "max": A}``, which writes the map. The
     shaft starts at ``position`` (rad) and ``omega`` (rad/s), with the brake at
-    ``brake`` strength (0–1, eq. B.1). The log has a row every ``1 / log_hz`` s.
+    ``brake`` strength (0–1, eq. B.1). The log has a row every ``1 / log_hz`` s. The
+    drive commutates on the back EMF of ``commutation`` (its estimate of the motor, by
+    default the true one): the unit q-axis currents and ``K_t`` of its fundamental.
     """
     rig = rig_for(motor) if rig is None else rig
     check_rig_motor(motor, rig)
@@ -228,7 +231,10 @@ def run_servo(
             raise ValueError(f"comp_map must be {n_bins} finite values")
         mp[0] = cm
     sets = (pos_set, vel_set, torque_ff, stride, n_bins)
-    d = _servo_record(servo, motor, rig, mode, sets, comp, procedure or {})
+    est = motor if commutation is None else commutation
+    if est.n_enc != motor.n_enc:
+        raise ValueError("commutation: the estimate must have the motor's encoder states")
+    d = _servo_record(servo, est, rig, mode, sets, comp, procedure or {})
     prm = rig_params(rig)
     prm["c_brake"] = brake * rig.brake.c
     init = np.zeros((), INIT)
@@ -240,7 +246,7 @@ def run_servo(
     init["n_log"] = 0
     init["n_steps"] = n_steps
     init["n_expect"] = n_steps
-    uq = np.ascontiguousarray(q_axis(motor), dtype=float)
+    uq = np.ascontiguousarray(q_axis(est), dtype=float)
     arrays = DriveArrays(
         np.atleast_1d(d),
         mp,
