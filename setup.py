@@ -38,6 +38,8 @@ setup(
     package_data={
         # the dashboard's pages and static files, served by ripplelab.server.webapp
         **{name: ["*.html", "*.js", "*.css", "*.svg"] for name in WEB},
+        # the vendored plotly.js bundle's licence and provenance beside it
+        "ripplelab.server.web.static.vendor": ["*.js", "*.LICENSE", "README.md"],
         # the Alembic migrations ship with the server (applied at start and by `ripplelab db`)
         "ripplelab.server": ["migrations/script.py.mako"],
     },

@@ -3,7 +3,9 @@
 - ``/`` and ``/<page>`` (``/explorer``, ``/jobs``, ...): the HTML pages of ``web/``.
 - ``/static/...``: the dashboard's CSS and JavaScript modules (``web/static``).
 - ``/static/vendor/plotly.min.js``: the plotly.js bundle that ships inside the ``plotly``
-  wheel (``plotly/package_data/plotly.min.js``).
+  wheel (``plotly/package_data/plotly.min.js``), for the charts that need WebGL (3D);
+  ``/static/vendor/plotly-cartesian.min.js``: plotly.js's cartesian bundle of the same
+  version (MIT, ``web/static/vendor/``, see its README), for every 2D chart.
 - ``/docs`` and ``/redoc``: Swagger UI and ReDoc from the assets of the ``fastapi-offline``
   wheel (MIT; Swagger UI is Apache-2.0, ReDoc MIT), under ``/static/apidocs``. ReDoc's bundle
   links its footer logo to Redocly's CDN; it is served with that one address pointing at the
@@ -109,6 +111,11 @@ def plotly_js() -> Path | None:
     return _package_file("plotly", "package_data", "plotly.min.js")
 
 
+PLOTLY_2D = WEB_DIR / "static" / "vendor" / "plotly-cartesian.min.js"
+"""plotly.js's cartesian bundle (npm's ``plotly.js-cartesian-dist-min``), kept in the source
+tree at the version of the wheel's ``plotly.min.js``."""
+
+
 def apidocs_dir() -> Path | None:
     """Swagger UI and ReDoc assets of the installed ``fastapi-offline`` wheel."""
     return _package_file("fastapi_offline", "static")
@@ -144,7 +151,7 @@ def _add_pages(app: FastAPI) -> None:
 
 
 def _add_scripts(app: FastAPI) -> None:
-    """The generated ``site.js`` and the installed plotly's bundle."""
+    """The generated ``site.js``, the installed plotly's bundle and the cartesian one."""
     site = site_js().encode()
 
     @app.get("/static/js/site.js", include_in_schema=False)
@@ -157,6 +164,10 @@ def _add_scripts(app: FastAPI) -> None:
         if path is None:
             raise HTTPException(status_code=404, detail="the plotly package is not installed")
         return FileResponse(path, media_type="text/javascript", headers=_CACHE)
+
+    @app.get("/static/vendor/plotly-cartesian.min.js", include_in_schema=False)
+    async def plotly_cartesian() -> FileResponse:
+        return FileResponse(PLOTLY_2D, media_type="text/javascript", headers=_CACHE)
 
 
 def _add_apidocs(app: FastAPI, docs: Path | None) -> None:

@@ -43,6 +43,9 @@ def test_the_wheel_holds_one_top_level_name_with_the_pages_and_migrations(wheel)
         "ripplelab/server/web/index.html",
         "ripplelab/server/web/static/favicon.svg",
         "ripplelab/server/web/static/css/app.css",
+        "ripplelab/server/web/static/vendor/plotly-cartesian.min.js",
+        "ripplelab/server/web/static/vendor/plotly-cartesian.LICENSE",
+        "ripplelab/server/web/static/vendor/README.md",
         "ripplelab/server/migrations/script.py.mako",
     ):
         assert f in names, f

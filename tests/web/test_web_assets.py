@@ -1,5 +1,6 @@
-"""The dashboard's files as the server serves them: pages at /, plotly from the plotly wheel,
-Swagger UI and ReDoc from local assets, and nothing in them that names another host."""
+"""The dashboard's files as the server serves them: pages at /, plotly from the plotly wheel
+and its cartesian bundle from web/static/vendor, Swagger UI and ReDoc from local assets, and
+nothing in them that names another host."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from fastapi.testclient import TestClient
 
 from ripplelab.server.config import Settings
 from ripplelab.server.main import create_app
-from ripplelab.server.webapp import PAGES, WEB_DIR, plotly_js
+from ripplelab.server.webapp import PAGES, PLOTLY_2D, WEB_DIR, plotly_js
 
 EXTERNAL = re.compile(r"""(?:src|href)\s*=\s*["']?(?:https?:)?//""", re.I)
 
@@ -36,6 +37,26 @@ def test_plotly_is_the_bundle_of_the_plotly_wheel(client):
     r = client.get("/static/vendor/plotly.min.js")
     assert r.status_code == 200 and "javascript" in r.headers["content-type"]
     assert r.content == plotly_js().read_bytes()
+
+
+VERSION = re.compile(rb"plotly\.js (?:\(cartesian - minified\) )?v(\d+\.\d+\.\d+)")
+
+
+def _plotly_version(js: bytes) -> str:
+    return VERSION.search(js[:400])[1].decode()
+
+
+def test_the_cartesian_bundle_is_the_vendored_one_of_the_wheels_plotly_js_version(client):
+    """The 2D charts' bundle is served from web/static/vendor with its licence beside it,
+    and is the plotly.js version of the wheel's full bundle (a page draws its 2D and 3D
+    charts with the same plotly.js)."""
+    r = client.get("/static/vendor/plotly-cartesian.min.js")
+    assert r.status_code == 200 and "javascript" in r.headers["content-type"]
+    assert r.content == PLOTLY_2D.read_bytes()
+    assert "max-age" in r.headers["cache-control"]
+    assert _plotly_version(r.content) == _plotly_version(plotly_js().read_bytes())
+    licence = (PLOTLY_2D.parent / "plotly-cartesian.LICENSE").read_text()
+    assert "MIT License" in licence and "Plotly" in licence
 
 
 @pytest.mark.parametrize("path", ["/docs", "/redoc"])

@@ -1,14 +1,17 @@
 // The figure board: the figures and tables of a FigureSet in cards, each chart drawn with
-// Plotly.react (Plotly is the global of /static/vendor/plotly.min.js) and offered as CSV.
+// Plotly.react (plotly.js's cartesian bundle, the full one for a WebGL chart: charts.js) and
+// offered as CSV.
 //
 // A board shows what its source gives (`show(source)`, a figures endpoint: api.js's
 // figureSource): the first chart in full and the others as cards (stubs); the first is drawn
 // at once, every other when its card comes near the viewport (IntersectionObserver), asked
-// for then (`keys=`). The server cuts line traces to the width of the board's charts (the
+// for then (`keys=`). A figure with an `alt` (a map's 3D surface) gets a button that draws
+// the alternative in its card, asked for then; the alternatives are no cards of their own.
+// The server cuts line traces to the width of the board's charts (the
 // smallest and largest point of each pixel column: the card says so); a zoom fetches the
 // visible range again (zoom.js), the CSV button the full data (`full=true`).
 
-import { PLOT_CONFIG, chartLayout, fitLegend, whenPlotly } from "./charts.js";
+import { PLOT_CONFIG, chartLayout, fitLegend, whenPlotly, whenPlotlyFull } from "./charts.js";
 import { download, figureCsv, tableCsv } from "./csv.js";
 import { h } from "./dom.js";
 import { renderTable } from "./tables.js";
@@ -23,6 +26,10 @@ const setText = (el, text) => {
 
 const WEBGL = new Set(["surface", "mesh3d", "scatter3d", "cone", "streamtube", "isosurface", "volume", "scattergl"]);
 const usesWebGL = (f) => Boolean(f && f.figure && (f.figure.data || []).some((t) => WEBGL.has(t.type)));
+// the trace types of plotly.js's cartesian bundle; a chart with any other is drawn by the full one
+const CARTESIAN = new Set(["scatter", "bar", "box", "contour", "heatmap", "histogram", "histogram2d",
+  "histogram2dcontour", "image", "pie", "scatterternary", "violin"]);
+const needsFull = (f) => (f.figure.data || []).some((t) => !CARTESIAN.has(t.type || "scatter"));
 
 /** Two traces' JSON alike (their typed arrays' base64 compared as strings): a trace received
  * again as it was drawn is handed to plotly as the object it already has. */
@@ -33,6 +40,14 @@ function equal(a, b) {
   const ka = Object.keys(a);
   if (ka.length !== Object.keys(b).length) return false;
   return ka.every((k) => equal(a[k], b[k]));
+}
+
+/** Purge a chart with the bundle that drew it. */
+function purge(chart) {
+  if (chart._plotly) chart._plotly.purge(chart);
+  chart._plotly = null;
+  chart._sent = null;
+  chart._layoutSig = null;
 }
 
 /** What a card says of its chart's resolution ("" when every point is drawn). */
@@ -57,6 +72,9 @@ export class Board {
     this.cards = new Map();
     this.data = new Map(); // card id -> the figure (or stub, or table) it shows
     this.members = new Map(); // card id of a group -> its members
+    this.alts = new Map(); // key of an alternative view -> its figure (or stub)
+    this.altOn = new Set(); // card ids that show their figure's alternative
+    this.base = new Map(); // card id -> its figure (whose alternative it may show)
     this.seq = 0;
     this.source = null;
     this.width = 0;
@@ -89,8 +107,10 @@ export class Board {
   clear(message) {
     for (const card of this.cards.values()) {
       const chart = card.querySelector(".chart");
-      if (chart && window.Plotly) Plotly.purge(chart);
-      if (chart) unfollowZoom(chart);
+      if (chart) {
+        purge(chart);
+        unfollowZoom(chart);
+      }
     }
     if (this.observer) this.observer.disconnect();
     this.waiting.clear();
@@ -98,6 +118,7 @@ export class Board {
     this.cards.clear();
     this.data.clear();
     this.members.clear();
+    this.alts.clear();
     this.root.replaceChildren();
     if (message) this.root.append(h("div", { class: "empty wide" }, message));
   }
@@ -186,7 +207,7 @@ export class Board {
       sel.addEventListener("change", () => {
         const f = this.members.get(id).find((m) => m.key === sel.value);
         this.choice.set(id, f.key);
-        this._show(id, f);
+        this._show(id, this._view(id, f));
         this.waiting.delete(id);
         this._want(id);
       });
@@ -194,6 +215,40 @@ export class Board {
     sel.replaceChildren(...item.members.map((m) =>
       h("option", { value: m.key }, m.key.slice(item.group.length).replace(/_/g, " "))));
     sel.value = this.choice.get(id);
+  }
+
+  /** What card `id` draws of figure `f`: `f`, or its alternative when the card's button
+   * asks for it. */
+  _view(id, f) {
+    if (!f.alt || !this.altOn.has(id)) return f;
+    return this.alts.get(f.alt.key) || { key: f.alt.key, title: f.title, thesis: f.thesis, stub: true, height: f.height };
+  }
+
+  /** Card `id`'s button for its figure's alternative view (`base.alt`), pressed when the
+   * card shows it; none when the figure has no alternative. */
+  _altButton(card, id, base) {
+    let btn = card.querySelector("button.alt");
+    if (!base.alt) {
+      if (btn) btn.remove();
+      return;
+    }
+    if (!btn) {
+      btn = h("button", { type: "button", class: "secondary small alt", "aria-pressed": "false" });
+      card.querySelector(".card-head").insertBefore(btn, card.querySelector(".csv"));
+      btn.addEventListener("click", () => {
+        const on = !this.altOn.has(id);
+        if (on) this.altOn.add(id);
+        else this.altOn.delete(id);
+        btn.setAttribute("aria-pressed", String(on));
+        const members = this.members.get(id);
+        const shown = members ? members.find((m) => m.key === this.choice.get(id)) : this.base.get(id);
+        this._show(id, this._view(id, shown));
+        this.waiting.delete(id);
+        this._want(id);
+      });
+    }
+    setText(btn, base.alt.label);
+    btn.setAttribute("aria-pressed", String(this.altOn.has(id)));
   }
 
   /** Put figure (or stub) `f` in card `id`: its title, badge and chart height. */
@@ -237,7 +292,10 @@ export class Board {
     // figures whose key starts with a group's prefix share one card and a chooser
     const items = [];
     const groupOf = new Map();
+    const altKeys = new Set((set.figures || []).filter((f) => f.alt).map((f) => f.alt.key));
+    this.alts = new Map((set.figures || []).filter((f) => altKeys.has(f.key)).map((f) => [f.key, f]));
     for (const f of set.figures || []) {
+      if (altKeys.has(f.key)) continue; // drawn in its figure's card, when asked for
       const p = Object.keys(this.groups).find((g) => f.key.startsWith(g));
       if (!p) {
         items.push(f);
@@ -274,7 +332,9 @@ export class Board {
         card.append(chart);
       }
       if (item.group) this._chooser(card, id, item);
-      this._show(id, f);
+      this.base.set(id, f);
+      this._altButton(card, id, f);
+      this._show(id, this._view(id, f));
       if (k < eager) now.push(id);
       else this.waiting.add(id);
       return card;
@@ -285,7 +345,7 @@ export class Board {
       if (!keep.has(id)) {
         const chart = card.querySelector(".chart");
         if (chart) {
-          if (window.Plotly) Plotly.purge(chart);
+          purge(chart);
           unfollowZoom(chart);
         }
         card.remove();
@@ -373,8 +433,10 @@ export class Board {
     for (const [id, members] of this.members) {
       this.members.set(id, members.map((m) => byKey.get(m.key) || m));
     }
+    for (const k of this.alts.keys()) if (byKey.has(k)) this.alts.set(k, byKey.get(k));
     const drawn = ids.filter((id) => {
       const f = byKey.get(this.data.get(id).key);
+      if (f && !this.alts.has(f.key)) this.base.set(id, f);
       if (f) this._show(id, f);
       return Boolean(f);
     });
@@ -397,11 +459,16 @@ export class Board {
     const same = chart._layoutSig === layoutSig && data.length === sent.length &&
       data.every((t, k) => t === sent[k].trace);
     if (!same) {
-      await whenPlotly();
-      if (seq !== this.seq) return;
+      const P = await (needsFull(f) ? whenPlotlyFull() : whenPlotly());
+      if (seq !== this.seq || this.data.get(id) !== f) return;
+      if (chart._plotly && chart._plotly !== P) { // drawn by the other bundle
+        purge(chart);
+        unfollowZoom(chart);
+      }
       if (chart.style.height !== `${layout.height}px`) chart.style.height = `${layout.height}px`;
-      await Plotly.react(chart, data, layout, PLOT_CONFIG);
-      await fitLegend(chart, data, layout);
+      chart._plotly = P;
+      await P.react(chart, data, layout, PLOT_CONFIG);
+      await fitLegend(chart, data, layout, P);
       chart._sent = data.map((t, k) => ({ json: given[k], trace: t }));
       chart._layoutSig = layoutSig;
     }

@@ -1,24 +1,68 @@
 // A chart in its card: plotly's options and the chart's layout (the card's heading carries
 // the title, the width follows the card, a legend below the chart gets the room its rows need).
 
-const PLOTLY = "/static/vendor/plotly.min.js";
-let plotly = null;
+// plotly.js in two bundles of the same version: the cartesian one (2D traces: scatter, bar,
+// box, histogram, heatmap, contour...; 1.5 MB) draws every 2D chart, the full one (4.8 MB,
+// from the plotly wheel) only the WebGL charts (the 3D surfaces), loaded when one is drawn.
+const PLOTLY_2D = "/static/vendor/plotly-cartesian.min.js";
+const PLOTLY_FULL = "/static/vendor/plotly.min.js";
+let plotly2d = null;
+let plotlyFull = null;
 
-/** plotly.js (the global `Plotly`), loaded once: a page loads it when it has asked for its
- * first figures, so that its 4.8 MB compile while the server builds them, and never stands
- * between the page's first requests. */
+function loadScript(src) {
+  return new Promise((resolve, reject) => {
+    const script = document.createElement("script");
+    script.src = src;
+    script.onload = resolve;
+    script.onerror = () => reject(new Error(`${src} could not be loaded`));
+    document.head.append(script);
+  });
+}
+
+/** plotly.js's cartesian bundle (the global `Plotly`), loaded once: a page loads it when
+ * it has asked for its first figures, so that it compiles while the server builds them,
+ * and never stands between the page's first requests. */
 export function whenPlotly() {
-  if (window.Plotly) return Promise.resolve(window.Plotly);
-  if (!plotly) {
-    plotly = new Promise((resolve, reject) => {
-      const script = document.createElement("script");
-      script.src = PLOTLY;
-      script.onload = () => (window.Plotly ? resolve(window.Plotly) : reject(new Error("plotly.js did not load")));
-      script.onerror = () => reject(new Error("plotly.js could not be loaded"));
-      document.head.append(script);
+  if (!plotly2d) {
+    plotly2d = window.Plotly
+      ? Promise.resolve(window.Plotly)
+      : loadScript(PLOTLY_2D).then(() => {
+          if (!window.Plotly) throw new Error("plotly.js did not load");
+          return window.Plotly;
+        });
+  }
+  return plotly2d;
+}
+
+/** The full plotly.js (gl3d and the other WebGL traces), loaded once, when a chart needs
+ * it; it is kept apart from the global `Plotly` (the cartesian bundle, which drew the
+ * page's other charts): each chart is drawn, redrawn and purged by the bundle that drew it. */
+export function whenPlotlyFull() {
+  if (!plotlyFull) {
+    plotlyFull = whenPlotly().then((Plotly2d) => {
+      let full = null;
+      // the bundle ends with `window.Plotly = Plotly`: caught here, as it runs
+      Object.defineProperty(window, "Plotly", {
+        configurable: true,
+        get: () => Plotly2d,
+        set: (v) => { full = v; },
+      });
+      const restore = () =>
+        Object.defineProperty(window, "Plotly", { configurable: true, writable: true, value: Plotly2d });
+      return loadScript(PLOTLY_FULL).then(
+        () => {
+          restore();
+          if (!full) throw new Error("plotly.js (full) did not load");
+          return full;
+        },
+        (e) => {
+          restore();
+          throw e;
+        },
+      );
     });
   }
-  return plotly;
+  return plotlyFull;
 }
 
 export const PLOT_CONFIG = {
@@ -56,7 +100,7 @@ const measured = new WeakSet(); // layouts whose legend margin was measured befo
  * by the difference, so the legend stays under the x axis's title. The measured margin is
  * kept on the chart for each legend it has shown (`chart._legendFits`) and used by a later
  * draw with the same entries, which then needs no second pass. */
-export function fitLegend(chart, data, layout) {
+export function fitLegend(chart, data, layout, P = window.Plotly) {
   if (!layout.legend || layout.legend.yref !== "container") return null;
   if (measured.has(layout)) return null; // its margin is the one measured for this legend
   const lg = chart.querySelector(".legend");
@@ -71,7 +115,7 @@ export function fitLegend(chart, data, layout) {
   chart.style.height = `${layout.height}px`;
   // react, not relayout: a relayout of the height would end the chart's autosize (its
   // width following the card)
-  return Plotly.react(chart, data, layout, PLOT_CONFIG);
+  return P.react(chart, data, layout, PLOT_CONFIG);
 }
 
 /** A horizontal legend below the chart sits at the bottom of the figure, under the x

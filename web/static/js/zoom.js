@@ -30,7 +30,7 @@ export function followZoom(chart, { fetchRange, whole, drawn }) {
   const show = async (entry, seq) => {
     if (seq !== z.seq || !entry) return;
     // the layout as it is (the zoomed ranges): only the data change
-    await Plotly.react(chart, entry.figure.data || [], chart.layout, PLOT_CONFIG);
+    await (chart._plotly || window.Plotly).react(chart, entry.figure.data || [], chart.layout, PLOT_CONFIG);
     z.drawn(entry);
     chart.dispatchEvent(new CustomEvent("rl:zoomed", { bubbles: true, detail: entry.x_range || null }));
   };
