@@ -339,6 +339,10 @@ class Chart:
     figure: go.Figure
     wide: bool = False
     """Drawn across the page's width (a 3D surface), not in a column."""
+    alt: tuple[str, str] | None = None
+    """``(key, label)``: another chart of the set that draws the same data another way (a
+    map's 3D surface), which a page draws in this chart's card when asked (its button says
+    ``label``) and does not lay out as a card of its own."""
 
     @property
     def title(self) -> str:
@@ -358,6 +362,8 @@ class Chart:
         }
         if self.wide:
             out["wide"] = True
+        if self.alt is not None:
+            out["alt"] = {"key": self.alt[0], "label": self.alt[1]}
         if res is not None:
             out["decimated"] = res.decimated
             out["resolution"] = res.to_dict()
@@ -377,6 +383,8 @@ class Chart:
         }
         if self.wide:
             out["wide"] = True
+        if self.alt is not None:
+            out["alt"] = {"key": self.alt[0], "label": self.alt[1]}
         return out
 
 
@@ -407,8 +415,16 @@ class FigureSet:
     figures: list[Chart] = field(default_factory=list)
     tables: list[Table] = field(default_factory=list)
 
-    def add(self, key: str, thesis: str, fig: go.Figure, *, wide: bool = False) -> None:
-        self.figures.append(Chart(key=key, thesis=thesis, figure=fig, wide=wide))
+    def add(
+        self,
+        key: str,
+        thesis: str,
+        fig: go.Figure,
+        *,
+        wide: bool = False,
+        alt: tuple[str, str] | None = None,
+    ) -> None:
+        self.figures.append(Chart(key=key, thesis=thesis, figure=fig, wide=wide, alt=alt))
 
     def table(
         self, key: str, title: str, thesis: str, columns: Sequence[str], rows: Sequence[Any]
@@ -419,8 +435,9 @@ class FigureSet:
 
     def extend(self, other: FigureSet, prefix: str = "") -> FigureSet:
         for c in other.figures:
+            alt = None if c.alt is None else (prefix + c.alt[0], c.alt[1])
             self.figures.append(
-                Chart(key=prefix + c.key, thesis=c.thesis, figure=c.figure, wide=c.wide)
+                Chart(key=prefix + c.key, thesis=c.thesis, figure=c.figure, wide=c.wide, alt=alt)
             )
         for t in other.tables:
             self.tables.append(

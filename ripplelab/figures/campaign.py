@@ -236,10 +236,47 @@ def _summary_tables(fs: FigureSet, summary: Mapping[str, Any]) -> None:
     )
 
 
+def _hover(c: str, stage: str) -> str:
+    return (
+        f"<b>{c} {stage}</b><br>torque set-point: %{{x:.3g}} Nm"
+        "<br>speed: %{y:.3g} Hz<br>pulsating torque: %{z:.3f} % of T_max<extra></extra>"
+    )
+
+
+def _map_figure(
+    z: np.ndarray, c: str, stage: str, ref: str, speeds: np.ndarray, torques: np.ndarray
+) -> go.Figure:
+    """One configuration's pulsating torque over the speed × torque grid at one stage, as
+    a map: a cell a set-point, coloured and labelled by its value (the 3D surface of the
+    same grid is :func:`_surface_figure`)."""
+    cells = {
+        "type": "heatmap",
+        "x": lean(torques),
+        "y": lean(speeds),
+        "z": lean(z),
+        "name": f"{c} {stage}",
+        "colorscale": "Viridis",
+        "colorbar": {"title": {"text": "% of T_max"}, "thickness": 12, "len": 0.9},
+        "texttemplate": "%{z:.2f}",
+        "hovertemplate": _hover(c, stage),
+    }
+    tick = {"tickmode": "array", "showgrid": False}
+    return figure(
+        [cells],
+        title=f"RMS pulsating torque over the operating range: {c}, {stage} ({ref})",
+        x=axis_title("torque set-point", "Nm"),
+        y=axis_title("speed", "Hz"),
+        height=520,
+        xaxis={**tick, "tickvals": [float(f"{t:.6g}") for t in torques]},
+        yaxis={**tick, "tickvals": [float(f"{f:.6g}") for f in speeds]},
+    )
+
+
 def _surface_figure(
     z: np.ndarray, c: str, stage: str, ref: str, speeds: np.ndarray, torques: np.ndarray
 ) -> go.Figure:
-    """One configuration's pulsating torque over the speed × torque grid at one stage."""
+    """One configuration's pulsating torque over the speed × torque grid at one stage, as
+    the thesis draws it: a 3D surface (WebGL)."""
     surface = {
         "type": "surface",
         "x": lean(torques),
@@ -248,13 +285,11 @@ def _surface_figure(
         "name": f"{c} {stage}",
         "colorscale": "Viridis",
         "colorbar": {"title": {"text": "% of T_max"}, "thickness": 12, "len": 0.75},
-        "hovertemplate": f"<b>{c} {stage}</b><br>torque set-point: %{{x:.3g}} Nm"
-        "<br>speed: %{y:.3g} Hz<br>pulsating torque: %{z:.3f} % of T_max"
-        "<extra></extra>",
+        "hovertemplate": _hover(c, stage),
     }
     return figure(
         [surface],
-        title=f"RMS pulsating torque over the operating range: {c}, {stage} ({ref})",
+        title=f"RMS pulsating torque over the operating range: {c}, {stage} ({ref}), in 3D",
         x=axis_title("torque set-point", "Nm"),
         y=axis_title("speed", "Hz"),
         height=520,
@@ -338,9 +373,10 @@ def _cogging(arrays: Mapping[str, Any], speeds: np.ndarray, torques: np.ndarray)
 
 
 def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> FigureSet:
-    """Fig. 7.23 with the thesis's bands, the speed × torque meshes (figs 7.24, 7.25,
-    C.2–C.9), the torque harmonics (figs C.10, C.11), the current use (fig. 7.27, Table
-    7.2), the cogging estimate per set-point (figs 7.21, 7.22) and Table 7.1."""
+    """Fig. 7.23 with the thesis's bands, the speed × torque maps with their 3D meshes
+    (figs 7.24, 7.25, C.2–C.9), the torque harmonics (figs C.10, C.11), the current use
+    (fig. 7.27, Table 7.2), the cogging estimate per set-point (figs 7.21, 7.22) and Table
+    7.1."""
     cfgs, speeds, torques, ripple = _grid(summary, arrays)
     fs = FigureSet()
     fs.add("summary", "fig. 7.23", _summary_figure(summary, cfgs))
@@ -348,8 +384,14 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
     for s, stage in enumerate(STAGES):
         for k, c in enumerate(cfgs):
             ref = SURFACE_FIGURES.get((stage, c), "appendix C.2")
-            fig = _surface_figure(ripple[s, k], c, stage, ref, speeds, torques)
-            fs.add(f"surface_{stage}_{c}", ref, fig, wide=True)  # a 3D scene needs the room
+            z, key = ripple[s, k], f"{stage}_{c}"
+            # a map drawn at once, its 3D surface in the same card when asked for (WebGL:
+            # seconds to draw in a software renderer); both across the page (a 3D scene
+            # needs the room)
+            fig = _map_figure(z, c, stage, ref, speeds, torques)
+            fs.add(f"surface_{key}", ref, fig, wide=True, alt=(f"surface3d_{key}", "3D view"))
+            fig = _surface_figure(z, c, stage, ref, speeds, torques)
+            fs.add(f"surface3d_{key}", ref, fig, wide=True)
     if "harmonics" in arrays and "orders" in arrays:
         orders, harm = np.asarray(arrays["orders"]), campaign_array(arrays, "harmonics")
         for k, c in enumerate(cfgs):

@@ -86,6 +86,12 @@ class FigurePublic(BaseModel):
         None, description="A plotly figure (data, layout) as JSON; none in a stub."
     )
     wide: bool = Field(False, description="Drawn across the page's width (3D surfaces).")
+    alt: dict[str, str] | None = Field(
+        None,
+        description="Another figure of the set that draws the same data another way "
+        "(``key``; ``label``, its button's words: a map's 3D surface), drawn in this "
+        "figure's card on demand.",
+    )
     decimated: bool = Field(
         False,
         description="Its line traces are cut to the chart's width: the smallest and the "

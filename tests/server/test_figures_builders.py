@@ -322,10 +322,19 @@ def test_campaign_summary_surfaces_and_bands():
     )
     shapes = figure_of(d, "summary")["figure"]["layout"]["shapes"]
     assert sorted((s["y0"], s["y1"]) for s in shapes) == [(0.7, 1.3), (3.0, 4.0), (8.0, 9.0)]
+    # each mesh is a map (2D heatmap) drawn at once, with the 3D surface of the same grid
+    # as its alternative view
     surf = figure_of(d, "surface_calibrated_TDM")
     assert surf["thesis"] == "fig. 7.25" and "fig. 7.25" in surf["title"]
-    z = values(surf["figure"]["data"][0]["z"])
-    assert_allclose(z, arrays["ripple_pct"][1, 1], **F32)
+    assert surf["figure"]["data"][0]["type"] == "heatmap"
+    assert surf["alt"] == {"key": "surface3d_calibrated_TDM", "label": "3D view"}
+    surf3d = figure_of(d, "surface3d_calibrated_TDM")
+    assert surf3d["thesis"] == "fig. 7.25" and surf3d["figure"]["data"][0]["type"] == "surface"
+    for f in (surf, surf3d):
+        cells = f["figure"]["data"][0]
+        assert_allclose(values(cells["z"]), arrays["ripple_pct"][1, 1], **F32)
+        assert_allclose(values(cells["x"]), arrays["torques"], **F32)
+        assert_allclose(values(cells["y"]), arrays["speeds_hz"], **F32)
     assert figure_of(d, "surface_uncalibrated_SIN")["thesis"] == "fig. 7.24"
     assert figure_of(d, "harmonics_TDM")["thesis"] == "fig. C.11"
     assert_allclose(
@@ -335,10 +344,11 @@ def test_campaign_summary_surfaces_and_bands():
     t72 = table_of(d, "table_7_2")
     assert t72["rows"] == [["TDM", 3.0, 3.0, 2.8]]
     assert table_of(d, "table_7_1")["rows"][1][:2] == ["thesis", "induced alpha"]
-    # the 3D surfaces are drawn across the page (a half-width card clipped their axes)
-    surfaces = [f for f in d["figures"] if f["key"].startswith("surface_")]
-    assert surfaces and all(f.get("wide") for f in surfaces)
-    assert not any(f.get("wide") for f in d["figures"] if not f["key"].startswith("surface_"))
+    # the maps and their 3D surfaces are drawn across the page (a half-width card clipped
+    # the 3D axes)
+    surfaces = [f for f in d["figures"] if f["key"].startswith("surface")]
+    assert len(surfaces) == 8 and all(f.get("wide") for f in surfaces)
+    assert not any(f.get("wide") for f in d["figures"] if not f["key"].startswith("surface"))
     # the comparison with the thesis in words, its band as a range
     assert table_of(d, "bands")["rows"] == [
         ["uncalibrated SIN, mean pulsating torque (%)", 8.2, "8–9", "inside"]

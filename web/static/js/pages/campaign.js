@@ -71,10 +71,10 @@ async function showReplay(id, job) {
 
 jobPage({
   page: "campaign",
-  // the speed x torque surfaces (one WebGL chart), the harmonic comparisons and the
-  // currents of fig. 7.26 each share a card with a chooser
+  // the speed x torque maps (each with its 3D surface behind the card's button), the
+  // harmonic comparisons and the currents of fig. 7.26 each share a card with a chooser
   groups: {
-    surface_: "Surface: stage and configuration",
+    surface_: "Speed × torque map: stage and configuration",
     harmonics_: "Configuration",
     currents_: "Set-point",
   },
