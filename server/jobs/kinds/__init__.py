@@ -17,7 +17,17 @@ from ..base import (
     Progress,
     RecordContext,
 )
-from . import calibration, campaign, production, rig, selftest, sensitivity, study, tolerance
+from . import (
+    calibration,
+    campaign,
+    peers,
+    production,
+    rig,
+    selftest,
+    sensitivity,
+    study,
+    tolerance,
+)
 
 BUILTIN: tuple[JobKind, ...] = (
     selftest.KIND,
@@ -28,6 +38,7 @@ BUILTIN: tuple[JobKind, ...] = (
     calibration.KIND,
     sensitivity.KIND,
     production.KIND,
+    peers.KIND,
 )
 """The built-in kinds, in registration order (their pages appear in the navigation in
 this order)."""
