@@ -10,8 +10,9 @@
 3. What a default campaign's page and a rig run's page move over the wire, every chart
    drawn: the sum of the transfer sizes (headers and compressed bodies) of the page and of
    every response it fetched (Resource Timing; cached files count 0).
-4. A line chart as the server sends one (two points a pixel) drawn with SVG (``scatter``)
-   and with WebGL (``scattergl``) in the same browser: the first draw and a redraw.
+4. A line chart as the server sends one (two points a pixel) drawn with SVG (``scatter``,
+   plotly.js's cartesian bundle, as the pages draw it) and with WebGL (``scattergl``, the
+   full bundle) in the same browser: the first draw and a redraw.
 5. The explorer on the cdu motor (4096 encoder states): 20 input changes (method, star
    constraint, cogging compensation, torque), each timed in the page from the input's change
    event to the end of ``Plotly.react`` of every chart it redraws (request, figure build,
@@ -173,6 +174,9 @@ def campaign_read(page, url: str) -> None:
 
 
 LINE_CHART = """async ([type, traces, points]) => {
+  // scatter with the page's plotly.js (the cartesian bundle), scattergl with the full one
+  const P = type === 'scattergl'
+    ? await (await import('/static/js/charts.js')).whenPlotlyFull() : window.Plotly;
   const div = document.createElement('div');
   div.style.width = '448px';
   document.body.append(div);
@@ -183,10 +187,10 @@ LINE_CHART = """async ([type, traces, points]) => {
   const times = [];
   for (let r = 0; r < 6; r += 1) {
     const t0 = performance.now();
-    await Plotly.react(div, data(r), {height: 420});
+    await P.react(div, data(r), {height: 420});
     times.push(performance.now() - t0);
   }
-  Plotly.purge(div);
+  P.purge(div);
   div.remove();
   const redraws = times.slice(1).sort((a, b) => a - b);
   return [times[0], redraws[2]];

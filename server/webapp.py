@@ -1,6 +1,8 @@
 """The browser dashboard and the API docs, served offline by the API process.
 
-- ``/`` and ``/<page>`` (``/explorer``, ``/jobs``, ...): the HTML pages of ``web/``.
+- ``/`` and ``/<page>`` (``/explorer``, ``/jobs``, ...): the HTML pages of ``web/``, each
+  with a ``modulepreload`` link for every module its page module imports (the browser
+  asks for them at once, not one level of imports after another).
 - ``/static/...``: the dashboard's CSS and JavaScript modules (``web/static``).
 - ``/static/vendor/plotly.min.js``: the plotly.js bundle that ships inside the ``plotly``
   wheel (``plotly/package_data/plotly.min.js``), for the charts that need WebGL (3D);
@@ -16,12 +18,16 @@ Nothing is fetched from outside the server: no CDN, no web font.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import importlib.resources
 import importlib.util
 import json
+import posixpath
+import re
 from pathlib import Path
 
-from fastapi import FastAPI, HTTPException
+from fastapi import FastAPI, HTTPException, Request
 from fastapi.openapi.docs import (
     get_redoc_html,
     get_swagger_ui_html,
@@ -133,14 +139,64 @@ def mount_web(app: FastAPI) -> None:
     app.mount("/static", StaticFiles(directory=WEB_DIR / "static"), name="static")
 
 
+_IMPORT = re.compile(r"""^\s*(?:import|export)\s[^;]*?from\s+["'](\.{1,2}/[^"']+)["']""", re.M)
+_PAGE_MODULE = re.compile(r'<script type="module" src="(/static/js/[^"]+)"></script>')
+SITE_JS = "/static/js/site.js"
+
+
+def module_imports(url: str) -> list[str]:
+    """Every module that the dashboard's module at ``url`` (``/static/js/...``) imports,
+    directly or not, in the order they are found; ``site.js`` (generated) imports none."""
+    found: list[str] = []
+    todo = [url]
+    while todo:
+        u = todo.pop(0)
+        if u in found:
+            continue
+        found.append(u)
+        if u != SITE_JS:
+            text = (WEB_DIR / u.lstrip("/")).read_text(encoding="utf-8")
+            todo += [
+                posixpath.normpath(posixpath.join(posixpath.dirname(u), i))
+                for i in _IMPORT.findall(text)
+            ]
+    return found[1:]
+
+
+def _sources(name: str) -> tuple[float, ...]:
+    """When the page and the dashboard's modules last changed (the key of its HTML)."""
+    files = [WEB_DIR / f"{name}.html", *sorted((WEB_DIR / "static" / "js").rglob("*.js"))]
+    return tuple(f.stat().st_mtime for f in files)
+
+
+@functools.lru_cache(maxsize=64)
+def _page_html(name: str, stamp: tuple[float, ...]) -> tuple[bytes, str]:
+    html = (WEB_DIR / f"{name}.html").read_text(encoding="utf-8")
+    m = _PAGE_MODULE.search(html)
+    if m:
+        links = "".join(f'\n  <link rel="modulepreload" href="{u}">' for u in module_imports(m[1]))
+        html = html[: m.end()] + links + html[m.end() :]
+    body = html.encode()
+    return body, '"' + hashlib.sha256(body).hexdigest()[:20] + '"'
+
+
+def page_html(name: str) -> tuple[bytes, str]:
+    """``web/<name>.html`` with a ``modulepreload`` link for every module its page module
+    imports (:func:`module_imports`), and its ETag."""
+    return _page_html(name, _sources(name))
+
+
 def _add_pages(app: FastAPI) -> None:
-    """``/`` and ``/<page>``: the HTML pages, revalidated on every load."""
+    """``/`` and ``/<page>``: the HTML pages, revalidated on every load (304 when the
+    browser has the page as it is)."""
 
     def page(name: str):
-        path = WEB_DIR / f"{name}.html"
-
-        async def serve() -> FileResponse:
-            return FileResponse(path, media_type="text/html", headers={"Cache-Control": "no-cache"})
+        async def serve(request: Request) -> Response:
+            body, etag = page_html(name)
+            headers = {"Cache-Control": "no-cache", "ETag": etag}
+            if request.headers.get("if-none-match") == etag:
+                return Response(status_code=304, headers=headers)
+            return Response(body, media_type="text/html", headers=headers)
 
         serve.__name__ = f"page_{name}"
         return serve

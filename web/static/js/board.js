@@ -125,12 +125,18 @@ export class Board {
 
   /** Ask `source` for the figures (`first` in full, the others as stubs; all in full when
    * `first` is null) at the width of the board's charts and draw them: resolves when the
-   * first are drawn (then fires `rl:rendered`). `opts` go to the source (`signal`). */
-  async show(source, { first = 1, tablesFirst = true, tag = "", opts = {} } = {}) {
+   * first are drawn (then fires `rl:rendered`). `opts` go to the source (`signal`).
+   * `until`: a promise of whether to draw them at all (the figures are asked for at once,
+   * beside the request that tells: a job's row says whether it is of the page's kinds). */
+  async show(source, { first = 1, tablesFirst = true, tag = "", opts = {}, until = null } = {}) {
     const asked = (this.asked = (this.asked || 0) + 1);
     const width = this.chartWidth();
     const answer = source({ width, first }, opts);
     whenPlotly().catch(() => {}); // compiled while the server builds the figures
+    if (until) {
+      answer.catch(() => {}); // a refusal of figures not to be drawn is nobody's error
+      if (!(await until) || asked !== this.asked) return;
+    }
     const set = await answer;
     if (asked !== this.asked) return; // a later view was asked for meanwhile
     this.source = source;

@@ -46,10 +46,15 @@ export function jobPage({ page, groups = {}, onShow = null }) {
       board.clear(`No finished ${what} yet: start one from the Jobs page.`);
       return;
     }
+    const row = asked || api(`/jobs/${id}`);
+    // the figures are asked for beside the job's row, drawn once it says the job is ours
+    const ours = row.then((job) => kinds.includes(job.kind), () => false);
+    const shown = board.show(figureSource(`/figures/jobs/${id}`), { until: ours });
+    shown.catch(() => {}); // awaited below, once the row is in
     setParams({ job: id });
     $("#compare-link").href = `/compare?jobs=${id}`;
     try {
-      const job = await busy(asked || api(`/jobs/${id}`));
+      const job = await busy(row);
       if (!kinds.includes(job.kind)) {
         await wrongKind(job);
         return;
@@ -57,7 +62,7 @@ export function jobPage({ page, groups = {}, onShow = null }) {
       if (onShow) onShow(id, job);
       describe(job);
       say(msg, "");
-      await busy(board.show(figureSource(`/figures/jobs/${id}`)));
+      await busy(shown);
     } catch (e) {
       say(msg, e.message, "error");
       board.clear();

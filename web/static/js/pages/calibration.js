@@ -70,23 +70,31 @@ function info(c) {
   }, f)));
 }
 
-async function show(id) {
+/** Show calibration `id`. `listed`: a promise of whether the list (still being read) holds
+ * it, `loaded`: of the export formats (its figures are asked for before). False when it was
+ * not shown (not listed). */
+async function show(id, listed = null, loaded = null) {
   if (!id) {
     $("#cal-info").replaceChildren(h("p", { class: "muted" }, "No calibration yet: run a campaign or calibrate uploaded logs."));
     $("#exports").replaceChildren();
     board.clear("No calibration to draw.");
-    return;
+    return true;
   }
+  if (listed && !(await listed)) return false;
+  const shown = board.show(figureSource(`/figures/calibrations/${id}`));
+  shown.catch(() => {}); // awaited below
+  if (loaded) await loaded.catch(() => {}); // the export formats, for the links below
   setParams({ calibration: id });
   const c = cals.find((x) => String(x.id) === String(id));
   if (c) info(c);
   try {
     say(msg, "");
-    await busy(board.show(figureSource(`/figures/calibrations/${id}`)));
+    await busy(shown);
   } catch (e) {
     say(msg, e.message, "error");
     board.clear();
   }
+  return true;
 }
 
 async function loadList(selected) {
@@ -154,13 +162,25 @@ $("#upload").addEventListener("submit", async (ev) => {
 
 (async () => {
   const q = params();
-  try {
-    const [fmts, motors] = await Promise.all([exportFormats(), list("/motors"), loadList(q.calibration)]);
+  const listed = loadList(q.calibration);
+  const loaded = Promise.all([exportFormats(), list("/motors"), listed]).then(([fmts, motors]) => {
     formats = fmts;
     fillSelect($("#u-motor"), [["", "(none: the uploaded back EMF)"],
       ...motors.map((m) => [String(m.id), `#${m.id} ${m.name} · ${m.encoder_states} states`])]);
+  });
+  // a calibration named in the URL and listed: its figures asked for while the export
+  // formats and the motors are read
+  const early = q.calibration
+    ? show(q.calibration, listed.then(() => cals.some((x) => String(x.id) === String(q.calibration)), () => false), loaded)
+    : null;
+  try {
+    await loaded;
   } catch (e) {
     say(msg, e.message, "error");
+    ready();
+    return;
+  }
+  if (early && (await early)) {
     ready();
     return;
   }

@@ -117,23 +117,29 @@ const ticked = (name) => $$(`input[name=${name}]:checked`).map((b) => b.value);
 async function draw() {
   const jobs = ticked("jobs");
   const cals = ticked("calibrations");
+  let shown = null;
+  if (jobs.length + cals.length >= 2) {
+    // the figures are asked for first; the URL and the 3D view follow while they come
+    const qs = new URLSearchParams();
+    if (jobs.length) qs.set("jobs", jobs.join(","));
+    if (cals.length) qs.set("calibrations", cals.join(","));
+    const figures = figureSource(`/figures/compare?${qs}`);
+    shown = board.show(async (query, opts) => labelMetrics(await figures(query, opts)));
+    shown.catch(() => {}); // awaited below
+  }
   setParams({ jobs, calibrations: cals });
   // The first two runs ticked replay side by side in the 3D view.
   const runs = jobs.filter((id) => runJobs.has(id));
   slot.hidden = !runs.length; // no empty 3D panel beside calibrations or campaigns
   if (runs.length) rig3d.show(runs[0], runs[1]);
-  if (jobs.length + cals.length < 2) {
+  if (!shown) {
     say(msg, "Tick two or more results to compare.", "info");
     board.clear("Tick two or more results to compare them.");
     return;
   }
-  const qs = new URLSearchParams();
-  if (jobs.length) qs.set("jobs", jobs.join(","));
-  if (cals.length) qs.set("calibrations", cals.join(","));
   try {
-    const figures = figureSource(`/figures/compare?${qs}`);
     say(msg, "");
-    await busy(board.show(async (query, opts) => labelMetrics(await figures(query, opts))));
+    await busy(shown);
   } catch (e) {
     say(msg, e.message, "error");
   }

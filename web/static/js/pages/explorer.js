@@ -4,6 +4,7 @@
 
 import { api, figureSource, list, motorBody } from "../api.js";
 import { Board } from "../board.js";
+import { whenPlotly } from "../charts.js";
 import { $, debounce, fillSelect, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
 import { csvList, params, setParams } from "../url.js";
@@ -67,6 +68,22 @@ function syncControls() {
 
 // the newest input wins: a request still in flight when the inputs change is aborted
 let inflight = null;
+// the first view's figures, asked for before the motor lists are in (its motor is the
+// URL's): {key, answer}, taken by the first draw that asks for the same
+let early = null;
+
+function waveformSource(b) {
+  const source = figureSource("/figures/waveform", { method: "POST", body: b });
+  const key = JSON.stringify(b);
+  return (query, opts) => {
+    if (early && early.key === key && early.width === query.width && query.first === null) {
+      const { answer } = early;
+      early = null;
+      return answer;
+    }
+    return source(query, opts);
+  };
+}
 
 async function draw() {
   const s = state();
@@ -91,17 +108,18 @@ async function draw() {
   const mine = new AbortController();
   inflight = mine;
   // both charts in full (both are in view): the traces cut to the charts' width
-  const source = figureSource("/figures/waveform", { method: "POST", body: body(s) });
+  const source = waveformSource(body(s));
   try {
-    const shown = board.show(source, { first: null, tablesFirst: false, tag: JSON.stringify(s), opts: { signal: mine.signal } });
-    setParams(s); // while the request is on its way
-    await busy(shown);
+    await busy(board.show(source, { first: null, tablesFirst: false, tag: JSON.stringify(s), opts: { signal: mine.signal } }));
     if (mine.signal.aborted) return;
     say(el.msg, "");
     document.body.dataset.view = JSON.stringify(s); // the inputs the charts show
   } catch (e) {
     if (e.name !== "AbortError") say(el.msg, e.message, "error");
   } finally {
+    // the URL follows the inputs once their charts are drawn (or refused): a history
+    // update while the request is on its way delays its answer
+    if (!mine.signal.aborted) setParams(s);
     if (inflight === mine) inflight = null;
   }
 }
@@ -117,9 +135,41 @@ function changed(ev) {
   else if (ev.type === "change") typed.flush();
 }
 
+/** The inputs from the URL (the motor and estimate lists are filled later). */
+function fromUrl() {
+  if (q.method) el.method.value = q.method;
+  if (q.tau) el.tau.value = q.tau;
+  el.tauRange.value = el.tau.value;
+  el.star.checked = q.star === "1";
+  el.cogging.checked = q.cog !== "0";
+  if (q.fs) el.fullScale.value = q.fs;
+  if (q.L) el.L.value = q.L;
+  if (q.N) el.N.value = q.N;
+  const ov = new Set(csvList(q.overlay));
+  overlayBoxes().forEach((b) => { b.checked = ov.has(b.value); });
+  syncControls();
+}
+
 async function start() {
+  fromUrl();
+  const presetsAsked = api("/motors/presets");
+  const lists = Promise.all([presetsAsked, list("/motors")]);
+  let asked = null;
+  if (q.motor && !/^\d+$/.test(q.motor) && !q.estimate && el.tau.value !== "" && el.tau.checkValidity()) {
+    // the URL names a preset motor: once the presets list holds it, its figures are asked
+    // for while the stored motors are listed, and plotly.js compiles meanwhile
+    const b = body({ ...state(), motor: q.motor, estimate: "" });
+    const width = board.chartWidth();
+    asked = presetsAsked.then((presets) => {
+      if (!presets.data.includes(q.motor)) return null;
+      const answer = figureSource("/figures/waveform", { method: "POST", body: b })({ width, first: null });
+      answer.catch(() => {}); // its error is said by the draw that takes it
+      whenPlotly().catch(() => {});
+      return { key: JSON.stringify(b), width, answer };
+    }, () => null);
+  }
   try {
-    const [presets, stored] = await Promise.all([api("/motors/presets"), list("/motors")]);
+    const [presets, stored] = await lists;
     fillSelect(el.motor, [
       ...presets.data.map((p) => [p, `${p} (preset)`]),
       ...stored.map((m) => [String(m.id), `#${m.id} ${m.name}`]),
@@ -133,17 +183,8 @@ async function start() {
     ready();
     return;
   }
-  if (q.method) el.method.value = q.method;
-  if (q.tau) el.tau.value = q.tau;
-  el.tauRange.value = el.tau.value;
-  el.star.checked = q.star === "1";
-  el.cogging.checked = q.cog !== "0";
-  if (q.fs) el.fullScale.value = q.fs;
-  if (q.L) el.L.value = q.L;
-  if (q.N) el.N.value = q.N;
-  const ov = new Set(csvList(q.overlay));
-  overlayBoxes().forEach((b) => { b.checked = ov.has(b.value); });
-  syncControls();
+  early = asked ? await asked : null;
+  if (early && early.key !== JSON.stringify(body(state()))) early = null;
   const form = $("#controls");
   form.addEventListener("input", changed);
   form.addEventListener("change", changed);
