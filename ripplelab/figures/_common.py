@@ -18,7 +18,7 @@ import base64
 import functools
 import html
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -330,23 +330,69 @@ def cell(v: Any) -> Any:
     return v
 
 
-@dataclass(slots=True)
 class Chart:
-    """One chart of a FigureSet."""
+    """One chart of a FigureSet.
 
-    key: str
-    thesis: str
-    figure: go.Figure
-    wide: bool = False
-    """Drawn across the page's width (a 3D surface), not in a column."""
-    alt: tuple[str, str] | None = None
-    """``(key, label)``: another chart of the set that draws the same data another way (a
-    map's 3D surface), which a page draws in this chart's card when asked (its button says
-    ``label``) and does not lay out as a card of its own."""
+    key : str
+    thesis : str
+        The thesis figure it corresponds to.
+    figure : plotly Figure, or a function that builds it
+        A function is called when the figure is first needed (a request that asks only
+        for other charts of the set never builds it); ``title`` and ``height`` then give
+        its stub without building it.
+    wide : bool
+        Drawn across the page's width (a 3D surface), not in a column.
+    alt : (str, str) or None
+        ``(key, label)``: another chart of the set that draws the same data another way (a
+        map's 3D surface), which a page draws in this chart's card when asked (its button
+        says ``label``) and does not lay out as a card of its own.
+    """
+
+    __slots__ = ("_figure", "_height", "_title", "alt", "key", "thesis", "wide")
+
+    def __init__(
+        self,
+        *,
+        key: str,
+        thesis: str,
+        figure: go.Figure | Callable[[], go.Figure],
+        wide: bool = False,
+        alt: tuple[str, str] | None = None,
+        title: str | None = None,
+        height: int | None = None,
+    ) -> None:
+        self.key, self.thesis, self.wide, self.alt = key, thesis, wide, alt
+        self._figure, self._title, self._height = figure, title, height
+
+    @property
+    def figure(self) -> go.Figure:
+        if not isinstance(self._figure, go.Figure):
+            self._figure = self._figure()
+        return self._figure
 
     @property
     def title(self) -> str:
+        if self._title is not None and not isinstance(self._figure, go.Figure):
+            return self._title
         return self.figure.layout.title.text or self.key
+
+    @property
+    def height(self) -> int | None:
+        if self._height is not None and not isinstance(self._figure, go.Figure):
+            return self._height
+        return self.figure.layout.height
+
+    def renamed(self, key: str, alt: tuple[str, str] | None) -> Chart:
+        """The same chart under another key (built or not)."""
+        return Chart(
+            key=key,
+            thesis=self.thesis,
+            figure=self._figure,
+            wide=self.wide,
+            alt=alt,
+            title=self._title,
+            height=self._height,
+        )
 
     def to_dict(self, view: View | None = None) -> dict[str, Any]:
         """The chart as JSON; its line traces cut to ``view`` (every point without one).
@@ -379,7 +425,7 @@ class Chart:
             "title": self.title,
             "thesis": self.thesis,
             "stub": True,
-            "height": self.figure.layout.height,
+            "height": self.height,
         }
         if self.wide:
             out["wide"] = True
@@ -426,6 +472,26 @@ class FigureSet:
     ) -> None:
         self.figures.append(Chart(key=key, thesis=thesis, figure=fig, wide=wide, alt=alt))
 
+    def add_lazy(
+        self,
+        key: str,
+        thesis: str,
+        build: Callable[[], go.Figure],
+        *,
+        title: str,
+        height: int,
+        wide: bool = False,
+        alt: tuple[str, str] | None = None,
+    ) -> None:
+        """A chart built when first needed: ``build()`` must give a figure of this
+        ``title`` and ``height`` (a set of many charts, of which a page asks for one or
+        two at a time, builds only those)."""
+        self.figures.append(
+            Chart(
+                key=key, thesis=thesis, figure=build, wide=wide, alt=alt, title=title, height=height
+            )
+        )
+
     def table(
         self, key: str, title: str, thesis: str, columns: Sequence[str], rows: Sequence[Any]
     ) -> None:
@@ -436,9 +502,7 @@ class FigureSet:
     def extend(self, other: FigureSet, prefix: str = "") -> FigureSet:
         for c in other.figures:
             alt = None if c.alt is None else (prefix + c.alt[0], c.alt[1])
-            self.figures.append(
-                Chart(key=prefix + c.key, thesis=c.thesis, figure=c.figure, wide=c.wide, alt=alt)
-            )
+            self.figures.append(c.renamed(prefix + c.key, alt))
         for t in other.tables:
             self.tables.append(
                 Table(

@@ -11,6 +11,7 @@ PTD-calibrated. The current use is :mod:`.campaign_currents`'s, the cogging per 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from typing import Any
 
@@ -236,6 +237,17 @@ def _summary_tables(fs: FigureSet, summary: Mapping[str, Any]) -> None:
     )
 
 
+SURFACE_HEIGHT = 520
+
+
+def _surface_title(c: str, stage: str, ref: str) -> str:
+    return f"RMS pulsating torque over the operating range: {c}, {stage} ({ref})"
+
+
+def _harmonics_title(c: str, ref: str) -> str:
+    return f"Measured torque harmonics, {c}, mean over the set-points ({ref})"
+
+
 def _hover(c: str, stage: str) -> str:
     return (
         f"<b>{c} {stage}</b><br>torque set-point: %{{x:.3g}} Nm"
@@ -263,10 +275,10 @@ def _map_figure(
     tick = {"tickmode": "array", "showgrid": False}
     return figure(
         [cells],
-        title=f"RMS pulsating torque over the operating range: {c}, {stage} ({ref})",
+        title=_surface_title(c, stage, ref),
         x=axis_title("torque set-point", "Nm"),
         y=axis_title("speed", "Hz"),
-        height=520,
+        height=SURFACE_HEIGHT,
         xaxis={**tick, "tickvals": [float(f"{t:.6g}") for t in torques]},
         yaxis={**tick, "tickvals": [float(f"{f:.6g}") for f in speeds]},
     )
@@ -289,10 +301,10 @@ def _surface_figure(
     }
     return figure(
         [surface],
-        title=f"RMS pulsating torque over the operating range: {c}, {stage} ({ref}), in 3D",
+        title=_surface_title(c, stage, ref) + ", in 3D",
         x=axis_title("torque set-point", "Nm"),
         y=axis_title("speed", "Hz"),
-        height=520,
+        height=SURFACE_HEIGHT,
         margin={"l": 10, "r": 10, "t": 60, "b": 10},
         scene=SCENE,
     )
@@ -314,7 +326,7 @@ def _harmonics_figure(orders: np.ndarray, harm: np.ndarray, k: int, c: str, ref:
             )
             for s, (stage, col) in enumerate(zip(STAGES, ("#d62728", "#2ca02c"), strict=True))
         ],
-        title=f"Measured torque harmonics, {c}, mean over the set-points ({ref})",
+        title=_harmonics_title(c, ref),
         x=axis_title("harmonic", "electrical order"),
         y=axis_title("peak amplitude", "Nm"),
         barmode="group",
@@ -381,22 +393,37 @@ def campaign_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> F
     fs = FigureSet()
     fs.add("summary", "fig. 7.23", _summary_figure(summary, cfgs))
     _summary_tables(fs, summary)
+    # the charts of a chooser, of which a page shows one at a time, are built when asked for
     for s, stage in enumerate(STAGES):
         for k, c in enumerate(cfgs):
             ref = SURFACE_FIGURES.get((stage, c), "appendix C.2")
-            z, key = ripple[s, k], f"{stage}_{c}"
+            z, key, title = ripple[s, k], f"{stage}_{c}", _surface_title(c, stage, ref)
             # a map drawn at once, its 3D surface in the same card when asked for (WebGL:
             # seconds to draw in a software renderer); both across the page (a 3D scene
             # needs the room)
-            fig = _map_figure(z, c, stage, ref, speeds, torques)
-            fs.add(f"surface_{key}", ref, fig, wide=True, alt=(f"surface3d_{key}", "3D view"))
-            fig = _surface_figure(z, c, stage, ref, speeds, torques)
-            fs.add(f"surface3d_{key}", ref, fig, wide=True)
+            fs.add_lazy(
+                f"surface_{key}",
+                ref,
+                functools.partial(_map_figure, z, c, stage, ref, speeds, torques),
+                title=title,
+                height=SURFACE_HEIGHT,
+                wide=True,
+                alt=(f"surface3d_{key}", "3D view"),
+            )
+            fs.add_lazy(
+                f"surface3d_{key}",
+                ref,
+                functools.partial(_surface_figure, z, c, stage, ref, speeds, torques),
+                title=title + ", in 3D",
+                height=SURFACE_HEIGHT,
+                wide=True,
+            )
     if "harmonics" in arrays and "orders" in arrays:
         orders, harm = np.asarray(arrays["orders"]), campaign_array(arrays, "harmonics")
         for k, c in enumerate(cfgs):
             ref = HARMONIC_FIGURES.get(c, "appendix C.3")
-            fs.add(f"harmonics_{c}", ref, _harmonics_figure(orders, harm, k, c, ref))
+            build = functools.partial(_harmonics_figure, orders, harm, k, c, ref)
+            fs.add_lazy(f"harmonics_{c}", ref, build, title=_harmonics_title(c, ref), height=420)
     if "currents_phase_a" in arrays:
         fs.extend(currents_figures(campaign_array(arrays, "currents_phase_a"), cfgs, torques))
     fs.extend(current_increase_figures(summary, cfgs, torques))

@@ -75,12 +75,17 @@ def _angle_figure(traces, title: str, y: str, pole_pairs: int, validate: bool) -
     """A chart against the mechanical angle, ticked every electrical revolution."""
     xt = axis_title("mechanical angle", "deg")
     electrical = {"tickmode": "linear", "tick0": 0, "dtick": 360.0 / pole_pairs}
+    # both axes named linear: plotly need not guess each axis's type from the data at
+    # every redraw of the explorer
     return figure(
         traces,
         title=title,
         x=xt,
         y=y,
-        xaxis=dict(title={"text": xt + ", ticks every electrical revolution"}, **electrical),
+        xaxis=dict(
+            title={"text": xt + ", ticks every electrical revolution"}, type="linear", **electrical
+        ),
+        yaxis={"type": "linear"},
         validate=validate,
     )
 

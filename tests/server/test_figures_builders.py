@@ -14,6 +14,7 @@ from ripplelab.figures.campaign import campaign_figures
 from ripplelab.figures.compare import compare_figures
 from ripplelab.figures.explorer import waveform_figures
 from ripplelab.figures.motor import motor_figures
+from ripplelab.figures.resolution import View
 from ripplelab.figures.run import run_figures
 from ripplelab.figures.sensitivity import sensitivity_figures
 from ripplelab.figures.studies import study_figures
@@ -599,3 +600,19 @@ def test_histograms_of_a_few_motors_count_in_whole_numbers():
     edges = bins["start"] + bins["size"] * np.arange(22)
     assert largest == np.histogram(v, edges)[0].max()
     assert histogram_bins(np.ones(5), 10) == (None, 5)
+
+
+def test_a_campaigns_chooser_charts_are_built_only_when_asked_for():
+    """The maps, 3D surfaces and harmonic charts (one shown at a time) are built when a
+    view asks for them; their stubs give the title and height the built figure has."""
+    summary, arrays = _campaign()
+    fs = campaign_figures(summary, arrays)
+    stubs = {f["key"]: f for f in fs.to_dict(View(width=448, first=1))["figures"][1:]}
+    lazy = [k for k in stubs if k.startswith(("surface", "harmonics"))]
+    assert len(lazy) == 10
+    built = {f["key"]: f for f in fs.to_dict(View(width=448, keys=tuple(lazy)))["figures"]}
+    for k in lazy:
+        fig = built[k]["figure"]["layout"]
+        assert stubs[k]["title"] == built[k]["title"] == fig["title"]["text"]
+        assert stubs[k]["height"] == fig["height"]
+        assert stubs[k].get("wide") == built[k].get("wide")
