@@ -15,6 +15,7 @@ and the CLI: neither the builders nor their adapters know a request, a row or a 
 - :mod:`.sensitivity` — the ripple against calibration errors (figs 7.28–7.31, C.1).
 - :mod:`.production` — the production line's before and after (§8.2.2).
 - :mod:`.peers` — the drives' own calibrations beside PTD (``sim.peers``).
+- :mod:`.online` — on-line PTD with an observer (``sim.online``, §9.1.3).
 - :mod:`.compare` — several jobs or calibrations overlaid, metrics side by side.
 
 Every builder returns a :class:`FigureSet`; the API serves ``FigureSet.to_dict()`` and the

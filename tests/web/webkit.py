@@ -4,8 +4,8 @@ Debian's chromium driven by Playwright for Python (never a browser download: ``m
 installs the ``chromium`` package with apt), a real ``ripplelab serve`` on a free loopback
 port (``tests/server/srvkit.py``), and a seeding of that server with real results: two rig
 runs, a reduced campaign, a tolerance study, a sensitivity sweep, a production line of three
-motors, a comparison of the drives' calibrations at two set-points and a calibration of
-uploaded logs.
+motors, a comparison of the drives' calibrations at two set-points, an on-line PTD run of
+eight revolutions and a calibration of uploaded logs.
 """
 
 from __future__ import annotations
@@ -51,6 +51,7 @@ CHART_PAGES = {
     "sensitivity",
     "production",
     "peers",
+    "online",
 }
 """Pages that draw charts as soon as they load on a seeded server (the tests' expectation;
 ``test_web_pages`` checks that each is one of :data:`PAGES`)."""
@@ -242,6 +243,7 @@ SEED_JOBS = {
     },
     "production": {"kind": "production", "params": {"motors": 3, "revs": 1, "setpoints": 2}},
     "peers": {"kind": "peers", "params": {"speeds_hz": [1.0], "torques": [1.0, 5.0], "revs": 1}},
+    "online": {"kind": "online", "params": {"revs": 8, "torques": [1.0, 5.0]}},
 }
 """Jobs of the seeded server: small enough for a test session, real results all."""
 

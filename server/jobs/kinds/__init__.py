@@ -20,6 +20,7 @@ from ..base import (
 from . import (
     calibration,
     campaign,
+    online,
     peers,
     production,
     rig,
@@ -39,6 +40,7 @@ BUILTIN: tuple[JobKind, ...] = (
     sensitivity.KIND,
     production.KIND,
     peers.KIND,
+    online.KIND,
 )
 """The built-in kinds, in registration order (their pages appear in the navigation in
 this order)."""
