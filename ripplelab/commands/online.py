@@ -84,6 +84,12 @@ def register(subparsers) -> None:
         help="also run the final and batch tables from 1 to 19 Hz at 3 Nm "
         "(the torque sensor's mode, §9.1.2)",
     )
+    p.add_argument(
+        "--dynamic-study",
+        action="store_true",
+        help="also run the final and batch tables through a torque step and a "
+        "ramp between the lowest and highest set-point (§9.1.2)",
+    )
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_plot_argument(p)
@@ -109,6 +115,7 @@ def run(args) -> int:
         forgetting=args.forgetting,
         temperature_rise=args.temperature_rise,
         speed_study=args.speed_study,
+        dynamic_study=args.dynamic_study,
         seed=args.seed,
     )
     motor = cdu_motor() if args.motor is None else load_motor(args.motor)

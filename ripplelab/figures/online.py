@@ -233,6 +233,41 @@ def _speeds_figure(sp: Mapping[str, Any]):
     )
 
 
+def _dynamic_figure(dyn: Mapping[str, Any]):
+    """The ripple through a torque step and a ramp, per window (§9.1.2)."""
+    traces = []
+    names = [k for k, v in dyn["step"].items() if isinstance(v, dict)]
+    for j, name in enumerate(names):
+        c = SET_COLOURS[j % len(SET_COLOURS)]
+        for kind, dash in (("step", None), ("ramp", "dash")):
+            d = dyn[kind]
+            traces.append(
+                line(
+                    d["t"],
+                    d[name]["ripple_pct"],
+                    f"{name}, {kind}",
+                    x_label="time",
+                    x_unit="s",
+                    y_label="ripple about the commanded torque",
+                    y_unit=UNIT,
+                    colour=c,
+                    dash=dash,
+                    mode="lines+markers",
+                )
+            )
+    st = dyn["step"]
+    return figure(
+        traces,
+        title=f"The tables through a torque step and a {dyn['ramp']['ramp_s']:g} s ramp from "
+        f"{st['tau0']:g} to {st['tau1']:g} Nm, interpolated between set-points (§9.1.2, "
+        "eq. 5.15)",
+        x=axis_title("time", "s"),
+        y=axis_title("RMS of the true torque about the commanded one", UNIT),
+        yaxis={"type": "log", "title": {"text": axis_title("ripple", UNIT)}},
+        height=420,
+    )
+
+
 def online_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> FigureSet:
     """The ripple against revolutions, the estimates (alpha, beta, cogging RMS) against
     revolutions, the observer's error, the final comparison and the cogging estimate,
@@ -323,6 +358,8 @@ def online_figures(summary: Mapping[str, Any], arrays: Mapping[str, Any]) -> Fig
     fs.add("online_cogging", "§7.5.2, fig. 7.21", _cogging_figure(arrays))
     if summary.get("speeds"):
         fs.add("online_speeds", "§9.1.2", _speeds_figure(summary["speeds"]))
+    if summary.get("dynamic"):
+        fs.add("online_dynamic", "§9.1.2", _dynamic_figure(summary["dynamic"]))
     keys = sorted((summary.get("final_pct") or {}).keys(), key=float)
     fs.table(
         "online_table",

@@ -42,6 +42,7 @@ from ..plain import plain
 from ..rig import OperatingPoint, Rig, rig_for, run_many
 from .conditions import speed_study
 from .drift import warm_motor, warm_rig
+from .dynamic import dynamic_study
 from .estimator import Estimate, OnlinePTD
 from .observers import EncoderObserver, SensorObserver, observer_error_pct
 
@@ -77,6 +78,9 @@ class OnlineSettings:
     speed_study : bool
         Also run the final and batch tables over :data:`~.conditions.SPEEDS_HZ` at 3 Nm
         (:func:`~.conditions.speed_study`, §9.1.2's natural frequencies).
+    dynamic_study : bool
+        Also run them through a torque step and a ramp between the lowest and highest
+        set-point (:func:`~.dynamic.dynamic_study`, §9.1.2's dynamic set-points).
     seed : int
     parallel : bool
         Spread the measurement runs over the cores.
@@ -92,6 +96,7 @@ class OnlineSettings:
     forgetting: float = 0.95
     temperature_rise: float = 0.0
     speed_study: bool = False
+    dynamic_study: bool = False
     seed: int = 0
     parallel: bool = True
 
@@ -147,6 +152,7 @@ class OnlineResult:
     final: dict
     batch: dict
     speeds: dict | None = None
+    dynamic: dict | None = None
     wall_s: float = 0.0
     tau_cog_final: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
     tau_cog_true: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
@@ -167,6 +173,7 @@ class OnlineResult:
                     "forgetting": s.forgetting,
                     "temperature_rise": s.temperature_rise,
                     "speed_study": s.speed_study,
+                    "dynamic_study": s.dynamic_study,
                     "seed": s.seed,
                 },
                 "revolutions": self.revolutions,
@@ -181,6 +188,7 @@ class OnlineResult:
                 "final": self.final,
                 "batch": self.batch,
                 "speeds": self.speeds,
+                "dynamic": self.dynamic,
                 "wall_s": self.wall_s,
             }
         )
@@ -314,6 +322,29 @@ def run_online(
             seed=seed + 1,
             parallel=s.parallel,
         )
+    dynamic = None
+    if s.dynamic_study:
+        say(0.97, "the tables through a torque step and a ramp (§9.1.2)")
+        named = {
+            "on-line PTD": lp.stage,
+            "batch PTD": dec.estimates,
+            "uncalibrated TDM": oc.estimates,
+        }
+        lo, hi = min(s.torques), max(s.torques)
+        if hi > lo:
+            dynamic = {
+                kind: dynamic_study(
+                    m_end,
+                    r_end,
+                    named,
+                    tau0=lo,
+                    tau1=hi,
+                    f_hz=s.speed_hz,
+                    ramp_s=ramp,
+                    seed=seed + 2,
+                )
+                for kind, ramp in (("step", 0.0), ("ramp", 0.5))
+            }
     say(1.0, "done")
     cur = lp.current
     return OnlineResult(
@@ -347,6 +378,7 @@ def run_online(
             / float(dec.estimates.epsilon),
         },
         speeds=speeds,
+        dynamic=dynamic,
         wall_s=time.perf_counter() - t_start,
         tau_cog_final=(np.zeros(motor.n_enc) if cur is None else cur.tau_cog / cur.epsilon),
         tau_cog_true=np.asarray(warm_motor(motor, dT).tau_cog, dtype=float),

@@ -173,6 +173,8 @@ PROC_LEARN = 2  # ODrive's on-line learning (auto-anticog): the map follows the 
 COMP_NONE = 0  # no compensation map applied
 COMP_TORQUE_BINS = 1  # map (Nm) of the bin the position estimate is in, added to the torque
 COMP_IQ_LINEAR = 2  # map (A) interpolated on the encoder's count, added to the q current
+COMMUTE_FOC = 0  # sinusoidal: the q current on the unit q-axis currents
+COMMUTE_TABLES = 1  # reference tables affine in the torque command: A + B tau (A, A/Nm)
 MAP_MAX = 4096
 """Bins of a drive's compensation map at most."""
 
@@ -194,7 +196,11 @@ SERVO = np.dtype(
         ("pos_set", "f8"),  # position set-point (rad, from encoder state 0)
         ("vel_set", "f8"),  # velocity set-point (rad/s); the position set-point moves with
         # it in SERVO_POSITION
-        ("torque_ff", "f8"),  # torque feed-forward (Nm)
+        ("torque_ff", "f8"),  # torque feed-forward (Nm) ...
+        ("torque_ff1", "f8"),  # ... moving to this one (Nm)
+        ("t_step", "f8"),  # ... from this time (s)
+        ("t_ramp", "f8"),  # ... over this long (s; 0: a step)
+        ("commutation", "i8"),  # COMMUTE_FOC or COMMUTE_TABLES
         ("proc", "i8"),  # PROC_NONE, PROC_ODRIVE, PROC_LEARN
         ("comp", "i8"),  # COMP_NONE, COMP_TORQUE_BINS, COMP_IQ_LINEAR
         ("n_bins", "i8"),  # bins of the map over one revolution

@@ -26,6 +26,8 @@ from ._fields import _Replace
 from .checks import check_rig_motor, check_seed
 from .params import Rig, rig_for
 from .records import (
+    COMMUTE_FOC,
+    COMMUTE_TABLES,
     COMP_IQ_LINEAR,
     COMP_NONE,
     COMP_TORQUE_BINS,
@@ -41,7 +43,8 @@ from .records import (
     SERVO_TORQUE,
     SERVO_VELOCITY,
 )
-from .startup import DriveArrays, make_batch, rig_params, simulate, tables
+from .startup import DriveArrays, make_batch, rig_params, simulate
+from .startup import tables as motor_tables
 
 MODES = {"torque": SERVO_TORQUE, "velocity": SERVO_VELOCITY, "position": SERVO_POSITION}
 """The drive's control modes."""
@@ -137,7 +140,7 @@ def _servo_record(
     """The kernel's :data:`~sim.rig.records.SERVO` record of one run."""
     ts = rig.controller.ts
     num, den = _tick_ratio(servo.f_ctrl, 1.0 / ts)
-    pos_set, vel_set, torque_ff, log_stride, n_bins = sets
+    pos_set, vel_set, torque_ff, log_stride, n_bins, ramp, tables = sets
     d = np.zeros((), SERVO)
     d["mode"] = MODES[mode]
     d["tick_num"], d["tick_den"] = num, den
@@ -148,6 +151,8 @@ def _servo_record(
     d["vel_limit"], d["torque_limit"] = servo.vel_limit, servo.torque_limit
     d["kt"] = torque_constant(motor)
     d["pos_set"], d["vel_set"], d["torque_ff"] = pos_set, vel_set, torque_ff
+    d["torque_ff1"], d["t_step"], d["t_ramp"] = (torque_ff, 0.0, 0.0) if ramp is None else ramp
+    d["commutation"] = COMMUTE_FOC if tables is None else COMMUTE_TABLES
     d["proc"] = PROCS[proc["name"]] if proc else PROC_NONE
     d["comp"] = COMPS[comp] if comp else COMP_NONE
     d["n_bins"] = n_bins
@@ -192,6 +197,8 @@ def run_servo(
     omega: float = 0.0,
     seed: int = 1,
     commutation: Motor | None = None,
+    tables: tuple[np.ndarray, np.ndarray] | None = None,
+    torque_to: tuple[float, float, float] | None = None,
 ) -> ServoRun:
     """Run ``servo`` on the rig for ``duration`` seconds (or until its procedure ends).
 
@@ -204,7 +211,11 @@ def run_servo(
     shaft starts at ``position`` (rad) and ``omega`` (rad/s), with the brake at
     ``brake`` strength (0–1, eq. B.1). The log has a row every ``1 / log_hz`` s. The
     drive commutates on the back EMF of ``commutation`` (its estimate of the motor, by
-    default the true one): the unit q-axis currents and ``K_t`` of its fundamental.
+    default the true one): the unit q-axis currents and ``K_t`` of its fundamental;
+    with ``tables = (A, B)`` (each (n_enc, 3): A and A/Nm) it commutates by them instead,
+    ``i = A + B tau`` for a torque command ``tau`` (tables affine in the torque, as eq.
+    5.15's are). ``torque_to = (tau1, t_step, t_ramp)`` moves the feed-forward from
+    ``torque_ff`` to ``tau1`` from ``t_step`` over ``t_ramp`` seconds (0: a step).
     """
     rig = rig_for(motor) if rig is None else rig
     check_rig_motor(motor, rig)
@@ -230,7 +241,20 @@ def run_servo(
         if cm.shape != (n_bins,) or not np.all(np.isfinite(cm)):
             raise ValueError(f"comp_map must be {n_bins} finite values")
         mp[0] = cm
-    sets = (pos_set, vel_set, torque_ff, stride, n_bins)
+    tab = np.zeros((1, 1, 6))
+    if tables is not None:
+        A, B = (np.asarray(x, dtype=float) for x in tables)
+        if A.shape != (motor.n_enc, 3) or B.shape != A.shape:
+            raise ValueError(f"tables: A and B must each be ({motor.n_enc}, 3) arrays")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+            raise ValueError("tables: A and B must be finite")
+        tab = np.concatenate([A, B], axis=1)[None]
+    if torque_to is not None:
+        tau1, t_step, t_ramp = (float(x) for x in torque_to)
+        if not (math.isfinite(tau1) and t_step >= 0 and t_ramp >= 0):
+            raise ValueError("torque_to: (tau1, t_step >= 0, t_ramp >= 0) expected")
+        torque_to = (tau1, t_step, t_ramp)
+    sets = (pos_set, vel_set, torque_ff, stride, n_bins, torque_to, tables)
     est = motor if commutation is None else commutation
     if est.n_enc != motor.n_enc:
         raise ValueError("commutation: the estimate must have the motor's encoder states")
@@ -253,9 +277,10 @@ def run_servo(
         np.zeros((1, n_steps // stride + 1), DLOG),
         np.zeros(1, DSTAT),
         uq,
+        np.ascontiguousarray(tab),
     )
     refs = np.zeros((1, 1, 3), np.int64)  # unused: the drive makes the references
-    batch = make_batch([prm], [init], refs, tables(motor), drive=arrays)
+    batch = make_batch([prm], [init], refs, motor_tables(motor), drive=arrays)
     _, _, stats = simulate(batch)
     n = int(stats["n_samples"][0])
     log = arrays.dlog[0][: min(arrays.dlog.shape[1], n // stride + (1 if n % stride else 0))]

@@ -408,6 +408,9 @@ class DriveArrays:
         The drive's counters, written by the kernel.
     uq : ndarray (n_enc, 3)
         Unit q-axis currents per encoder state (:func:`sim.methods.q_axis`).
+    tab : ndarray (n_ops, n_enc, 6)
+        Each point's commutation tables ``A`` (A) and ``B`` (A/Nm) per encoder state and
+        phase (``COMMUTE_TABLES``); one row of zeros for sinusoidal commutation.
     """
 
     drv: np.ndarray
@@ -415,10 +418,11 @@ class DriveArrays:
     dlog: np.ndarray
     dstat: np.ndarray
     uq: np.ndarray
+    tab: np.ndarray
 
     def as_args(self) -> tuple:
         """The kernel's ``dv`` argument."""
-        return (self.drv, self.maps, self.dlog, self.dstat, self.uq)
+        return (self.drv, self.maps, self.dlog, self.dstat, self.uq, self.tab)
 
 
 def no_drive(n_ops: int) -> tuple:
@@ -430,6 +434,7 @@ def no_drive(n_ops: int) -> tuple:
         np.zeros((n_ops, 0), DLOG),
         np.zeros(n_ops, DSTAT),
         np.zeros((1, 3)),
+        np.zeros((n_ops, 1, 6)),
     )
 
 

@@ -32,6 +32,7 @@ def online_settings(params: dict[str, Any]) -> OnlineSettings:
         forgetting=params["forgetting"],
         temperature_rise=params["temperature_rise"],
         speed_study=params["speed_study"],
+        dynamic_study=params["dynamic_study"],
         seed=params.get("seed", 0),
         parallel=False,  # one pool worker, one core
     )
@@ -63,6 +64,11 @@ class OnlineParams(MotorChoice):
         True,
         description="Also run the final and batch tables from 1 to 19 Hz at 3 Nm "
         "(the torque sensor's mode, §9.1.2).",
+    )
+    dynamic_study: bool = Field(
+        True,
+        description="Also run them through a torque step and a 0.5 s ramp between the "
+        "lowest and highest set-point (§9.1.2).",
     )
 
     @model_validator(mode="after")

@@ -123,12 +123,13 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, 
     The points share every :data:`~sim.rig.records.PARAMS` field but the brake's
     ``c_brake`` and the drive's ``omega_set`` (:func:`~sim.rig.startup.simulate` groups
     them so); the other fields are read from the first point. ``dv`` is the drive's
-    ``(drv, maps, dlog, dstat, uq)``: its :data:`~sim.rig.records.SERVO` record, map,
-    log and counters per point and the unit q-axis currents; in drive mode (the first
-    point's ``drv["mode"]`` is not ``SERVO_OFF``, :mod:`.drive`) the references come from
-    the drive's motion controller instead of ``refs``.
+    ``(drv, maps, dlog, dstat, uq, tab)``: its :data:`~sim.rig.records.SERVO` record,
+    map, log and counters per point, the unit q-axis currents and the commutation
+    tables; in drive mode (the first point's ``drv["mode"]`` is not ``SERVO_OFF``,
+    :mod:`.servo`) the references come from the drive's motion controller instead of
+    ``refs``.
     """
-    drv, maps, dlog, dstat, uq = dv
+    drv = dv[0]
     n_ops = order.shape[0]
     L = min(n_lanes, n_ops, LANES)
     if L <= 0:
@@ -237,7 +238,7 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, 
                 F[_PEST, l] = np.float64(sa)
                 F[_PSET, l] = drv[o]["pos_set"]
                 I[_TACC, l] = drv[o]["tick_den"] - drv[o]["tick_num"]
-                _drive_refs(F, l, uq, enc, g_star, o_star, n_max)
+                _drive_refs(F, l, dv, o, enc, g_star, o_star, n_max)
             else:
                 for p in range(3):
                     F[_R + p, l] = np.float64(refs[o, enc, p])
@@ -373,7 +374,7 @@ def _run_lanes(prm, init, refs, K, dK, cog, dcog, inj, logs, traces, stats, dv, 
                 _enter_state(F, l, sl, K, dK, cog, dcog)
                 enc = _decode(sl, gray)
                 if servo:
-                    _drive_refs(F, l, uq, enc, g_star, o_star, n_max)
+                    _drive_refs(F, l, dv, o, enc, g_star, o_star, n_max)
                 else:
                     for p in range(3):
                         F[_R + p, l] = np.float64(refs[o, enc, p])

@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit
 
 from ..records import (
+    COMMUTE_TABLES,
     COMP_IQ_LINEAR,
     COMP_TORQUE_BINS,
     PROC_LEARN,
@@ -85,12 +86,24 @@ def _q_measured(F, l, uq, enc, w_star, o_star):
 
 
 @njit(inline="always")
-def _drive_refs(F, l, uq, enc, g_star, o_star, n_max):
-    """The phases' references (whole ADC counts) for the lane's q current command at
-    encoder state ``enc``: ``iq u_p G* + o*``, rounded and held inside the ADC's range."""
+def _drive_refs(F, l, dv, o, enc, g_star, o_star, n_max):
+    """The phases' references (whole ADC counts) at encoder state ``enc``, rounded and held
+    inside the ADC's range: ``i_p G* + o*`` with ``i_p = iq u_p`` (sinusoidal
+    commutation of the lane's q current command), or with the point's tables
+    ``i_p = A_p + B_p tau + (iq - tau / kt) u_p`` (``COMMUTE_TABLES``: tables affine in
+    the torque command ``tau``, a q-current compensation on top)."""
+    drv, uq, tab = dv[0], dv[4], dv[5]
+    d = drv[o]
     iq = F[_IQC, l]
+    tables = d["commutation"] == COMMUTE_TABLES
+    tau = F[_TCMD, l]
+    iq_extra = iq - tau / d["kt"]
     for p in range(3):
-        r = math.floor(iq * uq[enc, p] * g_star + o_star + 0.5)
+        if tables:
+            i = tab[o, enc, p] + tab[o, enc, 3 + p] * tau + iq_extra * uq[enc, p]
+        else:
+            i = iq * uq[enc, p]
+        r = math.floor(i * g_star + o_star + 0.5)
         F[_R + p, l] = 0.0 if r < 0.0 else (n_max if r > n_max else r)
 
 
@@ -152,6 +165,11 @@ def _drive_tick(F, l, d, mp, st, count, t, n_per_rad, iq_meas):
     elif vel_des < -vlim:
         vel_des = -vlim
     torque = d["torque_ff"]
+    if d["torque_ff1"] != torque:  # a step or a ramp of the feed-forward
+        ramp = d["t_ramp"]
+        x = (t - d["t_step"]) / ramp if ramp > 0.0 else (1.0 if t >= d["t_step"] else 0.0)
+        x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
+        torque += x * (d["torque_ff1"] - torque)
     comp = d["comp"]
     nb = d["n_bins"]
     if comp == COMP_TORQUE_BINS:  # the bin of the position estimate, as ODrive v0.5.x
@@ -213,7 +231,7 @@ def _drive_sample(F, I, active, dv, gray, ts, n_per_rad, adc):
     accumulator comes round, a log row every ``log_stride`` samples; a finished
     procedure ends its run. ``dv`` is the kernel's drive arrays, ``adc`` the controller's
     ``(w*, G*, o*, n_max)``."""
-    drv, maps, dlog, dstat, uq = dv
+    drv, maps, dlog, dstat, uq = dv[0], dv[1], dv[2], dv[3], dv[4]
     w_star, g_star, o_star, n_max = adc
     n_dlog = dlog.shape[1]
     for l in range(active):
@@ -228,7 +246,7 @@ def _drive_sample(F, I, active, dv, gray, ts, n_per_rad, adc):
             if _drive_tick(F, l, d, maps[o], dstat[o], I[_SABS, l], kl * ts, n_per_rad, iqm):
                 if I[_NSTEPS, l] > kl + 1:
                     I[_NSTEPS, l] = kl + 1  # the procedure is done: so is the run
-            _drive_refs(F, l, uq, enc, g_star, o_star, n_max)
+            _drive_refs(F, l, dv, o, enc, g_star, o_star, n_max)
         if kl % d["log_stride"] == 0 and I[_DLN, l] < n_dlog:
             row = dlog[o, I[_DLN, l]]
             _drive_log(row, F, l, kl * ts, n_per_rad, F[_X, l], F[_W, l], F[_TAU, l])

@@ -178,3 +178,35 @@ def test_settings_are_checked():
     with pytest.raises(ValueError, match="temperature_rise"):
         OnlineSettings(temperature_rise=-1.0)
     assert online_run.OnlineSettings(profile="constant").torque_at(3) == 3.0
+
+
+def test_tables_are_affine_in_the_torque(campaign_steps, motor):
+    """Eq. 5.15's TDM tables are affine in the set-point, so two of them give the table at
+    any torque: the interpolation between set-points is exact."""
+    from ripplelab.sim.campaign.setup import Configuration
+    from ripplelab.sim.campaign.stages import stage_tables
+    from ripplelab.sim.online.dynamic import affine_tables
+
+    _, _, _, dec = campaign_steps
+    A, B = affine_tables(dec.estimates, motor.P)
+    T3 = stage_tables(dec.estimates, Configuration(method="tdm"), [3.0], P=motor.P, L=9)[0]
+    np.testing.assert_allclose(A + 3.0 * B, T3, atol=1e-9)
+
+
+def test_a_ramp_keeps_the_calibrated_ripple(campaign_steps, motor):
+    """A 0.5 s ramp from 1 to 5 Nm with the tables interpolated between set-points: the
+    calibrated tables' ripple about the moving command stays within 1.5 times their
+    steady ripple through the ramp and far below the uncalibrated tables'; a step is a
+    step of the current loops, the same with any tables."""
+    from ripplelab.sim.online.dynamic import dynamic_study
+
+    rig, oc, _, dec = campaign_steps
+    stages = {"batch": dec.estimates, "uncal": oc.estimates}
+    ramp = dynamic_study(motor, rig, stages, ramp_s=0.5)
+    b, u = ramp["batch"], ramp["uncal"]
+    assert b["during_pct"] < 1.5 * max(b["before_pct"], b["after_pct"])
+    assert b["during_pct"] < 0.3 * u["during_pct"]
+    assert b["after_pct"] < 0.3 * u["after_pct"]
+    step = dynamic_study(motor, rig, stages, ramp_s=0.0)
+    assert step["batch"]["during_pct"] > 3 * step["batch"]["after_pct"]
+    assert step["batch"]["during_pct"] == pytest.approx(step["uncal"]["during_pct"], rel=0.1)

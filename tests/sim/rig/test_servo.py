@@ -158,3 +158,32 @@ def test_bad_inputs_are_refused(smooth):
         Servo(vel_gain=-1.0)
     with pytest.raises(ValueError, match="comp_map"):
         run_servo(smooth, Servo(), duration=0.1, comp="iq_linear", comp_map=np.zeros(3))
+
+
+def test_torque_ramp_and_table_commutation(smooth, true_rig):
+    """The drive's torque command moves from 1 to 3 Nm over a 0.1 s ramp from t = 0.05 s;
+    commutating by tables ``A + B tau`` with ``A = 0`` and ``B`` the sinusoidal currents
+    per Nm gives the same torque as the drive's own sinusoidal commutation."""
+    from ripplelab.sim.methods import q_axis
+
+    B = q_axis(smooth) / torque_constant(smooth)
+    kw = dict(
+        rig=true_rig,
+        mode="torque",
+        torque_ff=1.0,
+        torque_to=(3.0, 0.05, 0.1),
+        duration=0.25,
+        brake=0.6,
+        log_hz=10000,
+    )
+    foc = run_servo(smooth, Servo(), **kw)
+    tab = run_servo(smooth, Servo(), tables=(np.zeros_like(B), B), **kw)
+    t, cmd = foc.log["t"], foc.log["torque_cmd"]
+    assert np.all(cmd[t < 0.05] == pytest.approx(1.0))
+    assert float(np.interp(0.1, t, cmd)) == pytest.approx(2.0, abs=0.01)
+    assert np.all(cmd[t > 0.151] == pytest.approx(3.0))
+    late = t > 0.2
+    assert float(np.mean(tab.log["tau_true"][late])) == pytest.approx(3.0, rel=0.01)
+    np.testing.assert_allclose(tab.log["tau_true"], foc.log["tau_true"], atol=0.02)
+    with pytest.raises(ValueError, match="tables"):
+        run_servo(smooth, Servo(), duration=0.01, tables=(B[:10], B))
