@@ -23,8 +23,9 @@ eq. 5.11, its cogging the cogging orders of ``taubar - Xbar y`` (§7.5.2). With
 ``lambda = 1`` it gives the batch decoupling's alpha, beta and cogging of the same runs
 (tested). The sums are kept in the angle's frequency domain (an inner product over the
 states is one over the rfft bins, Parseval), cut to the orders the observer can be
-trusted at (``max_order``): an update is one FFT of the revolution's seven columns and
-sums over the kept bins, a solve a 5 × 5 system and one inverse FFT.
+trusted at (``max_order``): an update is one FFT of the revolution's four new columns
+(``I_ref • K`` and the torque; ``K``'s is kept) and sums over the kept bins, a solve a
+5 × 5 system and one inverse FFT.
 
 Why this estimator, and not iterative learning on the tables: it estimates the thesis's
 parameters (alpha, beta, the cogging), so the tables of any set-point follow from one
@@ -111,8 +112,9 @@ class OnlinePTD:
         if n % 2 == 0 and self.max_order == n // 2:
             w[-1] = 1.0 / n
         self.w = w
-        Qv = orth(np.column_stack([np.ones((n, 1)), K]))  # span{1, K}: not cogging
-        Qk = orth(K - K.mean(axis=0))  # ... less the average, kept uncentred
+        Kb = np.fft.irfft(np.fft.rfft(K, axis=0)[:nb], n=n, axis=0)  # K within the band
+        Qv = orth(np.column_stack([np.ones((n, 1)), Kb]))  # span{1, K}: not cogging
+        Qk = orth(Kb - Kb.mean(axis=0))  # ... less the average, kept uncentred
         self.Fv = np.fft.rfft(Qv, axis=0)[:nb]
         self.Fk = np.fft.rfft(Qk, axis=0)[:nb]
         self.cog_bins = cogging_orders_mask(n, self.P, COGGING_STEP)[:nb]

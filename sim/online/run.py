@@ -403,12 +403,14 @@ def _block(lp: _Loop, b: int, s: OnlineSettings, motor, rig, observer, oc, gain)
     op = OperatingPoint(tau_ref=tau, f_hz=s.speed_hz)
     r = run_many(m_b, [table], [op], r_b, revs=n_rev, seeds=s.seed + 100 + b)[0]
     lp.t_rig += time.perf_counter() - t0
+    # the open-circuit cogging is read through the sensor's gain (§7.4.3): in true units
+    cog0 = float(np.sqrt(np.mean(oc.estimates.tau_cog**2))) / float(gain.epsilon)
     for k in range(n_rev):
         t0 = time.perf_counter()
         lp.est.update(r.i_ref[k], observer.observe(r, k, cut=False))  # it cuts to its band
         rev = rev0 + k + 1
         if rev % s.update_every == 0:
-            _solve(lp, motor.P, float(np.sqrt(np.mean(oc.estimates.tau_cog**2))))
+            _solve(lp, motor.P, cog0)
         lp.t_update += time.perf_counter() - t0
         obs = observer.observe(r, k)  # for the record: the observer's error
         e = lp.current
@@ -424,11 +426,7 @@ def _block(lp: _Loop, b: int, s: OnlineSettings, motor, rig, observer, oc, gain)
                 "temperature_k": dT,
                 "alpha": (np.ones(3) if e is None else e.alpha / e.epsilon).tolist(),
                 "beta": (np.zeros(3) if e is None else e.beta).tolist(),
-                "cogging_rms_nm": (
-                    float(np.sqrt(np.mean(oc.estimates.tau_cog**2)))
-                    if e is None
-                    else e.cogging_rms / e.epsilon
-                ),
+                "cogging_rms_nm": cog0 if e is None else e.cogging_rms / e.epsilon,
             }
         )
         if rev % s.update_every == 0 and lp.current is not None:
@@ -456,7 +454,8 @@ COGGING_BOUND = 3.0
 def plausible(e: Estimate, cog_rms0: float) -> bool:
     """Whether an estimate is one a motor can have: every alpha within
     :data:`ALPHA_BOUND` of epsilon, every beta within :data:`BETA_BOUND_A`, the cogging
-    within :data:`COGGING_BOUND` of the open-circuit estimate's RMS. A poor observer's
+    within :data:`COGGING_BOUND` of the open-circuit estimate's RMS ``cog_rms0`` (true
+    units, as the estimate's is taken). A poor observer's
     estimate outside these is not used: the tables stay as they were (bounded, never
     diverging)."""
     a = e.alpha / e.epsilon

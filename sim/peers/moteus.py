@@ -25,8 +25,8 @@ l.877–944, l.1019–1090; ``utils/histogram.py`` l.22–51):
 
 The 2 s after ``d stop`` in each direction are counted in the procedure's time but not
 simulated (the motor coasting to rest learns nothing). A histogram bin averages the
-positions of an interval, which the firmware then treats as the interval's start: half
-a bin (two of the rig's encoder states) late.
+positions of an interval, which the firmware then treats as the interval's start: the
+table is applied half a bin (two of the rig's encoder states) early.
 """
 
 from __future__ import annotations

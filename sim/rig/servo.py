@@ -49,9 +49,12 @@ from .startup import tables as motor_tables
 MODES = {"torque": SERVO_TORQUE, "velocity": SERVO_VELOCITY, "position": SERVO_POSITION}
 """The drive's control modes."""
 COMPS = {"torque_bins": COMP_TORQUE_BINS, "iq_linear": COMP_IQ_LINEAR}
-"""How a compensation map is applied: ``torque_bins`` (Nm, the bin of the position
-estimate added to the torque command, ODrive v0.5.x), ``iq_linear`` (A, interpolated on
-the encoder's count and added to the q current, ODrive's auto-anticog)."""
+"""How a compensation map is applied in the drive: ``torque_bins`` (Nm, the bin of the
+position estimate added to the torque command, ODrive v0.5.x; the bin of a negative
+position is taken with ``floor``, where the firmware truncates towards zero),
+``iq_linear`` (A, interpolated on the encoder's raw count and added to the q current,
+ODrive's auto-anticog; moteus interpolates on its filtered position instead, half a
+state on at speed, which :meth:`sim.peers.maps.LearntMap.per_state` applies)."""
 PROCS = {"odrive": PROC_ODRIVE, "learn": PROC_LEARN}
 """Calibration procedures that run inside the drive."""
 

@@ -50,8 +50,8 @@ def test_odrive_map_is_the_holding_torque(motor, true_rig, odrive_on_true_rig):
     holds the rotor against its cogging, ``-tau_cog``. The firmware samples on the first
     tick within one count of the target at (snapped) zero estimated speed, while the
     rotor still approaches from below, and applies bin k over [k, k+1)/3600 turn: the map
-    is ``-tau_cog`` about two encoder states late. Measured: correlation 0.986, RMS error
-    17 % of the cogging's; with that shift fitted out, under 8 %. (The goal of 5 %
+    is ``-tau_cog`` about two encoder states late. Measured: correlation 0.984, RMS error
+    17.8 % of the cogging's; with that shift fitted out, 6.8 %. (The goal of 5 %
     without the shift is not reached: the lag is the firmware's sampling rule.)"""
     L = odrive_on_true_rig
     assert L.values.shape == (3600,)
