@@ -67,15 +67,16 @@ class Store:
 @pytest.fixture(scope="module")
 def store(tmp_path_factory) -> Iterator[Store]:
     tmp = tmp_path_factory.mktemp("faults")
-    # one worker: the jobs one after another (two jobs run side by side in one process
-    # have been seen to fail the campaign's epsilon estimate, not yet explained)
-    settings = make_settings(tmp / "data", workers=1)
+    # fixed seeds: the server draws a job's seed at random, and about one seed in eight
+    # leaves this reduced campaign (512 states, 2 x 2 set-points, one revolution) without
+    # the coherence its epsilon estimate needs, which it refuses with a ValueError
+    settings = make_settings(tmp / "data")
     with TestClient(create_app(settings)) as c:
         st = Store(c, settings.artifacts_dir)
         r = c.post(f"{API}/motors", json=SMALL_MOTOR)
         assert r.status_code == 201, r.text
         st.ids["motor"] = r.json()["id"]
-        rig = submit(c, "rig", {"method": "tdm", "tau_ref": 3.0, "f_hz": 0.7})
+        rig = submit(c, "rig", {"method": "tdm", "tau_ref": 3.0, "f_hz": 0.7}, seed=7)
         campaign = submit(
             c,
             "campaign",
@@ -87,6 +88,7 @@ def store(tmp_path_factory) -> Iterator[Store]:
                 "revs": 1,
                 "induced": False,
             },
+            seed=7,
         )
         log, emf = _upload_files(tmp)
         files = {"log": ("log.csv", log, "text/csv"), "emf": ("emf.csv", emf, "text/csv")}
