@@ -92,7 +92,7 @@ class MissingInput(Exception):
 
 def load_task(*, engine: Engine, settings: Settings, job_id: int, owner: str) -> Task | None:
     """The task of a job's current attempt, its input files resolved; None when the job
-    is no longer active or no longer ``owner``'s. Raises :class:`MissingInput`."""
+    is not active or is not ``owner``'s. Raises :class:`MissingInput`."""
     with read_session(engine) as session:
         job = store.get_job(session=session, job_id=job_id)
         if job is None or job.state not in ACTIVE_STATES or job.owner != owner:

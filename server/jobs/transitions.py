@@ -110,8 +110,8 @@ class Transitions:
 
     def record(self, job_id: int, outcome: Outcome) -> None:
         """Record a succeeded attempt: its artifact and metric rows, the kind's ``record``
-        hook and the final state, in one transaction. Raises :class:`Gone` when the job
-        is no longer this attempt of this server. Tried again after a database error, it
+        hook and the final state, in one transaction. Raises :class:`Gone` when the job's
+        current attempt is another one or another server's. Tried again after a database error, it
         is done once: an attempt already recorded (a commit went through but its answer
         was lost with the connection) is left as it is."""
         with writing(self.engine) as session:

@@ -302,10 +302,10 @@ def run_online(
     fin = _tables(lp.stage, taus, motor.P)
     bat = _tables(dec.estimates, taus, motor.P)
     unc = _tables(oc.estimates, taus, motor.P)
-    from ..peers.compare import _sin_plus
+    from ..peers.compare import sin_plus
 
     comp = peer.per_state(motor.n_enc)
-    pee = [_sin_plus(oc.estimate, t, comp) for t in taus]
+    pee = [sin_plus(oc.estimate, t, comp) for t in taus]
     seed = s.seed + 70_000
     final_pct = _measure(m_end, r_end, fin, taus, s.speed_hz, seed, s.parallel, revs=2)
     batch_pct = _measure(m_end, r_end, bat, taus, s.speed_hz, seed, s.parallel, revs=2)
@@ -410,7 +410,7 @@ def _block(lp: _Loop, b: int, s: OnlineSettings, motor, rig, observer, oc, gain)
         lp.est.update(r.i_ref[k], observer.observe(r, k, cut=False))  # it cuts to its band
         rev = rev0 + k + 1
         if rev % s.update_every == 0:
-            _solve(lp, motor.P, cog0)
+            _solve(lp, cog0)
         lp.t_update += time.perf_counter() - t0
         obs = observer.observe(r, k)  # for the record: the observer's error
         e = lp.current
@@ -466,7 +466,7 @@ def plausible(e: Estimate, cog_rms0: float) -> bool:
     )
 
 
-def _solve(lp: _Loop, P: int, cog_rms0: float) -> None:
+def _solve(lp: _Loop, cog_rms0: float) -> None:
     """Solve the estimator and rebuild the stage the tables come from; with too little
     spread of torque in its memory, beta and the cogging only; an implausible estimate
     is left out (:func:`plausible`)."""

@@ -172,19 +172,19 @@ def _ptd(motor: Motor, rig: Rig, seed: int, parallel: bool):
     return oc, dec, Cost(revolutions=float(revs), sim_s=float(sim_s), wall_s=wall)
 
 
-def _sin_plus(est: Motor, tau: float, comp: np.ndarray) -> np.ndarray:
+def sin_plus(est: Motor, tau: float, comp: np.ndarray) -> np.ndarray:
     """Sinusoidal commutation of ``tau + comp`` (Nm, per state) on the estimate's unit
     q-axis currents: what a drive's FOC makes of a torque command with its map added."""
     return q_axis(est) * ((tau + comp) / torque_constant(est))[:, None]
 
 
-def _tables_at(name, tau, oc, dec, maps, n, L):
+def _tables_at(name, tau, oc, dec, maps, L):
     """The reference table of compensation ``name`` at torque ``tau`` (A)."""
     est = oc.estimate
     if name == "sin":
         return stage_tables(oc.estimates, Configuration(method="sin"), [tau], P=est.P, L=L)[0]
     if name.startswith("sin+"):
-        return _sin_plus(est, tau, maps[TABLES[name]])
+        return sin_plus(est, tau, maps[TABLES[name]])
     if name == "tdm":
         return stage_tables(oc.estimates, Configuration(method="tdm"), [tau], P=est.P, L=L)[0]
     if name == "tdm+odrive":  # the map as the cogging estimate: tau_cog* = -comp
@@ -239,7 +239,7 @@ def run_peers(
         for f in speeds:
             for t in taus:
                 ops.append(OperatingPoint(tau_ref=float(t), f_hz=float(f)))
-                I.append(_tables_at(name, float(t), oc, dec, maps, n, L))
+                I.append(_tables_at(name, float(t), oc, dec, maps, L))
     runs = run_many(motor, I, ops, rig, revs=revs, seeds=seed + 50_000, parallel=parallel)
     shape = (len(PROCEDURES), speeds.size, taus.size)
     true_pct = np.array([r.pulsating_pct_true for r in runs]).reshape(shape)
