@@ -1,4 +1,9 @@
-"""Dependencies as typed aliases (FastAPI full-stack template)."""
+"""Dependencies as typed aliases (FastAPI full-stack template).
+
+The dependencies that only read the application's state are ``async def``: FastAPI calls
+them on the event loop, where a plain ``def`` would be sent to its thread pool and back
+(a hop each, on every request). The sessions stay plain functions: opening and closing one
+may wait on the database."""
 
 from __future__ import annotations
 
@@ -21,11 +26,11 @@ from .models import Motor
 from .motors import MotorStore
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_engine(request: Request) -> Engine:
+async def get_engine(request: Request) -> Engine:
     return request.app.state.engine
 
 
@@ -41,11 +46,11 @@ def get_write_session(request: Request) -> Iterator[Session]:
         yield session
 
 
-def get_manager(request: Request) -> JobManager:
+async def get_manager(request: Request) -> JobManager:
     return request.app.state.manager
 
 
-def get_motor_store(request: Request) -> MotorStore:
+async def get_motor_store(request: Request) -> MotorStore:
     return request.app.state.motors
 
 
@@ -78,7 +83,7 @@ StoredMotorDep = Annotated[tuple[Motor, SimMotor], Depends(get_stored_motor)]
 _bearer = HTTPBearer(auto_error=False, description="RIPPLELAB_TOKEN, when it is set.")
 
 
-def require_token(
+async def require_token(
     settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:

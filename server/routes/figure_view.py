@@ -33,7 +33,7 @@ from ..errors import unprocessable
 KEYS_PATTERN = r"^[\w.*+()-]+(,[\w.*+()-]+)*$"
 
 
-def figure_view(
+async def figure_view(
     width: Annotated[
         int | None,
         Query(
@@ -62,7 +62,8 @@ def figure_view(
     x0: Annotated[float | None, Query(description="Start of the x range (with x1).")] = None,
     x1: Annotated[float | None, Query(description="End of the x range (with x0).")] = None,
 ) -> View:
-    """The query of every ``/figures`` endpoint as a :class:`View` (422 when it is not one)."""
+    """The query of every ``/figures`` endpoint as a :class:`View` (422 when it is not one);
+    ``async``: it only reads the query (no thread-pool hop)."""
     x_range = None
     if x0 is not None or x1 is not None:
         if x0 is None or x1 is None:
@@ -81,11 +82,21 @@ def figure_view(
 FigureViewDep = Annotated[View, Depends(figure_view)]
 
 
-def send(fs: FigureSet, view: View | None = None) -> Response:
-    """The FigureSet as JSON, as ``view`` asks (every point without one); 404 for a figure
+def encode(fs: FigureSet, view: View | None = None) -> bytes:
+    """The FigureSet's JSON, as ``view`` asks (every point without one); 404 for a figure
     key it does not hold."""
     try:
         doc = fs.to_dict(view)
     except KeyError as e:
         raise HTTPException(status_code=404, detail=str(e.args[0])) from None
-    return Response(json.dumps(doc, allow_nan=False), media_type="application/json")
+    return json.dumps(doc, allow_nan=False).encode()
+
+
+def send(fs: FigureSet, view: View | None = None) -> Response:
+    """The FigureSet as a JSON response (:func:`encode`)."""
+    return json_body(encode(fs, view))
+
+
+def json_body(body: bytes) -> Response:
+    """A JSON document already encoded, as the response."""
+    return Response(body, media_type="application/json")

@@ -56,7 +56,8 @@ from ripplelab.figures.studies import THESIS_REF, study_figures
 from ripplelab.sim.evaluate import waveform
 from ripplelab.sim.methods import METHODS
 
-from ..deps import MotorStoreDep, SessionDep, SettingsDep
+from ..db import read_session
+from ..deps import EngineDep, MotorStoreDep, SessionDep, SettingsDep
 from ..errors import not_found, unprocessable
 from ..schemas import (
     MotorCreate,
@@ -202,19 +203,26 @@ def stored_motor_figures(
 # Waveform (the explorer's hot path)
 
 
+def _stored(engine, motors, motor_id: int):
+    """A stored motor's row and sim motor, read in a session of its own."""
+    with read_session(engine) as session:
+        return motors.load(session=session, motor_id=motor_id)
+
+
 @router.post("/waveform", response_model=FigureSetPublic)
 def waveform_figure_set(
     req: WaveformFigureRequest,
-    session: SessionDep,
+    engine: EngineDep,
     motors: MotorStoreDep,
     settings: SettingsDep,
     view: FigureViewDep,
 ) -> Response:
     """Per-phase current (figs 4.1, 4.2, 4.6), torque output (eq. 2.3) and metrics of a
     method, with other methods overlaid; the same computation as ``POST /waveforms``
-    (whose ``tables`` flag has no effect here: the figures carry the tables)."""
+    (whose ``tables`` flag has no effect here: the figures carry the tables). The
+    explorer's hot path: the database is read only for a stored motor or estimate."""
     if req.motor_id is not None:
-        found = motors.load(session=session, motor_id=req.motor_id)
+        found = _stored(engine, motors, req.motor_id)
         if found is None:
             raise not_found("motor", req.motor_id)
         motor = found[1]
@@ -229,7 +237,7 @@ def waveform_figure_set(
         raise unprocessable("encoder_states above the server's limit", ("body", "motor"))
     estimate = None
     if req.estimate_id is not None:
-        found = motors.load(session=session, motor_id=req.estimate_id)
+        found = _stored(engine, motors, req.estimate_id)
         if found is None:
             raise not_found("motor", req.estimate_id)
         estimate = found[1]
