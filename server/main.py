@@ -24,6 +24,7 @@ from . import __version__
 from .config import Settings
 from .db import is_postgres, make_engine, upgrade, wait_reachable
 from .errors import database_unavailable_handler, json_safe, validation_error_handler
+from .figurecache import FigureCache
 from .jobs.manager import ExecutorFactory, JobManager
 from .limits import BodyLimitMiddleware
 from .motors import MotorStore
@@ -54,6 +55,7 @@ def create_app(
         manager = JobManager(engine=engine, settings=settings, executor_factory=executor_factory)
         app.state.engine = engine
         app.state.motors = MotorStore(engine=engine, root=settings.artifacts_dir)
+        app.state.figure_sets = FigureCache(settings.artifacts_dir)
         app.state.manager = manager
         app.state.job_pages = PageCache()
         manager.events.bind(asyncio.get_running_loop())  # the event streams' loop

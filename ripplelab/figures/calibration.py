@@ -17,6 +17,7 @@ Inputs: the calibration (``GET /calibrations/{id}``: ``alpha``, ``beta`` (A), ``
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -160,30 +161,32 @@ def _cogging_figure(theta: np.ndarray, tau_cog: np.ndarray, name: str) -> go.Fig
     )
 
 
+def _h1_chart(chart: tuple, title: str, order, y) -> go.Figure:
+    """One of :data:`H1_CHARTS` at ``order``."""
+    _, name, y_label, y_unit, colour, _, y_title = chart
+    trace = line(
+        order,
+        y,
+        name,
+        x_label="order",
+        x_unit="mechanical",
+        y_label=y_label,
+        y_unit=y_unit,
+        mode="markers",
+        colour=colour,
+    )
+    return figure(
+        [trace], title=title, x=axis_title("harmonic", "mechanical order"), y=y_title, height=300
+    )
+
+
 def _h1_set(fs: FigureSet, key: str, ref: str, what: str, order, values) -> None:
-    """Magnitude, phase and coherence of H1 at ``order`` (``values``: each chart's y)."""
-    for (part, name, y_label, y_unit, colour, title, y_title), y in zip(
-        H1_CHARTS, values, strict=True
-    ):
-        trace = line(
-            order,
-            y,
-            name,
-            x_label="order",
-            x_unit="mechanical",
-            y_label=y_label,
-            y_unit=y_unit,
-            mode="markers",
-            colour=colour,
-        )
-        fig = figure(
-            [trace],
-            title=title.format(what=what, ref=ref),
-            x=axis_title("harmonic", "mechanical order"),
-            y=y_title,
-            height=300,
-        )
-        fs.add(f"{key}_{part}", ref, fig)
+    """Magnitude, phase and coherence of H1 at ``order`` (``values``: each chart's y),
+    each built when asked for."""
+    for chart, y in zip(H1_CHARTS, values, strict=True):
+        title = chart[5].format(what=what, ref=ref)
+        build = functools.partial(_h1_chart, chart, title, order, y)
+        fs.add_lazy(f"{key}_{chart[0]}", ref, build, title=title, height=300)
 
 
 def _h1_figures(fs: FigureSet, arrays: Mapping[str, Any], pole_pairs: int | None) -> None:
@@ -211,6 +214,10 @@ def _h1_figures(fs: FigureSet, arrays: Mapping[str, Any], pole_pairs: int | None
     ):
         values = (np.abs(H[sel]), np.degrees(np.angle(H[sel])), coh[sel])
         _h1_set(fs, key, ref, what, order[sel], values)
+
+
+DECOUPLED_TITLE = "Decoupling the pulsating torque at {lab} (time domain, fig. 7.19)"
+SPECTRUM_TITLE = "Decoupling the pulsating torque at {lab} (frequency domain, fig. 7.20)"
 
 
 def _decoupled_parts(arrays: Mapping[str, Any], run_labels: Sequence[str] | None):
@@ -250,7 +257,7 @@ def _decoupled_time(theta: np.ndarray, parts, lab: str, dynamic: bool) -> go.Fig
             )
             for w, y, c in parts
         ],
-        title=f"Decoupling the pulsating torque at {lab} (time domain, fig. 7.19)",
+        title=DECOUPLED_TITLE.format(lab=lab),
         x=axis_title("mechanical angle", "deg"),
         y=axis_title("torque, average removed (dynamic sensor)" if dynamic else "torque", "Nm"),
     )
@@ -277,7 +284,7 @@ def _decoupled_spectrum(parts, lab: str, pole_pairs: int | None) -> go.Figure:
         )
     return figure(
         traces,
-        title=f"Decoupling the pulsating torque at {lab} (frequency domain, fig. 7.20)",
+        title=SPECTRUM_TITLE.format(lab=lab),
         x=axis_title("harmonic", "electrical order"),
         y=axis_title("peak amplitude", "Nm"),
         barmode="group",
@@ -327,8 +334,20 @@ def calibration_figures(
     if all(k in arrays for k in ("tau_meas", "z", "rest")):
         lab, parts = _decoupled_parts(arrays, run_labels)
         dynamic = metrics.get("sensor", "dynamic") == "dynamic"
-        fs.add("decoupled", "fig. 7.19", _decoupled_time(theta, parts, lab, dynamic))
-        fs.add("decoupled_spectrum", "fig. 7.20", _decoupled_spectrum(parts, lab, pole_pairs))
+        fs.add_lazy(
+            "decoupled",
+            "fig. 7.19",
+            functools.partial(_decoupled_time, theta, parts, lab, dynamic),
+            title=DECOUPLED_TITLE.format(lab=lab),
+            height=420,
+        )
+        fs.add_lazy(
+            "decoupled_spectrum",
+            "fig. 7.20",
+            functools.partial(_decoupled_spectrum, parts, lab, pole_pairs),
+            title=SPECTRUM_TITLE.format(lab=lab),
+            height=420,
+        )
     return fs
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
 from ripplelab.figures.calibration import (
@@ -25,7 +25,7 @@ from ..jobs.kinds import KINDS
 from ..models import Calibration, Job, JobState
 from ..stored import StoredJobFiles, StoredResultError
 from ._responses import IdPath, errors
-from .figure_view import FigureViewDep, send
+from .figure_view import FigureViewDep, encode, json_body, send
 from .figures import FigureSetPublic, conflict
 
 router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 404, 409, 413))
@@ -54,13 +54,14 @@ def _drawable() -> list[str]:
 @router.get("/jobs/{job_id:int}", response_model=FigureSetPublic)
 def job_figures(
     job_id: IdPath,
+    request: Request,
     session: SessionDep,
     settings: SettingsDep,
     motors: MotorStoreDep,
     view: FigureViewDep,
 ) -> Response:
     """The figures of a succeeded job, drawn by its kind (``GET /jobs/kinds`` says which
-    kinds have figures)."""
+    kinds have figures); kept built while its files stay unchanged (``server.figurecache``)."""
     stored = _stored_job(session, settings, motors, job_id)
     kind = KINDS.get(stored.job.kind)
     draw = kind.resolve("figures") if kind is not None else None
@@ -70,38 +71,56 @@ def job_figures(
             "exist for " + ", ".join(_drawable()),
             ("path", "job_id"),
         )
-    try:
-        fs = draw(stored)
-    except StoredResultError as e:
-        raise conflict(str(e)) from None
-    except ValueError as e:  # stored results the builders cannot read
-        raise conflict(f"job {job_id}: {e}") from None
-    return send(fs, view)
+
+    def build():
+        try:
+            return draw(stored)
+        except StoredResultError as e:
+            raise conflict(str(e)) from None
+        except ValueError as e:  # stored results the builders cannot read
+            raise conflict(f"job {job_id}: {e}") from None
+
+    cache = request.app.state.figure_sets
+    return json_body(cache.body(("job", job_id), stored.files.values(), build, view, encode))
 
 
 # ----------------------------------------------------------------------------------------
 # Calibrations
 
 
-def _cogging_estimate(session, settings, c: Calibration) -> Any:
+def _cogging_row(session, c: Calibration) -> Any:
     cog = crud.get_artifact(session=session, artifact_id=c.cogging_artifact_id or 0)
     if cog is None:
         raise conflict(f"calibration {c.id} has no stored cogging estimate")
+    return cog
+
+
+def _job_files(session, c: Calibration) -> dict[str, Any]:
+    """The artifact rows of the calibration's job by file name (none without a job)."""
+    if c.job_id is None:
+        return {}
+    files, _ = crud.list_artifacts(session=session, job_id=c.job_id, limit=10_000)
+    return {a.name: a for a in files}
+
+
+def _cogging_estimate(session, settings, c: Calibration) -> Any:
+    cog = _cogging_row(session, c)
     try:
         return artifacts.verified_array(settings.artifacts_dir, cog)  # DamagedArtifact: 409
     except (OSError, ValueError):
         raise conflict(f"calibration {c.id}: its cogging estimate cannot be read") from None
 
 
-def _job_parts(session, settings, motors, c: Calibration, metrics: dict) -> tuple[dict, list, Any]:
+def _job_parts(
+    session, settings, motors, c: Calibration, metrics: dict, files: dict[str, Any] | None = None
+) -> tuple[dict, list, Any]:
     """What the calibration's job stored beside it: arrays, set-point labels and the pole
     pairs of its summary; the decoupling and gain metrics of a job that computed them
-    (added to ``metrics``)."""
+    (added to ``metrics``). ``files``: the job's artifact rows (read when not given)."""
     job = session.get(Job, c.job_id)
-    files, _ = crud.list_artifacts(session=session, job_id=c.job_id, limit=10_000)
-    stored = StoredJobFiles(
-        job, {a.name: a for a in files}, session=session, settings=settings, motors=motors
-    )
+    if files is None:
+        files = _job_files(session, c)
+    stored = StoredJobFiles(job, files, session=session, settings=settings, motors=motors)
     try:
         extra = stored.arrays(("cogging_runs", "speeds_hz", "torques") + CALIBRATION_ARRAYS)
     except StoredResultError as e:
@@ -124,14 +143,17 @@ def _job_parts(session, settings, motors, c: Calibration, metrics: dict) -> tupl
     return arrays, labels, pole_pairs
 
 
-def _calibration_parts(session, settings, motors, c: Calibration) -> dict[str, Any]:
-    """The calibration as ``calibration_figures`` takes it, with the arrays it carries."""
+def _calibration_parts(
+    session, settings, motors, c: Calibration, files: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The calibration as ``calibration_figures`` takes it, with the arrays it carries
+    (``files``: its job's artifact rows, read when not given)."""
     arrays: dict[str, Any] = {"tau_cog": _cogging_estimate(session, settings, c)}
     metrics = dict(c.metrics or {})
     labels: list[str] = []
     pole_pairs = metrics.get("P")
     if c.job_id is not None:
-        extra, labels, job_P = _job_parts(session, settings, motors, c, metrics)
+        extra, labels, job_P = _job_parts(session, settings, motors, c, metrics, files)
         arrays.update(extra)
         pole_pairs = pole_pairs or job_P
     return {
@@ -145,6 +167,7 @@ def _calibration_parts(session, settings, motors, c: Calibration) -> dict[str, A
 @router.get("/calibrations/{calibration_id:int}", response_model=FigureSetPublic)
 def calibration_figure_set(
     calibration_id: IdPath,
+    request: Request,
     session: SessionDep,
     settings: SettingsDep,
     motors: MotorStoreDep,
@@ -152,22 +175,29 @@ def calibration_figure_set(
 ) -> Response:
     """alpha, beta, epsilon and the cogging estimate of a calibration, with what its job
     stored: the cogging of every set-point (figs 7.21, 7.22), the decoupled torque (figs
-    7.19, 7.20), H1 and its coherence (figs 7.17, 7.18)."""
+    7.19, 7.20), H1 and its coherence (figs 7.17, 7.18). Kept built while its files stay
+    unchanged (``server.figurecache``)."""
     c = session.get(Calibration, calibration_id)
     if c is None:
         raise not_found("calibration", calibration_id)
-    p = _calibration_parts(session, settings, motors, c)
-    try:
-        fs = calibration_figures(
-            p["calibration"],
-            p["arrays"],
-            pole_pairs=p["pole_pairs"],
-            run_labels=p["labels"],
-            name=c.name,
-        )
-    except ValueError as e:
-        raise conflict(f"calibration {calibration_id}: {e}") from None
-    return send(fs, view)
+    files = _job_files(session, c)
+
+    def build():
+        p = _calibration_parts(session, settings, motors, c, files)
+        try:
+            return calibration_figures(
+                p["calibration"],
+                p["arrays"],
+                pole_pairs=p["pole_pairs"],
+                run_labels=p["labels"],
+                name=c.name,
+            )
+        except ValueError as e:
+            raise conflict(f"calibration {calibration_id}: {e}") from None
+
+    read = [_cogging_row(session, c), *files.values()]
+    cache = request.app.state.figure_sets
+    return json_body(cache.body(("calibration", calibration_id), read, build, view, encode))
 
 
 # ----------------------------------------------------------------------------------------

@@ -4,6 +4,7 @@ title, hover values, and traces that carry the input data (not a picture of it).
 from __future__ import annotations
 
 import numpy as np
+import plotly.graph_objects as go
 import pytest
 from numpy.testing import assert_allclose
 from test_figures_kit import check_figure_set, figure_of, table_of, trace
@@ -92,17 +93,23 @@ def test_tdm_torque_is_flat_on_the_cdu_motor_and_sin_is_not():
     the reference at every state), SIN leaves the back EMF's and cogging's ripple."""
     m = cdu_motor()
     d = check_figure_set(waveform_figures([_w(m, "tdm"), _w(m, "sin")], pole_pairs=m.P))
-    tdm = values(trace(d, "torque", "TDM torque")["y"])
-    sin = values(trace(d, "torque", "SIN torque")["y"])
+    tdm = values(trace(d, "waveform", "TDM torque")["y"])
+    sin = values(trace(d, "waveform", "SIN torque")["y"])
     assert tdm.size == sin.size == 4096
     assert np.ptp(tdm) < 1e-5 * 3.0 and tdm.mean() == pytest.approx(3.0, rel=1e-6)
     assert np.ptp(sin) > 0.05 * 3.0
     # the current traces are the tables, per phase
     w = waveform(m, "tdm", 3.0)
     for p, ph in enumerate("abc"):
-        assert_allclose(values(trace(d, "current", f"TDM i_{ph}")["y"]), w.I_ref[:, p], **F32)
-    tr = trace(d, "current", "TDM i_a")  # an evenly spaced x: plotly's x0, dx
+        assert_allclose(values(trace(d, "waveform", f"TDM i_{ph}")["y"]), w.I_ref[:, p], **F32)
+    tr = trace(d, "waveform", "TDM i_a")  # an evenly spaced x: plotly's x0, dx
     assert "x" not in tr and tr["x0"] == 0.0 and tr["dx"] == pytest.approx(360 / 4096)
+    # figs 4.1, 4.2: the currents above, the torque below, one angle axis for both
+    layout = figure_of(d, "waveform")["figure"]["layout"]
+    assert trace(d, "waveform", "TDM torque")["yaxis"] == "y2" and "yaxis" not in tr
+    assert layout["yaxis2"]["domain"][1] < layout["yaxis"]["domain"][0]
+    assert layout["yaxis2"]["anchor"] == "x" and layout["xaxis"]["anchor"] == "y2"
+    assert "Nm" in layout["yaxis2"]["title"]["text"] and "(A)" in layout["yaxis"]["title"]["text"]
     t = table_of(d, "metrics")
     assert [r[0] for r in t["rows"]] == ["TDM", "SIN"]
     col = t["columns"].index("pulsating torque (% of full scale)")
@@ -114,8 +121,8 @@ def test_changing_the_method_changes_the_current():
     m = cdu_motor(n_enc=512)
     a = check_figure_set(waveform_figures([_w(m, "tdm")], pole_pairs=m.P))
     b = check_figure_set(waveform_figures([_w(m, "fdm", L=9)], pole_pairs=m.P))
-    ia = values(trace(a, "current", "TDM i_a")["y"])
-    ib = values(trace(b, "current", "FDM i_a")["y"])
+    ia = values(trace(a, "waveform", "TDM i_a")["y"])
+    ib = values(trace(b, "waveform", "FDM i_a")["y"])
     assert np.max(np.abs(ia - ib)) > 0.01 * np.max(np.abs(ia))
 
 
@@ -519,6 +526,40 @@ def test_calibration_h1_and_decoupled_torque_when_carried():
     assert "1 Nm" in figure_of(d, "decoupled")["title"]
     assert figure_of(d, "decoupled_spectrum")["thesis"] == "fig. 7.20"
     assert_allclose(values(trace(d, "cogging_runs", "3 Nm")["y"]), z[1], **F32)
+
+
+def test_a_calibrations_charts_are_built_only_when_asked_for():
+    """A page asks for a calibration's first chart, then for the others as they come into
+    view: the first is built alone, and every stub gives the title and height its built
+    figure has."""
+    rng = np.random.default_rng(5)
+    n, order = 64, np.arange(1, 20)
+    z = rng.normal(0, 0.1, (3, n))
+    arrays = {
+        "tau_cog": z.mean(axis=0),
+        "gain_order": order,
+        "gain_H_real": np.full(order.size, 0.8),
+        "gain_H_imag": np.zeros(order.size),
+        "gain_coherence": np.full(order.size, 0.99),
+        "tau_meas": rng.normal(0, 0.3, (3, n)),
+        "z": z,
+        "rest": 0.1 * z,
+        "cogging_runs": z,
+    }
+    fs = calibration_figures(
+        {"alpha": [1, 1, 1], "beta": [0, 0, 0]}, arrays, pole_pairs=4, run_labels=["1", "2", "3"]
+    )
+    stubs = fs.to_dict(View(width=448, first=1))["figures"]
+    assert [isinstance(c._figure, go.Figure) for c in fs.figures] == [True] + [False] * (
+        len(fs.figures) - 1
+    )
+    assert len(stubs) == 10 and all(f["stub"] for f in stubs[1:])
+    keys = tuple(f["key"] for f in stubs[1:])
+    built = {f["key"]: f for f in fs.to_dict(View(width=448, keys=keys))["figures"]}
+    for stub in stubs[1:]:
+        fig = built[stub["key"]]["figure"]["layout"]
+        assert stub["title"] == built[stub["key"]]["title"] == fig["title"]["text"], stub["key"]
+        assert stub["height"] == fig["height"], stub["key"]
 
 
 # ----------------------------------------------------------------------------------------
