@@ -218,7 +218,7 @@ def explorer(page, url: str) -> float:
         page.evaluate(TIMED_CHANGE, list(change))
     times = sorted(page.evaluate(TIMED_CHANGE, list(c)) for c in CHANGES)
     points = page.evaluate(
-        "() => document.querySelector('#fig-current-chart')._fullData[0].y.length"
+        "() => document.querySelector('#fig-waveform-chart')._fullData[0].y.length"
     )
     p50 = statistics.median(times)
     p90 = times[int(0.9 * (len(times) - 1))]

@@ -96,14 +96,14 @@ def test_waveform_figures_tdm_flat_sin_not_on_the_cdu_motor(client):
     (every point: full=true)."""
     body = {"motor": {"preset": "cdu"}, "method": "tdm", "tau_ref": 3.0, "overlay": ["SIN"]}
     d = checked(client.post(f"{FIG}/waveform?full=true", json=body))
-    tdm = values(trace(d, "torque", "TDM torque")["y"])
-    sin = values(trace(d, "torque", "SIN torque")["y"])
+    tdm = values(trace(d, "waveform", "TDM torque")["y"])
+    sin = values(trace(d, "waveform", "SIN torque")["y"])
     assert tdm.size == 4096 and np.ptp(tdm) < 3e-5 and np.ptp(sin) > 0.15
     # the same numbers as POST /waveforms
     w = client.post(f"{API}/waveforms", json={k: v for k, v in body.items() if k != "overlay"})
     assert_allclose(tdm, w.json()["tau"], **F32)
     assert_allclose(
-        values(trace(d, "current", "TDM i_c")["y"]), np.asarray(w.json()["I_ref"])[:, 2], **F32
+        values(trace(d, "waveform", "TDM i_c")["y"]), np.asarray(w.json()["I_ref"])[:, 2], **F32
     )
     rows = table_of(d, "metrics")["rows"]
     assert [r[0] for r in rows] == ["TDM", "SIN"]
@@ -121,7 +121,7 @@ def test_waveform_overlay_star_and_fdm_options(client):
     d = checked(client.post(f"{FIG}/waveform", json=body))
     # FDM (with L = 9) once; TDM* with the star constraint: its currents sum to zero
     assert [r[0] for r in table_of(d, "metrics")["rows"]] == ["FDM", "TDM*", "PLM"]
-    s = sum(values(trace(d, "current", f"TDM* i_{p}")["y"]) for p in "abc")
+    s = sum(values(trace(d, "waveform", f"TDM* i_{p}")["y"]) for p in "abc")
     assert np.max(np.abs(s)) < 1e-4
 
 

@@ -131,7 +131,7 @@ def test_a_view_the_set_cannot_give_is_refused(client, rig, query, status):
 def test_the_default_width_is_1200_pixels(client):
     body = {"motor": {"preset": "cdu"}, "method": "sin", "tau_ref": 2.0}
     d = client.post(f"{FIG}/waveform", json=body).json()
-    fig = next(f for f in d["figures"] if f["key"] == "current")
+    fig = next(f for f in d["figures"] if f["key"] == "waveform")
     assert fig["decimated"] and fig["resolution"]["columns"] == 1200 - 70 - 20
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 
 import httpx
 import numpy as np
@@ -122,8 +123,8 @@ def test_the_explorer_draws_the_newest_input_and_drops_an_outdated_request(page,
         " && document.body.dataset.busy === '0'"
     )
     names = page.evaluate(
-        "() => document.querySelector('#fig-current-chart')._fullData.map(t => t.name)"
+        "() => document.querySelector('#fig-waveform-chart')._fullData.map(t => t.name)"
     )
-    assert names == ["MCM i_a", "MCM i_b", "MCM i_c"]
-    assert "method=mcm" in page.url
+    assert names == ["MCM i_a", "MCM i_b", "MCM i_c", "MCM torque"]
+    page.wait_for_url(re.compile(r"method=mcm"))  # the URL follows once the charts are drawn
     assert page.watch.problems() == []

@@ -132,6 +132,9 @@ def test_a_dynamic_sensors_calibration_shows_the_files_values_beside_the_sensors
 def test_a_calibration_that_does_not_exist_is_said_so(page, web_server):
     """A link to a calibration that is not there says so, rather than silently showing
     another one."""
+    # its figures are asked for beside the list of calibrations, before the list says there
+    # is none of that id: the server's 404 to them is expected, and nothing is drawn
+    page.watch.expected_http.add(404)
     _open(page, web_server.url, "?calibration=999999")
     msg = page.locator("#msg")
     assert "no calibration #999999" in msg.inner_text()

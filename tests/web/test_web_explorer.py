@@ -6,6 +6,7 @@ set-point beyond the input's limits is refused without a request."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 from webkit import open_page, wait_ready
@@ -46,32 +47,32 @@ def _trace(page, chart: str, prefix: str) -> np.ndarray:
 
 def test_changing_the_method_changes_the_plotted_current(page, web_server):
     _open(page, web_server.url, "motor=cdu&method=sin&tau=2")
-    x, _ = _xy(page, "current", "SIN i_a")
+    x, _ = _xy(page, "waveform", "SIN i_a")
     # the cdu motor's 4096 encoder states, at most two a pixel column of the chart
-    width = page.evaluate("() => document.querySelector('#fig-current-chart').clientWidth")
+    width = page.evaluate("() => document.querySelector('#fig-waveform-chart').clientWidth")
     assert len(x) <= 2 * (width - 90) + 2 < 4096 and x[-1] == 360 * 4095 / 4096
-    assert "of 4,096 points" in page.locator("#fig-current .chart-note").inner_text()
-    i_sin = _trace(page, "current", "SIN i_a")
+    assert "of 4,096 points" in page.locator("#fig-waveform .chart-note").inner_text()
+    i_sin = _trace(page, "waveform", "SIN i_a")
     _redraw(page, lambda: page.select_option("#method", "tdm"))
-    i_tdm = _trace(page, "current", "TDM i_a")
-    assert "method=tdm" in page.url
+    i_tdm = _trace(page, "waveform", "TDM i_a")
+    page.wait_for_url(re.compile(r"method=tdm"))  # the URL follows once the charts are drawn
     # TDM shapes the current to the back EMF and the cogging: amperes apart from SIN
     assert np.max(np.abs(i_tdm - i_sin)) > 0.5
     # keyboard: the focused method list moves to the next method with the arrow key
     page.focus("#method")
     _redraw(page, lambda: page.keyboard.press("ArrowDown"))
     assert page.locator("#method").input_value() == "plm"
-    assert not np.allclose(_trace(page, "current", "PLM i_a"), i_tdm, atol=1e-3)
+    assert not np.allclose(_trace(page, "waveform", "PLM i_a"), i_tdm, atol=1e-3)
     assert page.watch.problems() == []
 
 
 def test_on_cdu_tdm_torque_is_flat_and_sin_torque_is_not(page, web_server):
     _open(page, web_server.url, "motor=cdu&method=tdm&tau=2")
     # every point drawn (each column's smallest and largest state) is the reference
-    tau_tdm = _xy(page, "torque", "TDM")[1]
+    tau_tdm = _xy(page, "waveform", "TDM torque")[1]
     np.testing.assert_allclose(tau_tdm, 2.0, atol=2e-5)  # float32 payload, 2 Nm reference
     _redraw(page, lambda: page.select_option("#method", "sin"))
-    tau_sin = _trace(page, "torque", "SIN")
+    tau_sin = _trace(page, "waveform", "SIN torque")
     assert abs(tau_sin.mean() - 2.0) < 0.05
     ripple = 100 * tau_sin.std() / 2.0  # RMS pulsating torque, % of the reference
     assert ripple > 10.0, ripple
@@ -84,12 +85,12 @@ def test_overlay_torque_input_and_fdm_limits(page, web_server):
     and N reach the server (a tighter current limit changes the current)."""
     _open(page, web_server.url, "motor=cdu&method=fdm&tau=2")
     _redraw(page, lambda: page.check("#ov-sin"))
-    names = [t["name"] for t in page.evaluate(TRACES, "#fig-torque-chart")]
+    names = [t["name"] for t in page.evaluate(TRACES, "#fig-waveform-chart")]
     assert any(n.startswith("SIN") for n in names) and any(n.startswith("FDM") for n in names)
-    assert "overlay=SIN" in page.url
+    page.wait_for_url(re.compile(r"overlay=SIN"))
     _redraw(page, lambda: page.fill("#tau", "4"))
-    np.testing.assert_allclose(_trace(page, "torque", "FDM").mean(), 4.0, rtol=0.02)
-    i_default = _trace(page, "current", "FDM i_a")
+    np.testing.assert_allclose(_trace(page, "waveform", "FDM torque").mean(), 4.0, rtol=0.02)
+    i_default = _trace(page, "waveform", "FDM i_a")
     # N below the back-EMF limit: the API refuses (eq. 2.16 under-constrained), the page says so
     page.watch.expected_http.add(422)
     page.fill("#N", "3")
@@ -100,9 +101,9 @@ def test_overlay_torque_input_and_fdm_limits(page, web_server):
         "() => { const v = JSON.parse(document.body.dataset.view || '{}');"
         " return v.L === '5' && v.N === '11'; }"
     )
-    assert "L=5" in page.url and "N=11" in page.url
+    page.wait_for_url(re.compile(r"L=5.*N=11|N=11.*L=5"))
     assert page.locator("#msg.error").count() == 0
-    assert np.max(np.abs(_trace(page, "current", "FDM i_a") - i_default)) > 0.1
+    assert np.max(np.abs(_trace(page, "waveform", "FDM i_a") - i_default)) > 0.1
     # L and N belong to FDM: other methods disable them
     page.select_option("#method", "tdm")
     assert page.locator("#N").is_disabled()
@@ -126,7 +127,7 @@ def test_the_explorer_refuses_a_set_point_beyond_the_inputs_limits(page, web_ser
     assert sent == []
     # a valid set-point draws; then 50 typed in is refused and nothing is sent for it
     page.fill("#tau", "3")
-    page.locator("#fig-current-chart").wait_for(timeout=120_000)
+    page.locator("#fig-waveform-chart").wait_for(timeout=120_000)
     page.fill("#tau", "50")
     page.wait_for_function(
         "() => document.querySelector('#msg').textContent.includes('50 Nm refused')"

@@ -164,7 +164,7 @@ def test_the_url_reproduces_the_view(page, web_server, seeded):
     assert page.locator("#L").input_value() == "9"
     assert page.locator("#ov-sin").is_checked() and page.locator("#ov-tdmstar").is_checked()
     names = page.evaluate(
-        "() => document.querySelector('#fig-current-chart')._fullData.map(t => t.name)"
+        "() => document.querySelector('#fig-waveform-chart')._fullData.map(t => t.name)"
     )
     assert any(n.startswith("FDM") for n in names) and any(n.startswith("TDM*") for n in names)
     assert page.watch.problems() == []

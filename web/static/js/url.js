@@ -19,4 +19,19 @@ export function setParams(state, { push = false } = {}) {
   else history.replaceState(null, "", url);
 }
 
+/** setParams once the frame being drawn is on screen: a history update holds the main
+ * thread for milliseconds (the browser's address, history and icon follow it), which a
+ * redraw need not wait for. The latest state asked for is the one set. */
+let later = null;
+export function setParamsAfterPaint(state) {
+  const first = later === null;
+  later = state;
+  if (!first) return;
+  requestAnimationFrame(() => setTimeout(() => {
+    const s = later;
+    later = null;
+    setParams(s);
+  }, 0));
+}
+
 export const csvList = (s) => (s ? String(s).split(",").map((x) => x.trim()).filter(Boolean) : []);

@@ -71,8 +71,8 @@ function info(c) {
 }
 
 /** Show calibration `id`. `listed`: a promise of whether the list (still being read) holds
- * it, `loaded`: of the export formats (its figures are asked for before). False when it was
- * not shown (not listed). */
+ * it (its figures are asked for meanwhile and drawn only if it does), `loaded`: of the
+ * export formats. False when it was not shown (not listed). */
 async function show(id, listed = null, loaded = null) {
   if (!id) {
     $("#cal-info").replaceChildren(h("p", { class: "muted" }, "No calibration yet: run a campaign or calibrate uploaded logs."));
@@ -80,9 +80,10 @@ async function show(id, listed = null, loaded = null) {
     board.clear("No calibration to draw.");
     return true;
   }
-  if (listed && !(await listed)) return false;
-  const shown = board.show(figureSource(`/figures/calibrations/${id}`));
+  // the figures asked for at once, beside the list that says whether to draw them
+  const shown = board.show(figureSource(`/figures/calibrations/${id}`), { until: listed });
   shown.catch(() => {}); // awaited below
+  if (listed && !(await listed)) return false;
   if (loaded) await loaded.catch(() => {}); // the export formats, for the links below
   setParams({ calibration: id });
   const c = cals.find((x) => String(x.id) === String(id));

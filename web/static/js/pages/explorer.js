@@ -1,13 +1,13 @@
 // Method explorer: POST /figures/waveform on every input change (debounced while typing;
-// a request still in flight is aborted), the per-phase current and torque output (figs 4.1,
-// 4.2, 4.6) and the metrics table.
+// a request still in flight is aborted): the per-phase current and the torque output in one
+// chart of two panels (figs 4.1, 4.2, 4.6), drawn by one Plotly.react, and the metrics table.
 
 import { api, figureSource, list, motorBody } from "../api.js";
 import { Board } from "../board.js";
 import { whenPlotly } from "../charts.js";
 import { $, debounce, fillSelect, h, say } from "../dom.js";
 import { busy, frame, ready } from "../frame.js";
-import { csvList, params, setParams } from "../url.js";
+import { csvList, params, setParamsAfterPaint } from "../url.js";
 
 frame("explorer");
 
@@ -107,7 +107,7 @@ async function draw() {
   if (inflight) inflight.abort();
   const mine = new AbortController();
   inflight = mine;
-  // both charts in full (both are in view): the traces cut to the charts' width
+  // the chart in full (it is in view): its traces cut to its width
   const source = waveformSource(body(s));
   try {
     await busy(board.show(source, { first: null, tablesFirst: false, tag: JSON.stringify(s), opts: { signal: mine.signal } }));
@@ -117,9 +117,9 @@ async function draw() {
   } catch (e) {
     if (e.name !== "AbortError") say(el.msg, e.message, "error");
   } finally {
-    // the URL follows the inputs once their charts are drawn (or refused): a history
-    // update while the request is on its way delays its answer
-    if (!mine.signal.aborted) setParams(s);
+    // the URL follows the inputs once their charts are drawn (or refused) and on screen:
+    // a history update while the request is on its way delays its answer
+    if (!mine.signal.aborted) setParamsAfterPaint(s);
     if (inflight === mine) inflight = null;
   }
 }
@@ -156,17 +156,15 @@ async function start() {
   const lists = Promise.all([presetsAsked, list("/motors")]);
   let asked = null;
   if (q.motor && !/^\d+$/.test(q.motor) && !q.estimate && el.tau.value !== "" && el.tau.checkValidity()) {
-    // the URL names a preset motor: once the presets list holds it, its figures are asked
-    // for while the stored motors are listed, and plotly.js compiles meanwhile
+    // the URL names a preset motor: its figures are asked for beside the motor lists, and
+    // plotly.js compiles meanwhile; the first draw takes them if the lists hold the motor
+    // (a name that is no preset draws the first preset, asked for then)
     const b = body({ ...state(), motor: q.motor, estimate: "" });
     const width = board.chartWidth();
-    asked = presetsAsked.then((presets) => {
-      if (!presets.data.includes(q.motor)) return null;
-      const answer = figureSource("/figures/waveform", { method: "POST", body: b })({ width, first: null });
-      answer.catch(() => {}); // its error is said by the draw that takes it
-      whenPlotly().catch(() => {});
-      return { key: JSON.stringify(b), width, answer };
-    }, () => null);
+    const answer = figureSource("/figures/waveform", { method: "POST", body: b })({ width, first: null });
+    answer.catch(() => {}); // its error is said by the draw that takes it
+    whenPlotly().catch(() => {});
+    asked = Promise.resolve({ key: JSON.stringify(b), width, answer });
   }
   try {
     const [presets, stored] = await lists;
