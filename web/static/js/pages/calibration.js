@@ -71,9 +71,10 @@ function info(c) {
 }
 
 /** Show calibration `id`. `listed`: a promise of whether the list (still being read) holds
- * it (its figures are asked for meanwhile and drawn only if it does), `loaded`: of the
- * export formats. False when it was not shown (not listed). */
-async function show(id, listed = null, loaded = null) {
+ * it (its figures are asked for meanwhile and drawn only if it does). False when it was not
+ * shown (not listed). The export links name the formats known by then (all of them once
+ * `exportFormats` has answered: `loadForms`). */
+async function show(id, listed = null) {
   if (!id) {
     $("#cal-info").replaceChildren(h("p", { class: "muted" }, "No calibration yet: run a campaign or calibrate uploaded logs."));
     $("#exports").replaceChildren();
@@ -84,7 +85,6 @@ async function show(id, listed = null, loaded = null) {
   const shown = board.show(figureSource(`/figures/calibrations/${id}`), { until: listed });
   shown.catch(() => {}); // awaited below
   if (listed && !(await listed)) return false;
-  if (loaded) await loaded.catch(() => {}); // the export formats, for the links below
   setParams({ calibration: id });
   const c = cals.find((x) => String(x.id) === String(id));
   if (c) info(c);
@@ -161,27 +161,38 @@ $("#upload").addEventListener("submit", async (ev) => {
 
 // ---------------------------------------------------------------- start
 
+/** The export formats (the export links) and the stored motors (the upload form), asked
+ * for once the first chart is drawn: neither stands before it. */
+async function loadForms(listed) {
+  const [fmts, motors] = await Promise.all([exportFormats(), list("/motors"), listed]);
+  formats = fmts;
+  fillSelect($("#u-motor"), [["", "(none: the uploaded back EMF)"],
+    ...motors.map((m) => [String(m.id), `#${m.id} ${m.name} · ${m.encoder_states} states`])]);
+  const c = cals.find((x) => String(x.id) === String(params().calibration || select.value));
+  if (c && $("#exports").children.length) info(c); // its links in every format
+}
+
 (async () => {
   const q = params();
+  // a calibration named in the URL: its figures are the page's first request, drawn once
+  // the list (asked for next) holds it
+  let inList = null;
+  const listedGate = q.calibration ? new Promise((resolve) => { inList = resolve; }) : null;
+  const early = q.calibration ? show(q.calibration, listedGate) : null;
   const listed = loadList(q.calibration);
-  const loaded = Promise.all([exportFormats(), list("/motors"), listed]).then(([fmts, motors]) => {
-    formats = fmts;
-    fillSelect($("#u-motor"), [["", "(none: the uploaded back EMF)"],
-      ...motors.map((m) => [String(m.id), `#${m.id} ${m.name} · ${m.encoder_states} states`])]);
-  });
-  // a calibration named in the URL and listed: its figures asked for while the export
-  // formats and the motors are read
-  const early = q.calibration
-    ? show(q.calibration, listed.then(() => cals.some((x) => String(x.id) === String(q.calibration)), () => false), loaded)
-    : null;
+  if (inList) {
+    listed.then(() => inList(cals.some((x) => String(x.id) === String(q.calibration))), () => inList(false));
+  }
+  const loaded = Promise.resolve(early).catch(() => {}).then(() => loadForms(listed));
   try {
-    await loaded;
+    await listed;
   } catch (e) {
     say(msg, e.message, "error");
     ready();
     return;
   }
   if (early && (await early)) {
+    await loaded.catch((e) => say(msg, e.message, "error"));
     ready();
     return;
   }
@@ -197,6 +208,11 @@ $("#upload").addEventListener("submit", async (ev) => {
   await show(select.value);
   if (missing) {
     say(msg, select.value ? `${missing}; showing #${select.value}.` : `${missing}.`, "error");
+  }
+  try {
+    await loaded;
+  } catch (e) {
+    say(msg, e.message, "error");
   }
   ready();
 })();
