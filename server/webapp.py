@@ -169,20 +169,43 @@ def _sources(name: str) -> tuple[float, ...]:
     return tuple(f.stat().st_mtime for f in files)
 
 
+@functools.cache
+def site_version() -> str:
+    """The digest of :func:`site_js` (the registry's, fixed for the server's life): the
+    query that makes its URL a cacheable one (:func:`site_url`)."""
+    return hashlib.sha256(site_js().encode()).hexdigest()[:16]
+
+
+def site_url() -> str:
+    """``site.js`` as the pages load it: versioned by its digest, cached for good."""
+    return f"{SITE_JS}?v={site_version()}"
+
+
 @functools.lru_cache(maxsize=64)
 def _page_html(name: str, stamp: tuple[float, ...]) -> tuple[bytes, str]:
     html = (WEB_DIR / f"{name}.html").read_text(encoding="utf-8")
     m = _PAGE_MODULE.search(html)
     if m:
-        links = "".join(f'\n  <link rel="modulepreload" href="{u}">' for u in module_imports(m[1]))
-        html = html[: m.end()] + links + html[m.end() :]
+        # an import map sends the modules' imports of site.js to its versioned URL, which
+        # the browser keeps (the page's other modules come from its cache as they are)
+        imap = json.dumps({"imports": {SITE_JS: site_url()}})
+        urls = [site_url() if u == SITE_JS else u for u in module_imports(m[1])]
+        links = "".join(f'\n  <link rel="modulepreload" href="{u}">' for u in urls)
+        html = (
+            html[: m.start()]
+            + f'<script type="importmap">{imap}</script>\n  '
+            + html[m.start() : m.end()]
+            + links
+            + html[m.end() :]
+        )
     body = html.encode()
     return body, '"' + hashlib.sha256(body).hexdigest()[:20] + '"'
 
 
 def page_html(name: str) -> tuple[bytes, str]:
     """``web/<name>.html`` with a ``modulepreload`` link for every module its page module
-    imports (:func:`module_imports`), and its ETag."""
+    imports (:func:`module_imports`; ``site.js`` at its versioned URL, to which an import
+    map sends the modules' imports of it), and its ETag."""
     return _page_html(name, _sources(name))
 
 
@@ -211,8 +234,11 @@ def _add_scripts(app: FastAPI) -> None:
     site = site_js().encode()
 
     @app.get("/static/js/site.js", include_in_schema=False)
-    async def site_module() -> Response:
-        return Response(site, media_type="text/javascript", headers={"Cache-Control": "no-cache"})
+    async def site_module(v: str = "") -> Response:
+        # at its versioned URL (the pages' import map) kept for good; unversioned, revalidated
+        fixed = v == site_version()
+        cache = "public, max-age=31536000, immutable" if fixed else "no-cache"
+        return Response(site, media_type="text/javascript", headers={"Cache-Control": cache})
 
     @app.get("/static/vendor/plotly.min.js", include_in_schema=False)
     async def plotly_bundle() -> FileResponse:

@@ -4,6 +4,7 @@ nothing in them that names another host."""
 
 from __future__ import annotations
 
+import json
 import posixpath
 import re
 
@@ -113,7 +114,18 @@ def test_each_page_preloads_every_module_it_imports(client, name):
     r = client.get("/" if name == "index" else f"/{name}")
     (page_module,) = re.findall(r'<script type="module" src="([^"]+)"', r.text)
     preloaded = re.findall(r'<link rel="modulepreload" href="([^"]+)"', r.text)
-    assert sorted(preloaded) == sorted(_imports(page_module)), name
+    # site.js at its versioned URL, where the page's import map sends the modules' imports
+    (imap,) = re.findall(r'<script type="importmap">([^<]+)</script>', r.text)
+    site = json.loads(imap)["imports"]["/static/js/site.js"]
+    assert site in preloaded and site.startswith("/static/js/site.js?v="), name
+    assert r.text.index("importmap") < r.text.index('type="module"'), name
+    paths = [u.split("?")[0] for u in preloaded]
+    assert sorted(paths) == sorted(_imports(page_module)), name
+    fixed = client.get(site)
+    assert (
+        "immutable" in fixed.headers["cache-control"]
+        and fixed.text == client.get("/static/js/site.js").text
+    )
     again = client.get(r.url, headers={"If-None-Match": r.headers["etag"]})
     assert again.status_code == 304
 
