@@ -64,6 +64,11 @@ function info(c) {
       trueUnits ? ". The calibration file and every export hand α, β and the cogging on in true units, divided by ε." : null),
   ];
   $("#cal-info").replaceChildren(...parts);
+  exportLinks(c);
+}
+
+/** The calibration's download links, one a format known (`formats`). */
+function exportLinks(c) {
   $("#exports").replaceChildren(...formats.map((f) => h("a", {
     class: "button secondary small", href: `/api/v1/calibrations/${c.id}/export/${f}`, download: "",
     "data-format": f,
@@ -169,7 +174,7 @@ async function loadForms(listed) {
   fillSelect($("#u-motor"), [["", "(none: the uploaded back EMF)"],
     ...motors.map((m) => [String(m.id), `#${m.id} ${m.name} · ${m.encoder_states} states`])]);
   const c = cals.find((x) => String(x.id) === String(params().calibration || select.value));
-  if (c && $("#exports").children.length) info(c); // its links in every format
+  if (c && $("#exports").children.length) exportLinks(c); // in every format
 }
 
 (async () => {
