@@ -1,5 +1,6 @@
 """Method explorer: a method's per-phase reference current and the torque it gives on the
-motor (figs 4.1, 4.2, 4.6), methods overlaid, and their metrics (Tables 4.1, 4.2).
+motor, in one chart of two panels as figs 4.1 and 4.2 show them (and fig. 4.6's star
+constraint), methods overlaid, and their metrics (Tables 4.1, 4.2).
 
 The input is what ``POST /waveforms`` returns: the current table ``I_ref`` (n_enc, 3) in A
 and the torque of eq. 2.3 ``tau`` (n_enc,) in Nm, indexed by mechanical encoder state, and
@@ -71,21 +72,40 @@ def _traces(lab: str, theta: np.ndarray, I: np.ndarray, tau: np.ndarray) -> tupl
     return cur, tor
 
 
-def _angle_figure(traces, title: str, y: str, pole_pairs: int, validate: bool) -> go.Figure:
-    """A chart against the mechanical angle, ticked every electrical revolution."""
+CURRENT_DOMAIN, TORQUE_DOMAIN = (0.47, 1.0), (0.0, 0.37)
+"""The two panels of the waveform chart, as fractions of its plot height: the phase
+currents above, the torque below (figs 4.1, 4.2 stack them the same way)."""
+WAVEFORM_HEIGHT = 640
+
+
+def _waveform_figure(cur, tor, title: str, pole_pairs: int, validate: bool) -> go.Figure:
+    """The phase currents and the torque they give, two panels on one mechanical angle
+    axis ticked every electrical revolution (a zoom of one is a zoom of both)."""
     xt = axis_title("mechanical angle", "deg")
     electrical = {"tickmode": "linear", "tick0": 0, "dtick": 360.0 / pole_pairs}
-    # both axes named linear: plotly need not guess each axis's type from the data at
-    # every redraw of the explorer
+    # both y axes and the x axis named linear: plotly need not guess each axis's type from
+    # the data at every redraw of the explorer
     return figure(
-        traces,
+        [*cur, *({**t, "yaxis": "y2"} for t in tor)],
         title=title,
         x=xt,
-        y=y,
+        y=axis_title("reference current", "A"),
+        height=WAVEFORM_HEIGHT,
         xaxis=dict(
-            title={"text": xt + ", ticks every electrical revolution"}, type="linear", **electrical
+            title={"text": xt + ", ticks every electrical revolution"},
+            type="linear",
+            anchor="y2",
+            **electrical,
         ),
-        yaxis={"type": "linear"},
+        yaxis={"type": "linear", "domain": list(CURRENT_DOMAIN)},
+        yaxis2={
+            "title": {"text": axis_title("torque (eq. 2.3)", "Nm")},
+            "type": "linear",
+            "domain": list(TORQUE_DOMAIN),
+            "anchor": "x",
+            "gridcolor": "#e5e5e5",
+            "zeroline": False,
+        },
         validate=validate,
     )
 
@@ -131,12 +151,9 @@ def waveform_figures(
         tr["x0"], tr["dx"] = 0.0, 360.0 / n
     labels = ", ".join(r[0] for r in rows)
     fs = FigureSet()
-    title = f"Phase currents, {labels} on {motor_name} (figs 4.1, 4.2, 4.6)"
-    y = axis_title("reference current", "A")
-    fs.add("current", "figs 4.1, 4.2, 4.6", _angle_figure(cur, title, y, pole_pairs, validate))
-    title = f"Torque output (eq. 2.3), {labels} on {motor_name} (figs 4.1, 4.2)"
-    y = axis_title("torque", "Nm")
-    fs.add("torque", "figs 4.1, 4.2", _angle_figure(tor, title, y, pole_pairs, validate))
+    title = f"Current and torque output, {labels} on {motor_name} (figs 4.1, 4.2, 4.6)"
+    fig = _waveform_figure(cur, tor, title, pole_pairs, validate)
+    fs.add("waveform", "figs 4.1, 4.2, 4.6", fig)
     fs.table(
         "metrics",
         f"Metrics on {motor_name} (Tables 4.1, 4.2)",
