@@ -17,6 +17,9 @@
    constraint, cogging compensation, torque), each timed in the page from the input's change
    event to the end of ``Plotly.react`` of every chart it redraws (request, figure build,
    transfer, drawing). Prints p50 and p90; the last line is ``explorer_update_ms: <p50>``.
+6. The memory the server's figure cache holds for the default campaign and for its
+   calibration, every chart built and two views sent (tracemalloc, in a server on the same
+   store once the browser is done).
 
 The load average of the machine is printed before and after: other work on the cores moves
 every figure. Usage: ``python benchmarks/dashboard.py``. Seeds the server with small real
@@ -229,6 +232,43 @@ def explorer(page, url: str) -> float:
     return p50
 
 
+def cache_memory(data_dir: Path, job_id: int, calibration_id: int) -> None:
+    """What the server's figure cache (``ripplelab.server.figurecache``) holds for a
+    default campaign and for its calibration: the memory traced (tracemalloc: Python
+    objects and numpy arrays) after their every figure is built and sent, in a server on
+    the same store."""
+    import gc
+    import tracemalloc
+
+    from fastapi.testclient import TestClient
+
+    from ripplelab.server.config import Settings
+    from ripplelab.server.figurecache import FigureCache
+    from ripplelab.server.main import create_app
+
+    settings = Settings(data_dir=data_dir, workers=1, viser=False)
+    app = create_app(settings)
+    paths = (
+        ("a default campaign's figures", f"{API}/figures/jobs/{job_id}"),
+        ("its calibration's figures", f"{API}/figures/calibrations/{calibration_id}"),
+    )
+    with TestClient(app) as client:
+        for _, path in paths:  # the modules the builders import, loaded once and for all
+            client.get(path, params={"width": 1000}).raise_for_status()
+        cache = app.state.figure_sets = FigureCache(settings.artifacts_dir)
+        for what, path in paths:
+            gc.collect()
+            tracemalloc.start()
+            before = tracemalloc.get_traced_memory()[0]
+            for width in (1100, 1200):  # every figure built, two views of them kept
+                client.get(path, params={"width": width}).raise_for_status()
+            gc.collect()
+            held = tracemalloc.get_traced_memory()[0] - before
+            tracemalloc.stop()
+            print(f"figure cache, {what} with every chart built, two views: {held / 1e6:.1f} MB")
+        print(f"  sets kept at most: {cache.sets}")
+
+
 def main() -> None:
     from playwright.sync_api import sync_playwright
 
@@ -253,6 +293,7 @@ def main() -> None:
                 browser.close()
         finally:
             server.stop()
+        cache_memory(Path(tmp) / "data", ids["campaign_default"], ids["calibration_default"])
     print(f"after: {load()}")
     print(f"explorer_update_ms: {p50:.1f}")
 

@@ -28,8 +28,9 @@ from ripplelab.figures.resolution import View
 from . import artifacts
 
 SETS = 12
-"""Figure sets kept (the most recently used): a default campaign's, its arrays and its
-built charts, is about 10 MB."""
+"""Figure sets kept (the most recently used). A default campaign's, with every one of its
+charts built and two views of it sent, holds 8 MB; its calibration's 5.6 MB
+(``benchmarks/dashboard.py``)."""
 VIEWS = 16
 """Serialised views kept for each set (a width and the keys a page asks for)."""
 

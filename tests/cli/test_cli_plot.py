@@ -55,9 +55,9 @@ def test_waveform_plot_is_an_offline_page_with_the_explorer_figures(tmp_path, ca
     assert rc == 0
     json.loads(capsys.readouterr().out)  # stdout stays one JSON object
     text = offline_page(out)
-    assert "Phase currents" in text and "figs 4.1, 4.2, 4.6" in text
+    assert "Current and torque output" in text and "figs 4.1, 4.2, 4.6" in text
     assert "Back-EMF harmonics" in text
-    assert charts(text) == 2 + 8  # current, torque + the motor's eight
+    assert charts(text) == 1 + 8  # current and torque in one chart + the motor's eight
 
 
 def test_plot_path_is_checked_before_computing(tmp_path, capsys):
