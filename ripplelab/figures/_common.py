@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import plotly.graph_objects as go
 
-from .resolution import Resolution, View, decimate
+from .resolution import BUNDLE, Resolution, View, bundle, decimate
 
 PHASES = ("a", "b", "c")
 PHASE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c")
@@ -90,9 +90,12 @@ def line(
     colour: str | None = None,
     dash: str | None = None,
     mode: str = "lines",
+    bundle: str | None = None,
     **kw: Any,
 ) -> dict[str, Any]:
-    """A named line trace (a plotly ``scatter`` dict) with its units in the hover."""
+    """A named line trace (a plotly ``scatter`` dict) with its units in the hover.
+    ``bundle``: the name of the bundle it is drawn in, one trace with the other lines of
+    that name beside it (:func:`.resolution.bundle`), its name then in the hover."""
     style: dict[str, Any] = {}
     if colour:
         style["color"] = colour
@@ -109,6 +112,11 @@ def line(
     }
     if style:
         tr["line"] = style
+    if bundle is not None:
+        tr["meta"] = {
+            BUNDLE: bundle,
+            "hovertemplate": hover("%{text}", x_label, x_unit, y_label, y_unit),
+        }
     return tr
 
 
@@ -316,6 +324,8 @@ def _figure_json(fig: go.Figure, view: View | None) -> tuple[dict[str, Any], Res
     res = None
     if view is not None:
         data, res = decimate(data, layout, width=view.width, x_range=view.x_range)
+        if view.width is not None:  # drawn at a width: a bundle as one trace
+            data = bundle(data)
     return {"data": [_encode(t) for t in data], "layout": _encode(layout)}, res
 
 

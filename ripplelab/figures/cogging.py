@@ -14,10 +14,18 @@ _ANGLE = {"x_label": "mechanical angle", "x_unit": "deg"}
 RUNS_TITLE = "Cogging torque determined at each set-point (fig. 7.21)"
 
 
-_RUN = {"showlegend": False, "legendgroup": "set-points"}
-"""A set-point's line: named in its hover, not in the legend. Thirty entries would fill
-the card's width with rows no one reads against thirty lines, and cost the chart most of
-its drawing time; the set-points share one group."""
+SET_POINTS = "#1f77b4"
+"""The colour of every set-point's line: one style for the thirty (their band is the
+figure; each is named in its hover), the estimate black and dashed over them."""
+_RUN = {
+    "showlegend": False,
+    "legendgroup": "set-points",
+    "bundle": "set-points",
+    "colour": SET_POINTS,
+}
+"""A set-point's line: named in its hover, not in the legend (thirty entries would fill
+the card's width with rows no one reads against thirty lines), drawn with the others in
+one trace (a bundle: ``ripplelab.figures.resolution``)."""
 
 
 def _runs_figure(theta, runs, labels, estimate) -> go.Figure:

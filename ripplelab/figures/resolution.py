@@ -13,6 +13,12 @@ Only traces drawn as plain lines are cut (``scatter`` or ``scattergl``, mode ``l
 numeric x in increasing order, given or evenly spaced by ``x0``/``dx``); markers, bars,
 surfaces and the rest are sent whole. Arrays of one value a point (``customdata``,
 ``text``, marker colours, error bars) follow the points kept.
+
+A chart drawn at a width sends a *bundle* of line traces as one trace (:func:`bundle`): the
+thirty set-points of figs 7.21 and 7.22 are thirty lines of one style, named in their hover
+and not in the legend, and a browser draws one trace of thirty segments in a fraction of
+the time it lays out thirty traces. Every point is still sent (each member cut on its own)
+and the CSV (every point, no width) has a column per member.
 """
 
 from __future__ import annotations
@@ -236,3 +242,75 @@ def decimate(
     if not full:
         return out, None
     return out, Resolution(columns_used, full, sent, decimated)
+
+
+# ----------------------------------------------------------------------------------------
+# Bundles
+
+
+BUNDLE = "bundle"
+"""The key, in a line trace's ``meta``, of the bundle it belongs to: ``{"bundle": name,
+"hovertemplate": template}``, the template showing each point's member (``%{text}``)."""
+
+
+def _bundle_of(tr: Mapping[str, Any]) -> str | None:
+    meta = tr.get("meta")
+    return meta.get(BUNDLE) if isinstance(meta, Mapping) else None
+
+
+def bundle(data: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The traces, each run of consecutive plain line traces of one bundle (their ``meta``
+    names it: :data:`BUNDLE`) joined into one trace: the members one after another, a gap
+    (NaN) between two, each point's member named in ``text`` (for the bundle's hover
+    template), the style of the first member. A bundle with a member that is not a plain
+    line (:func:`_line_xy`) is left as it is."""
+    out: list[Mapping[str, Any]] = []
+    k = 0
+    while k < len(data):
+        name = _bundle_of(data[k])
+        end = k + 1
+        while name is not None and end < len(data) and _bundle_of(data[end]) == name:
+            end += 1
+        group = data[k:end]
+        joined = _join(group) if len(group) > 1 else None
+        if joined is None:
+            out.extend(group)
+        else:
+            out.append(joined)
+        k = end
+    return out
+
+
+def _join(group: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+    parts = [_line_xy(tr) for tr in group]
+    if any(p is None for p in parts):
+        return None
+    gap = np.array([np.nan], dtype=np.float32)
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    text: list[str] = []
+    for k, (tr, (x, y)) in enumerate(zip(group, parts, strict=True)):
+        if k:
+            xs.append(gap)
+            ys.append(gap)
+            text.append("")
+        xs.append(x.astype(np.float32))
+        ys.append(y.astype(np.float32))
+        text.extend([str(tr.get("name", ""))] * y.size)
+    first = group[0]
+    meta = first["meta"]
+    out = {
+        k: v
+        for k, v in first.items()
+        if k not in ("x", "y", "x0", "dx", "name", "meta", "hovertemplate", *PER_POINT)
+    }
+    out.update(
+        x=np.concatenate(xs),
+        y=np.concatenate(ys),
+        text=text,
+        name=str(meta[BUNDLE]),
+        connectgaps=False,
+    )
+    if meta.get("hovertemplate"):
+        out["hovertemplate"] = meta["hovertemplate"]
+    return out

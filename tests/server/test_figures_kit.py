@@ -55,12 +55,19 @@ def check_figure_set(fs: FigureSet) -> dict:
 
 
 def trace(d: dict, key: str, name: str) -> dict:
-    """A trace of a figure of a FigureSet's JSON, by figure key and trace name."""
+    """A trace of a figure of a FigureSet's JSON, by figure key and trace name; a member of
+    a bundle (one trace of several lines, each point's member named in its ``text``) as
+    the points of that member."""
     for f in d["figures"]:
         if f["key"] == key:
             for tr in f["figure"]["data"]:
                 if tr["name"] == name:
                     return tr
+            for tr in f["figure"]["data"]:
+                text = tr.get("text")
+                if isinstance(text, list) and name in text:
+                    at = np.flatnonzero(np.asarray(text, dtype=object) == name)
+                    return {**tr, "name": name, "x": values(tr["x"])[at], "y": values(tr["y"])[at]}
             raise KeyError(f"{key}: no trace {name!r}: {[t['name'] for t in f['figure']['data']]}")
     raise KeyError(f"no figure {key!r}: {[f['key'] for f in d['figures']]}")
 

@@ -152,3 +152,39 @@ def test_validating_changes_no_builders_json(monkeypatch):
         monkeypatch.setattr(_common, "VALIDATE", False)
         assert fast == slow
     assert isinstance(go.Figure(fast["figures"][0]["figure"]), go.Figure)
+
+
+def test_a_bundle_of_set_points_is_one_trace_of_every_members_points():
+    """Fig. 7.21 at a width: the thirty set-points sent as one trace, each member cut on its
+    own (each pixel column's smallest and largest point kept) and separated from the next
+    by a gap, every point named by its set-point; every point (the CSV's) a trace a
+    set-point, as the builder made them."""
+    rng = np.random.default_rng(5)
+    n_runs, n = 30, 4096
+    theta = np.arange(n) * (360.0 / n)
+    runs = 0.3 * np.sin(np.deg2rad(theta) * 24)[None, :] + rng.normal(0, 0.02, (n_runs, n))
+    labels = [f"{t} Nm, {f} Hz" for f in (0.5, 1, 2, 4, 8) for t in range(1, 7)]
+    fs = cogging_runs_figures(runs, labels=labels, estimate=runs.mean(axis=0))
+    width = 448
+    sent = fs.to_dict(View(width=width, keys=("cogging_runs",)))["figures"][0]
+    data = sent["figure"]["data"]
+    assert [t["name"] for t in data] == ["set-points", "cogging estimate (calibration)"]
+    b = data[0]
+    x, y, text = values(b["x"]), values(b["y"]), np.asarray(b["text"], dtype=object)
+    gaps = np.flatnonzero(np.isnan(y))
+    assert gaps.size == n_runs - 1 and np.all(np.isnan(x[gaps])) and set(text[gaps]) == {""}
+    assert "%{text}" in b["hovertemplate"] and b["connectgaps"] is False
+    columns = plot_columns(sent["figure"]["layout"], width)
+    for k, label in enumerate(labels):
+        at = text == label
+        xs, ys = x[at], y[at]
+        assert np.all(np.diff(xs) > 0) and ys.size <= 2 * columns + 2
+        col, kept = _columns(theta, columns, 0.0, theta[-1]), _columns(xs, columns, 0.0, theta[-1])
+        full = runs[k].astype(np.float32)
+        for c in np.unique(col):
+            assert ys[kept == c].min() == full[col == c].min()
+            assert ys[kept == c].max() == full[col == c].max()
+    every = fs.to_dict(View(width=None, keys=("cogging_runs",)))["figures"][0]["figure"]["data"]
+    assert [t["name"] for t in every[:-1]] == labels
+    for k, tr in enumerate(every[:-1]):
+        assert_array_equal(values(tr["y"]), runs[k].astype(np.float32))
