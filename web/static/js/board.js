@@ -23,6 +23,13 @@ const count = (n) => Number(n).toLocaleString("en");
 const setText = (el, text) => {
   if (el.textContent !== text) el.textContent = text;
 };
+/** Resolves once the browser has painted what is drawn so far (the next frame, then a
+ * task): a chart drawn after another waits for it, so that the first is seen, and input
+ * is answered, before the next one's draw. A hidden page paints no frames: a task then. */
+const painted = () => new Promise((resolve) => {
+  if (document.hidden) setTimeout(resolve, 0);
+  else requestAnimationFrame(() => setTimeout(resolve, 0));
+});
 
 const WEBGL = new Set(["surface", "mesh3d", "scatter3d", "cone", "streamtube", "isosurface", "volume", "scattergl"]);
 const usesWebGL = (f) => Boolean(f && f.figure && (f.figure.data || []).some((t) => WEBGL.has(t.type)));
@@ -396,13 +403,14 @@ export class Board {
     this._drawAll(loaded, this.seq);
   }
 
-  /** Draw the charts of cards `ids`: the 2D ones first, then (after they are painted) the
-   * WebGL ones, which take seconds each in a software renderer. */
+  /** Draw the charts of cards `ids` one after another, each once the one before it is
+   * painted: the 2D ones first, then the WebGL ones, which take seconds each in a
+   * software renderer. */
   async _drawAll(ids, seq) {
     const gl = ids.filter((id) => usesWebGL(this.data.get(id)));
-    for (const id of ids.filter((x) => !gl.includes(x))) await this._draw(id, this.data.get(id), seq);
-    for (const id of gl) {
-      await new Promise((resolve) => requestAnimationFrame(() => setTimeout(resolve, 0)));
+    const order = [...ids.filter((x) => !gl.includes(x)), ...gl];
+    for (const [k, id] of order.entries()) {
+      if (k > 0) await painted();
       await this._draw(id, this.data.get(id), seq);
     }
   }

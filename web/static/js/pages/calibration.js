@@ -87,7 +87,7 @@ async function show(id, listed = null) {
     return true;
   }
   // the figures asked for at once, beside the list that says whether to draw them
-  const shown = board.show(figureSource(`/figures/calibrations/${id}`), { until: listed });
+  const shown = board.show(figureSource(`/figures/calibrations/${id}`), { until: listed, tablesFirst: false });
   shown.catch(() => {}); // awaited below
   if (listed && !(await listed)) return false;
   setParams({ calibration: id });
