@@ -2,7 +2,8 @@
 
 1. Navigation to the first drawn chart of each page (a warm browser: plotly.min.js cached,
    as for a person moving between pages, and the server's first-request caches warm; the
-   first cold load is printed apart), median of 3. The campaign page shows a default
+   first cold load is printed apart), median of 5: on the page's clock, from the start of
+   the navigation to the animation frame after the first that paints a chart. The campaign page shows a default
    campaign (6 configurations x 30 set-points at 4096 encoder states).
 2. The campaign page read to its end: from navigation until every chart is drawn, each card
    scrolled into view in turn as a person reading down the page (charts below the fold are
@@ -32,7 +33,6 @@ import os
 import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -99,11 +99,28 @@ def load() -> str:
     return "load average " + " / ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def first_chart_ms(page, url: str, selector: str = ".js-plotly-plot") -> float:
-    t0 = time.perf_counter()
+FIRST_FRAME = """(() => {
+  // the frame after the first one that paints a chart (that one has been drawn and
+  // handed on): its time since the navigation began, on the page's clock
+  const look = () => {
+    if (!document.querySelector('.js-plotly-plot .main-svg')) requestAnimationFrame(look);
+    else requestAnimationFrame(() => { window.__firstChart = performance.now(); });
+  };
+  requestAnimationFrame(look);
+})();"""
+"""Installed in every page (``add_init_script``): when its first chart has been painted."""
+
+
+def first_chart_ms(page, url: str) -> float:
+    """Navigation to the first frame that paints a chart, in ms on the page's clock (its
+    time origin is the navigation's start). Playwright's ``wait_for_selector`` is not the
+    clock: it looks again after 20, 50, 100 and 100 ms, then every 500 ms, so a chart drawn
+    at 0.3 s is often seen at 0.8 s."""
     page.goto(url, wait_until="commit", timeout=300_000)
-    page.wait_for_selector(f"{selector} .main-svg", timeout=300_000, state="attached")
-    return 1e3 * (time.perf_counter() - t0)
+    page.wait_for_function(
+        "() => window.__firstChart !== undefined", polling="raf", timeout=300_000
+    )
+    return float(page.evaluate("() => window.__firstChart"))
 
 
 def every_chart_ms(page, url: str) -> tuple[float, float, int]:
@@ -161,7 +178,7 @@ def navigation(page, base: str, pages: dict[str, str]) -> None:
     print(f"first chart, cold browser (plotly.min.js fetched, compiled): {cold:.0f} ms")
     for name, path in pages.items():
         first_chart_ms(page, base + path)  # the server's first-request caches
-        runs = [first_chart_ms(page, base + path) for _ in range(3)]
+        runs = [first_chart_ms(page, base + path) for _ in range(5)]
         print(f"navigation -> first chart, {name}: {statistics.median(runs):.0f} ms")
 
 
@@ -281,7 +298,9 @@ def main() -> None:
             base, pages = server.url, pages_of(ids)
             with sync_playwright() as p:
                 browser = launch(p)
-                page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+                context = browser.new_context(viewport={"width": 1280, "height": 800})
+                context.add_init_script(FIRST_FRAME)
+                page = context.new_page()
                 navigation(page, base, pages)
                 campaign_read(page, base + pages["campaign"])
                 for name in ("campaign", "run"):
