@@ -319,14 +319,21 @@ def figure_dict(fig: go.Figure, view: View | None = None) -> dict[str, Any]:
     return _figure_json(fig, view)[0]
 
 
-def _figure_json(fig: go.Figure, view: View | None) -> tuple[dict[str, Any], Resolution | None]:
+def _figure_json(
+    fig: go.Figure, view: View | None
+) -> tuple[dict[str, Any], Resolution | None, bool]:
+    """The figure's JSON, what its traces were cut to, and whether a bundle of its lines
+    was sent as one trace."""
     data, layout = _parts(fig)
     res = None
+    bundled = False
     if view is not None:
         data, res = decimate(data, layout, width=view.width, x_range=view.x_range)
         if view.width is not None:  # drawn at a width: a bundle as one trace
+            n = len(data)
             data = bundle(data)
-    return {"data": [_encode(t) for t in data], "layout": _encode(layout)}, res
+            bundled = len(data) < n
+    return {"data": [_encode(t) for t in data], "layout": _encode(layout)}, res, bundled
 
 
 def cell(v: Any) -> Any:
@@ -408,8 +415,10 @@ class Chart:
         """The chart as JSON; its line traces cut to ``view`` (every point without one).
         A chart whose traces were cut says so: ``decimated`` (true) and ``resolution``
         (its plot area's pixel columns, the points of its longest trace and the most
-        points a trace was sent with); one cut to an x range gives it (``x_range``)."""
-        fig, res = _figure_json(self.figure, view)
+        points a trace was sent with); one cut to an x range gives it (``x_range``); one
+        whose lines were sent as one trace (a bundle) says ``bundled`` (true): its CSV is
+        made of the full figure, a column per line."""
+        fig, res, bundled = _figure_json(self.figure, view)
         out: dict[str, Any] = {
             "key": self.key,
             "title": self.title,
@@ -423,6 +432,8 @@ class Chart:
         if res is not None:
             out["decimated"] = res.decimated
             out["resolution"] = res.to_dict()
+        if bundled:
+            out["bundled"] = True
         if view is not None and view.x_range is not None:
             out["x_range"] = list(view.x_range)
         return out

@@ -253,17 +253,41 @@ BUNDLE = "bundle"
 "hovertemplate": template}``, the template showing each point's member (``%{text}``)."""
 
 
-def _bundle_of(tr: Mapping[str, Any]) -> str | None:
+def _bundle_of(tr: Mapping[str, Any]) -> tuple | None:
+    """The bundle a trace is drawn in, with its type and axes (the members of one bundle
+    share them), or None."""
     meta = tr.get("meta")
-    return meta.get(BUNDLE) if isinstance(meta, Mapping) else None
+    name = meta.get(BUNDLE) if isinstance(meta, Mapping) else None
+    if name is None:
+        return None
+    return (name, tr.get("type", "scatter"), tr.get("xaxis", "x"), tr.get("yaxis", "y"))
+
+
+def _member_xy(tr: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """A bundle member's x and y (x from ``x0``/``dx`` when evenly spaced), of any length
+    (a zoomed range may leave a member one or two points), or None for one that is not a
+    plain numeric line."""
+    if tr.get("type", "scatter") not in LINE_TYPES or tr.get("mode", "lines") != "lines":
+        return None
+    y = tr.get("y")
+    if y is None or isinstance(y, str):
+        return None
+    y = np.asarray(y)
+    x = tr.get("x")
+    if x is None:
+        x = _number(tr.get("x0"), 0.0) + _number(tr.get("dx"), 1.0) * np.arange(y.size)
+    x = np.asarray(x)
+    if y.ndim != 1 or x.shape != y.shape or y.dtype.kind not in "fiu" or x.dtype.kind not in "fiu":
+        return None
+    return x, y
 
 
 def bundle(data: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     """The traces, each run of consecutive plain line traces of one bundle (their ``meta``
-    names it: :data:`BUNDLE`) joined into one trace: the members one after another, a gap
-    (NaN) between two, each point's member named in ``text`` (for the bundle's hover
-    template), the style of the first member. A bundle with a member that is not a plain
-    line (:func:`_line_xy`) is left as it is."""
+    names it: :data:`BUNDLE`; one type and the same axes) joined into one trace: the
+    members one after another, a gap (NaN) between two, each point's member named in
+    ``text`` (for the bundle's hover template), the style of the first member. A bundle
+    with a member that is not a plain numeric line is left as it is."""
     out: list[Mapping[str, Any]] = []
     k = 0
     while k < len(data):
@@ -282,7 +306,7 @@ def bundle(data: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
 
 
 def _join(group: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
-    parts = [_line_xy(tr) for tr in group]
+    parts = [_member_xy(tr) for tr in group]
     if any(p is None for p in parts):
         return None
     gap = np.array([np.nan], dtype=np.float32)
@@ -308,7 +332,7 @@ def _join(group: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
         x=np.concatenate(xs),
         y=np.concatenate(ys),
         text=text,
-        name=str(meta[BUNDLE]),
+        name=str(meta[BUNDLE]),  # per-point arrays other than x, y, text are not kept
         connectgaps=False,
     )
     if meta.get("hovertemplate"):

@@ -188,3 +188,21 @@ def test_a_bundle_of_set_points_is_one_trace_of_every_members_points():
     assert [t["name"] for t in every[:-1]] == labels
     for k, tr in enumerate(every[:-1]):
         assert_array_equal(values(tr["y"]), runs[k].astype(np.float32))
+
+
+def test_a_bundle_says_so_when_short_and_stays_one_trace_when_zoomed_between_two_samples():
+    """A bundle of lines too short to be cut is still sent as one trace at a width, and its
+    chart says so (``bundled``: the page's CSV then asks for every point, a column per
+    set-point); zoomed to a range that leaves each set-point two or three points, the
+    chart keeps its two traces (the page replaces a zoomed chart's data whole)."""
+    runs = np.random.default_rng(1).normal(0, 0.1, (30, 64))
+    fs = cogging_runs_figures(runs, estimate=runs.mean(axis=0))
+    short = fs.to_dict(View(width=448, keys=("cogging_runs",)))["figures"][0]
+    assert short["bundled"] is True and "decimated" not in short
+    assert [t["name"] for t in short["figure"]["data"]][0] == "set-points"
+    full = fs.to_dict(View(width=None, keys=("cogging_runs",)))["figures"][0]
+    assert "bundled" not in full and len(full["figure"]["data"]) == 31
+    step = 360.0 / 64
+    zoomed = fs.to_dict(View(width=448, keys=("cogging_runs",), x_range=(10.1 * step, 10.9 * step)))
+    data = zoomed["figures"][0]["figure"]["data"]
+    assert len(data) == 2 and values(data[0]["y"]).size == 30 * 2 + 29  # a gap between two

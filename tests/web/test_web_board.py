@@ -111,6 +111,35 @@ def test_the_csv_of_a_cut_chart_holds_every_logged_point(page, web_server, seede
     assert page.watch.problems() == []
 
 
+def test_the_csv_of_a_bundle_has_a_column_per_set_point(page, web_server, seeded):
+    """The campaign's cogging per set-point (fig. 7.21): drawn as one trace of every
+    set-point's line, its CSV holds each set-point's own columns, every logged point."""
+    jid = seeded["campaign"]
+    open_page(page, web_server.url, f"/campaign?job={jid}")
+    draw_all(page)
+    drawn = page.evaluate(
+        "() => document.querySelector('#fig-cogging-runs-chart')._fullData.map(t => t.name)"
+    )
+    assert drawn[0] == "set-points"
+    r = httpx.get(
+        f"{web_server.url}/api/v1/figures/jobs/{jid}",
+        params={"full": "true", "keys": "cogging_runs"},
+    )
+    traces = r.json()["figures"][0]["figure"]["data"]
+    assert len(traces) > len(drawn)
+    with page.expect_download() as d:
+        page.locator("#fig-cogging-runs .csv").click()
+    rows = list(csv.reader(io.StringIO(open(d.value.path(), encoding="utf-8").read())))
+    head, body = rows[0], rows[1:]
+    assert len(head) == 2 * len(traces)  # x and y of each set-point
+    first = traces[0]  # its x, then its y
+    assert head[0].startswith(f"{first['name']}: ") and head[1].startswith(f"{first['name']}: ")
+    np.testing.assert_allclose(
+        [float(r[1]) for r in body], values(first["y"]).astype(float), rtol=1e-6
+    )
+    assert page.watch.problems() == []
+
+
 def test_the_explorer_draws_the_newest_input_and_drops_an_outdated_request(page, web_server):
     open_page(page, web_server.url, "/explorer?motor=cdu&method=tdm&tau=2")
     page.evaluate(

@@ -25,10 +25,19 @@ const setText = (el, text) => {
 };
 /** Resolves once the browser has painted what is drawn so far (the next frame, then a
  * task): a chart drawn after another waits for it, so that the first is seen, and input
- * is answered, before the next one's draw. A hidden page paints no frames: a task then. */
+ * is answered, before the next one's draw. A hidden page paints no frames (and its timers
+ * are slowed): it resolves at once then, or when the page is hidden meanwhile. */
 const painted = () => new Promise((resolve) => {
-  if (document.hidden) setTimeout(resolve, 0);
-  else requestAnimationFrame(() => setTimeout(resolve, 0));
+  if (document.hidden) {
+    resolve();
+    return;
+  }
+  const done = () => {
+    document.removeEventListener("visibilitychange", done);
+    resolve();
+  };
+  document.addEventListener("visibilitychange", done);
+  requestAnimationFrame(() => setTimeout(done, 0));
 });
 
 const WEBGL = new Set(["surface", "mesh3d", "scatter3d", "cone", "streamtube", "isosurface", "volume", "scattergl"]);
@@ -179,7 +188,8 @@ export class Board {
   }
 
   /** The CSV of a card: a table's rows, a chart's every point (asked for at full
-   * resolution when the chart was cut to its width or is not loaded yet). */
+   * resolution when the chart was cut to its width, sent a bundle of its lines as one
+   * trace, or is not loaded yet). */
   async _csv(id) {
     const item = this.data.get(id);
     if (!item) return;
@@ -188,7 +198,7 @@ export class Board {
       return;
     }
     let f = item;
-    if ((f.stub || f.decimated || f.x_range) && this.source) {
+    if ((f.stub || f.decimated || f.x_range || f.bundled) && this.source) {
       try {
         f = (await this.source({ full: true, keys: item.key })).figures[0];
       } catch (e) {
@@ -378,15 +388,14 @@ export class Board {
       this._drawAll(now.filter((id) => !this.data.get(id).stub), seq),
       ...now.filter((id) => this.data.get(id).stub).map((id) => this._want(id, seq)),
     ]);
-    if (seq === this.seq) fills.forEach((fill) => fill());
+    if (seq !== this.seq) return; // a later render took the board over meanwhile
+    fills.forEach((fill) => fill());
     for (const id of this.waiting) {
       if (this.observer) this.observer.observe(this.cards.get(id));
       else this._want(id, seq);
     }
-    if (seq === this.seq) {
-      document.body.dataset.rendered = String(Number(document.body.dataset.rendered || 0) + 1);
-      document.dispatchEvent(new CustomEvent("rl:rendered", { detail: { figures: figs.length, tag } }));
-    }
+    document.body.dataset.rendered = String(Number(document.body.dataset.rendered || 0) + 1);
+    document.dispatchEvent(new CustomEvent("rl:rendered", { detail: { figures: figs.length, tag } }));
   }
 
   _near(entries) {
@@ -411,6 +420,7 @@ export class Board {
     const order = [...ids.filter((x) => !gl.includes(x)), ...gl];
     for (const [k, id] of order.entries()) {
       if (k > 0) await painted();
+      if (seq !== this.seq) return; // a later render took the board over meanwhile
       await this._draw(id, this.data.get(id), seq);
     }
   }
