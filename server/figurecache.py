@@ -43,7 +43,7 @@ def stamp(root: Path, files: Iterable[Any]) -> tuple:
         try:
             st = os.stat(artifacts.resolve(root, a.path, must_exist=False))
             out.append((a.id, st.st_size, st.st_mtime_ns, st.st_ino))
-        except (OSError, PermissionError):
+        except OSError:
             out.append((a.id, None))
     return tuple(sorted(out, key=lambda t: t[0]))
 

@@ -135,27 +135,35 @@ def _number(v: Any, default: float) -> float:
 
 def _line_xy(tr: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
     """A plain line trace's x and y as arrays (x from ``x0``/``dx`` when evenly spaced), or
-    None for a trace that is not cut (markers, bars, 2-D data, x not increasing...)."""
-    if tr.get("type", "scatter") not in LINE_TYPES or tr.get("mode", "lines") != "lines":
-        return None
+    None for a trace that is not cut (markers, bars, fills, 2-D data, x not increasing...)."""
     if tr.get("fill") not in (None, "none"):
+        return None
+    xy = _plain_xy(tr)
+    if xy is None or xy[1].size < 3:
+        return None
+    x, y = xy
+    x = x.astype(float)
+    if not np.all(np.isfinite(x)) or np.any(np.diff(x) < 0):
+        return None
+    return x, y.astype(float) if y.dtype.kind != "f" else y
+
+
+def _plain_xy(tr: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """A ``lines`` trace's numeric x and y, of one dimension and any length (x from
+    ``x0``/``dx`` when evenly spaced), or None."""
+    if tr.get("type", "scatter") not in LINE_TYPES or tr.get("mode", "lines") != "lines":
         return None
     y = tr.get("y")
     if y is None or isinstance(y, str):
         return None
     y = np.asarray(y)
-    if y.ndim != 1 or y.dtype.kind not in "fiu" or y.size < 3:
-        return None
     x = tr.get("x")
     if x is None:
         x = _number(tr.get("x0"), 0.0) + _number(tr.get("dx"), 1.0) * np.arange(y.size)
     x = np.asarray(x)
-    if x.shape != y.shape or x.dtype.kind not in "fiu":
+    if y.ndim != 1 or x.shape != y.shape or y.dtype.kind not in "fiu" or x.dtype.kind not in "fiu":
         return None
-    x = x.astype(float)
-    if not np.all(np.isfinite(x)) or np.any(np.diff(x) < 0):
-        return None
-    return x, y.astype(float) if y.dtype.kind != "f" else y
+    return x, y
 
 
 def _take(v: Any, idx: np.ndarray, n: int) -> Any:
@@ -263,25 +271,6 @@ def _bundle_of(tr: Mapping[str, Any]) -> tuple | None:
     return (name, tr.get("type", "scatter"), tr.get("xaxis", "x"), tr.get("yaxis", "y"))
 
 
-def _member_xy(tr: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
-    """A bundle member's x and y (x from ``x0``/``dx`` when evenly spaced), of any length
-    (a zoomed range may leave a member one or two points), or None for one that is not a
-    plain numeric line."""
-    if tr.get("type", "scatter") not in LINE_TYPES or tr.get("mode", "lines") != "lines":
-        return None
-    y = tr.get("y")
-    if y is None or isinstance(y, str):
-        return None
-    y = np.asarray(y)
-    x = tr.get("x")
-    if x is None:
-        x = _number(tr.get("x0"), 0.0) + _number(tr.get("dx"), 1.0) * np.arange(y.size)
-    x = np.asarray(x)
-    if y.ndim != 1 or x.shape != y.shape or y.dtype.kind not in "fiu" or x.dtype.kind not in "fiu":
-        return None
-    return x, y
-
-
 def bundle(data: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     """The traces, each run of consecutive plain line traces of one bundle (their ``meta``
     names it: :data:`BUNDLE`; one type and the same axes) joined into one trace: the
@@ -306,7 +295,7 @@ def bundle(data: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
 
 
 def _join(group: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
-    parts = [_member_xy(tr) for tr in group]
+    parts = [_plain_xy(tr) for tr in group]  # a zoom may leave a member 1 or 2 points
     if any(p is None for p in parts):
         return None
     gap = np.array([np.nan], dtype=np.float32)
