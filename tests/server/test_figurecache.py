@@ -3,6 +3,7 @@ stay as they were, drawn again from the files when one changes, and bounded."""
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 from dataclasses import dataclass
@@ -53,7 +54,7 @@ def test_a_set_is_drawn_once_while_its_files_stay_and_again_when_one_changes(tmp
     assert cache.body(("job", 1), files, build, view, encode) is first  # the JSON kept
     assert build.n == 1
     # another width of the same set: the set kept, its JSON encoded for that width
-    narrow = json.loads(cache.body(("job", 1), files, build, View(width=200), encode))
+    narrow = json.loads(cache.body(("job", 1), files, build, View(width=200), encode).raw)
     assert build.n == 1 and narrow["figures"][0]["resolution"]["columns"] < 448
     # a file rewritten (same size: a flipped bit) has a new modification time
     p = tmp_path / "a0.npy"
@@ -74,7 +75,7 @@ def test_zoomed_and_full_views_are_encoded_each_time_and_sets_are_bounded(tmp_pa
     zoom = View(width=448, x_range=(10.0, 20.0))
     a = cache.body(("job", 1), files, build, zoom, encode)
     assert cache.body(("job", 1), files, build, zoom, encode) is not a
-    full = json.loads(cache.body(("job", 1), files, build, View(width=None), encode))
+    full = json.loads(cache.body(("job", 1), files, build, View(width=None), encode).raw)
     assert "decimated" not in full["figures"][0]
     assert build.n == 1
     for w in (300, 400, 500):  # three views of a set that keeps two
@@ -85,3 +86,13 @@ def test_zoomed_and_full_views_are_encoded_each_time_and_sets_are_bounded(tmp_pa
     assert build.n == 3 and ("job", 1) not in cache._d
     cache.figures(("job", 1), files, build)
     assert build.n == 4
+
+
+def test_a_kept_view_is_kept_gzipped_and_unzips_to_its_json(tmp_path):
+    cache, build, files = FigureCache(tmp_path), Builds(), _files(tmp_path)
+    view = View(width=448)
+    body = cache.body(("job", 1), files, build, view, encode)
+    fs = build()
+    assert body.raw == encode(fs, view) and body.size == len(body.raw)
+    assert gzip.decompress(body.gz) == body.raw and len(body.gz) < body.size
+    assert cache.body(("job", 1), files, build, view, encode) is body  # not compressed again

@@ -152,6 +152,34 @@ def test_json_is_gzipped_for_a_client_that_accepts_it(client, rig):
     assert len(gzip.compress(plain.content)) < len(plain.content)
 
 
+def test_a_kept_view_is_sent_with_the_gzip_made_at_its_first_request(client, rig, monkeypatch):
+    """A view the server keeps (``server.figurecache``) goes out with its kept gzip: the
+    same JSON as the plain answer, compressed once for every request, ``Vary`` set."""
+    from ripplelab.server import compression
+
+    made = []
+    real = compression.gzip.compress
+    monkeypatch.setattr(
+        compression.gzip, "compress", lambda *a, **k: made.append(1) or real(*a, **k)
+    )
+    job_id, _ = rig
+    url = f"{FIG}/jobs/{job_id}?width=448"
+    plain = client.get(url, headers={"Accept-Encoding": "identity"})
+    first = client.get(url, headers={"Accept-Encoding": "gzip, deflate"})
+    again = client.get(url, headers={"Accept-Encoding": "gzip"})
+    assert "content-encoding" not in plain.headers
+    for r in (first, again):
+        assert r.headers["content-encoding"] == "gzip"
+        assert "accept-encoding" in r.headers["vary"].lower()
+        assert r.json() == plain.json()
+    raw = client.stream("GET", url, headers={"Accept-Encoding": "gzip"})
+    with raw as r1, client.stream("GET", url, headers={"Accept-Encoding": "gzip"}) as r2:
+        z1, z2 = b"".join(r1.iter_raw()), b"".join(r2.iter_raw())
+    assert z1 == z2 and gzip.decompress(z1) == plain.content
+    assert len(z1) < 0.6 * len(plain.content)
+    assert len(made) == 1
+
+
 def test_the_event_stream_is_neither_gzipped_nor_held_back(settings):
     """A job's server-sent events reach a client that accepts gzip as they happen, as
     plain text/event-stream: the first event while the job still runs."""
