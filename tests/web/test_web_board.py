@@ -96,6 +96,37 @@ def test_a_zoom_draws_every_logged_point_of_the_range(page, web_server, seeded):
     assert page.watch.problems() == []
 
 
+DECODE = """async () => {
+  const { decodeTrace } = await import('/static/js/charts.js');
+  const b64 = (typed) => btoa(String.fromCharCode(...new Uint8Array(typed.buffer)));
+  const spec = (typed, dtype) => ({ dtype, bdata: b64(typed) });
+  const y = Float32Array.from([0.5, -1.25, NaN, 3e-8]);
+  const t = {
+    type: 'scatter', x: spec(Uint16Array.from([0, 1, 2, 65535]), 'u2'), y: spec(y, 'f4'),
+    z: { ...spec(Float64Array.from([1, 2, 3, 4]), 'f8'), shape: '2, 2' },
+    w: { dtype: 'c16', bdata: 'AAAA' },
+  };
+  const d = decodeTrace(t);
+  return {
+    x: d.x instanceof Uint16Array && Array.from(d.x),
+    y: d.y instanceof Float32Array && Array.from(d.y, (v) => (Number.isNaN(v) ? 'NaN' : v)),
+    zLeft: d.z === t.z, wLeft: d.w === t.w, copied: d !== t && typeof t.y.bdata === 'string',
+  };
+}"""
+
+
+def test_typed_array_specs_are_decoded_as_plotly_would(page, web_server):
+    """The board hands plotly.js the typed arrays of the server's one-dimensional specs,
+    decoded by the browser (values bit for bit, NaN gaps kept); a spec of two dimensions
+    or of a dtype plotly does not know is left to plotly.js, and the figure is not changed."""
+    open_page(page, web_server.url, "/")
+    got = page.evaluate(DECODE)
+    assert got["x"] == [0, 1, 2, 65535]
+    assert got["y"] == [0.5, -1.25, "NaN", np.float32(3e-8).item()]
+    assert got["zLeft"] and got["wLeft"] and got["copied"]
+    assert page.watch.problems() == []
+
+
 def test_the_csv_of_a_cut_chart_holds_every_logged_point(page, web_server, seeded):
     jid = seeded["rig_tdm"]
     open_page(page, web_server.url, f"/run?job={jid}")

@@ -11,7 +11,7 @@
 // smallest and largest point of each pixel column: the card says so); a zoom fetches the
 // visible range again (zoom.js), the CSV button the full data (`full=true`).
 
-import { PLOT_CONFIG, chartLayout, fitLegend, whenPlotly, whenPlotlyFull } from "./charts.js";
+import { PLOT_CONFIG, chartLayout, decodeTrace, fitLegend, whenPlotly, whenPlotlyFull } from "./charts.js";
 import { download, figureCsv, tableCsv } from "./csv.js";
 import { h } from "./dom.js";
 import { renderTable } from "./tables.js";
@@ -478,7 +478,7 @@ export class Board {
     const layout = chartLayout(f, chart.clientWidth || this.width, chart._legendFits);
     const sent = chart._sent || [];
     const given = f.figure.data || [];
-    const data = given.map((t, k) => (sent[k] && equal(sent[k].json, t) ? sent[k].trace : t));
+    const data = given.map((t, k) => (sent[k] && equal(sent[k].json, t) ? sent[k].trace : decodeTrace(t)));
     const layoutSig = JSON.stringify(layout);
     const same = chart._layoutSig === layoutSig && data.length === sent.length &&
       data.every((t, k) => t === sent[k].trace);

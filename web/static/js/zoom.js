@@ -4,7 +4,7 @@
 // of it, once the range is narrow enough) and drawn in place, the axes as the person left
 // them; autoscale (a double click) draws the whole chart again.
 
-import { PLOT_CONFIG } from "./charts.js";
+import { PLOT_CONFIG, decodeTrace } from "./charts.js";
 
 const SETTLE_MS = 120; // a drag or a wheel zoom fires several relayouts: fetch once it rests
 
@@ -30,7 +30,8 @@ export function followZoom(chart, { fetchRange, whole, drawn }) {
   const show = async (entry, seq) => {
     if (seq !== z.seq || !entry) return;
     // the layout as it is (the zoomed ranges): only the data change
-    await (chart._plotly || window.Plotly).react(chart, entry.figure.data || [], chart.layout, PLOT_CONFIG);
+    const data = (entry.figure.data || []).map(decodeTrace);
+    await (chart._plotly || window.Plotly).react(chart, data, chart.layout, PLOT_CONFIG);
     z.drawn(entry);
     chart.dispatchEvent(new CustomEvent("rl:zoomed", { bubbles: true, detail: entry.x_range || null }));
   };
