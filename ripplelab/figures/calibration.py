@@ -2,6 +2,10 @@
 where the result carries them — the system transfer function H1 (figs 7.17, 7.18), the
 cogging per set-point (figs 7.21, 7.22) and the decoupled torque (figs 7.19, 7.20).
 
+The first chart is the cogging estimate alone (eq. 5.3), the table every export carries,
+whose CSV is that table; the estimate per set-point (fig. 7.21, the estimate dashed over
+them) and their deviation (fig. 7.22) follow.
+
 Inputs: the calibration (``GET /calibrations/{id}``: ``alpha``, ``beta`` (A), ``epsilon``,
 ``metrics``) and arrays by name, each optional except ``tau_cog``:
 
@@ -140,8 +144,9 @@ def _summary_table(fs: FigureSet, eps: Any, metrics: Mapping[str, Any], name: st
     )
 
 
-def _cogging_figure(theta: np.ndarray, tau_cog: np.ndarray, name: str) -> go.Figure:
-    """Fig. 7.21 of a calibration without a cogging per set-point: its estimate alone."""
+def _cogging_figure(theta: np.ndarray, tau_cog: np.ndarray, name: str, fig: str) -> go.Figure:
+    """The cogging estimate alone (eq. 5.3): the first chart of every calibration, and its
+    fig. 7.21 when it has no cogging per set-point (``fig`` names the figure)."""
     return figure(
         [
             line(
@@ -155,7 +160,7 @@ def _cogging_figure(theta: np.ndarray, tau_cog: np.ndarray, name: str) -> go.Fig
                 colour="#000",
             )
         ],
-        title=f"Cogging torque estimate of the calibration, {name} (eq. 5.3, fig. 7.21)",
+        title=f"Cogging torque estimate of the calibration, {name} ({fig})",
         x=axis_title("mechanical angle", "deg"),
         y=axis_title("cogging torque", "Nm"),
     )
@@ -324,11 +329,12 @@ def calibration_figures(
     tau_cog = np.asarray(arrays["tau_cog"], dtype=float)
     theta = np.arange(tau_cog.size) * (360.0 / tau_cog.size)
     runs = arrays.get("cogging_runs")
+    thesis = "eq. 5.3" if runs is not None else "fig. 7.21"
+    fig = "eq. 5.3" if runs is not None else "eq. 5.3, fig. 7.21"
+    fs.add("cogging", thesis, _cogging_figure(theta, tau_cog, name, fig))
     if runs is not None:
         runs = np.asarray(runs, dtype=float)
         fs.extend(cogging_runs_figures(runs, labels=list(run_labels or []), estimate=tau_cog))
-    else:
-        fs.add("cogging", "fig. 7.21", _cogging_figure(theta, tau_cog, name))
     if "gain_order" in arrays:
         _h1_figures(fs, arrays, pole_pairs)
     if all(k in arrays for k in ("tau_meas", "z", "rest")):

@@ -553,7 +553,10 @@ def test_a_calibrations_charts_are_built_only_when_asked_for():
     assert [isinstance(c._figure, go.Figure) for c in fs.figures] == [True] + [False] * (
         len(fs.figures) - 1
     )
-    assert len(stubs) == 10 and all(f["stub"] for f in stubs[1:])
+    assert len(stubs) == 11 and all(f["stub"] for f in stubs[1:])
+    # the result first: the estimate alone (eq. 5.3), then the estimate per set-point
+    assert [f["key"] for f in stubs[:3]] == ["cogging", "cogging_runs", "cogging_error"]
+    assert_allclose(values(stubs[0]["figure"]["data"][0]["y"]), arrays["tau_cog"], **F32)
     keys = tuple(f["key"] for f in stubs[1:])
     built = {f["key"]: f for f in fs.to_dict(View(width=448, keys=keys))["figures"]}
     for stub in stubs[1:]:
