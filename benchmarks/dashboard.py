@@ -2,8 +2,12 @@
 
 1. Navigation to the first drawn chart of each page (a warm browser: plotly.min.js cached,
    as for a person moving between pages, and the server's first-request caches warm; the
-   first cold load is printed apart), median of 5: on the page's clock, from the start of
-   the navigation to the animation frame after the first that paints a chart. The campaign page shows a default
+   first cold load is printed apart), median of 7 with its quartiles: on the page's clock,
+   from the start of the navigation to the animation frame after the first that paints a
+   chart, each navigation from a page that has settled (drawn what is near the viewport,
+   nothing left to run). Beside it, the median of 5 navigations each made as soon as the
+   page before had painted its first chart (the browser then waits for that page's task
+   in progress, a chart being drawn, before it leaves). The campaign page shows a default
    campaign (6 configurations x 30 set-points at 4096 encoder states).
 2. The campaign page read to its end: from navigation until every chart is drawn, each card
    scrolled into view in turn as a person reading down the page (charts below the fold are
@@ -173,13 +177,46 @@ def pages_of(ids: dict[str, int]) -> dict[str, str]:
     }
 
 
+SETTLED = """() => new Promise((resolve) => {
+  // two idle periods in a row with (nearly) the longest deadline the browser grants (50
+  // ms): no task waits, the charts near the viewport are drawn
+  let calm = 0;
+  const look = (d) => {
+    calm = d.timeRemaining() >= 45 ? calm + 1 : 0;
+    if (calm >= 2) resolve(); else requestIdleCallback(look, { timeout: 1000 });
+  };
+  requestIdleCallback(look, { timeout: 1000 });
+  setTimeout(resolve, 20000);
+})"""
+"""Resolves once the page has settled: nothing left to draw or run."""
+
+
+def settled_first_chart_ms(page, url: str) -> float:
+    """:func:`first_chart_ms` from a page that has settled (as a person leaves a page they
+    have looked at): the previous page's last charts would otherwise be drawn while the
+    browser waits to leave it (one chart of 22,000 points is a task of about 100 ms), and
+    that wait is counted in the next page's time."""
+    page.evaluate(SETTLED)
+    return first_chart_ms(page, url)
+
+
 def navigation(page, base: str, pages: dict[str, str]) -> None:
     cold = first_chart_ms(page, base + pages["motor"])
     print(f"first chart, cold browser (plotly.min.js fetched, compiled): {cold:.0f} ms")
     for name, path in pages.items():
         first_chart_ms(page, base + path)  # the server's first-request caches
-        runs = [first_chart_ms(page, base + path) for _ in range(5)]
-        print(f"navigation -> first chart, {name}: {statistics.median(runs):.0f} ms")
+        runs = [settled_first_chart_ms(page, base + path) for _ in range(7)]
+        rushed = [first_chart_ms(page, base + path) for _ in range(5)]
+        print(
+            f"navigation -> first chart, {name}: {statistics.median(runs):.0f} ms "
+            f"(quartiles {_quartiles(runs)}; leaving the page as soon as its first chart "
+            f"is painted: {statistics.median(rushed):.0f} ms)"
+        )
+
+
+def _quartiles(v: list[float]) -> str:
+    q = statistics.quantiles(v, n=4)
+    return f"{q[0]:.0f}-{q[2]:.0f}"
 
 
 def campaign_read(page, url: str) -> None:
