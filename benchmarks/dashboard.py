@@ -179,16 +179,23 @@ def pages_of(ids: dict[str, int]) -> dict[str, str]:
 
 SETTLED = """() => new Promise((resolve) => {
   // two idle periods in a row with (nearly) the longest deadline the browser grants (50
-  // ms): no task waits, the charts near the viewport are drawn
+  // ms): no task waits, the charts near the viewport are drawn. True once settled, false
+  // when 20 s passed without (then the next navigation leaves a busy page)
   let calm = 0;
+  let done = false;
+  const end = (settled) => { if (!done) { done = true; resolve(settled); } };
   const look = (d) => {
+    if (done) return;
     calm = d.timeRemaining() >= 45 ? calm + 1 : 0;
-    if (calm >= 2) resolve(); else requestIdleCallback(look, { timeout: 1000 });
+    if (calm >= 2) end(true); else requestIdleCallback(look, { timeout: 1000 });
   };
   requestIdleCallback(look, { timeout: 1000 });
-  setTimeout(resolve, 20000);
+  setTimeout(() => end(false), 20000);
 })"""
 """Resolves once the page has settled: nothing left to draw or run."""
+
+UNSETTLED: list[str] = []
+"""The pages a timed navigation left before they had settled (printed at the end)."""
 
 
 def settled_first_chart_ms(page, url: str) -> float:
@@ -196,7 +203,8 @@ def settled_first_chart_ms(page, url: str) -> float:
     have looked at): the previous page's last charts would otherwise be drawn while the
     browser waits to leave it (one chart of 22,000 points is a task of about 100 ms), and
     that wait is counted in the next page's time."""
-    page.evaluate(SETTLED)
+    if not page.evaluate(SETTLED):
+        UNSETTLED.append(page.url)
     return first_chart_ms(page, url)
 
 
@@ -351,6 +359,8 @@ def main() -> None:
             server.stop()
         cache_memory(Path(tmp) / "data", ids["campaign_default"], ids["calibration_default"])
     print(f"after: {load()}")
+    if UNSETTLED:
+        print(f"left before they settled (20 s): {len(UNSETTLED)} pages, {sorted(set(UNSETTLED))}")
     print(f"explorer_update_ms: {p50:.1f}")
 
 

@@ -8,7 +8,7 @@ time, inode): a request reads the rows, stats the files, and draws from the kept
 nothing changed. A file that was rewritten, truncated or removed changes its stamp, and
 the set is drawn again from the files, each verified as it is read (a damaged one is then
 the reader's 409: ``server.artifacts``). The JSON sent for each view of a set (its width,
-the keys asked for, the first charts in full) is kept beside it, gzipped
+the keys asked for, the first charts in full) is kept beside it, gzipped by the routes
 (``server.compression.KeptBody``), so that a page shown again costs its rows and stats.
 The motor store keeps stored motors' tables the same way (``server.motors``).
 """
@@ -26,7 +26,6 @@ from ripplelab.figures import FigureSet
 from ripplelab.figures.resolution import View
 
 from . import artifacts
-from .compression import KeptBody
 
 SETS = 12
 """Figure sets kept (the most recently used). A default campaign's, with every one of its
@@ -54,7 +53,7 @@ class _Entry:
 
     def __init__(self, figures: FigureSet, stamp: tuple) -> None:
         self.figures, self.stamp = figures, stamp
-        self.views: OrderedDict[View, KeptBody] = OrderedDict()
+        self.views: OrderedDict[View, Any] = OrderedDict()
 
 
 class FigureCache:
@@ -93,20 +92,22 @@ class FigureCache:
         build: Callable[[], FigureSet],
         view: View,
         encode: Callable[[FigureSet, View], bytes],
-    ) -> KeptBody:
-        """The JSON of ``view`` of the set (:meth:`figures`): ``encode(set, view)``'s,
-        kept with the set, gzipped. A zoomed range (one of many a
-        chart is dragged through) and every point (a CSV) are encoded each time, and not
+        keep: Callable[[bytes], Any] = bytes,
+    ) -> Any:
+        """The JSON of ``view`` of the set (:meth:`figures`): ``encode(set, view)``'s, kept
+        with the set as ``keep`` makes it (the routes keep it gzipped:
+        ``server.compression.KeptBody``). A zoomed range (one of many a chart is dragged
+        through) and every point (a CSV) are encoded each time and returned as bytes, not
         kept."""
         e = self._entry(key, files, build)
         if view.x_range is not None or view.width is None:
-            return KeptBody(encode(e.figures, view))
+            return encode(e.figures, view)
         with self._lock:
             body = e.views.get(view)
             if body is not None:
                 e.views.move_to_end(view)
                 return body
-        body = KeptBody(encode(e.figures, view))
+        body = keep(encode(e.figures, view))
         with self._lock:
             e.views[view] = body
             while len(e.views) > self.views:

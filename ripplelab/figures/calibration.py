@@ -144,9 +144,9 @@ def _summary_table(fs: FigureSet, eps: Any, metrics: Mapping[str, Any], name: st
     )
 
 
-def _cogging_figure(theta: np.ndarray, tau_cog: np.ndarray, name: str, fig: str) -> go.Figure:
+def _cogging_figure(theta: np.ndarray, tau_cog: np.ndarray, name: str, cite: str) -> go.Figure:
     """The cogging estimate alone (eq. 5.3): the first chart of every calibration, and its
-    fig. 7.21 when it has no cogging per set-point (``fig`` names the figure)."""
+    fig. 7.21 when it has no cogging per set-point (``cite``: the thesis's, in the title)."""
     return figure(
         [
             line(
@@ -160,7 +160,7 @@ def _cogging_figure(theta: np.ndarray, tau_cog: np.ndarray, name: str, fig: str)
                 colour="#000",
             )
         ],
-        title=f"Cogging torque estimate of the calibration, {name} ({fig})",
+        title=f"Cogging torque estimate of the calibration, {name} ({cite})",
         x=axis_title("mechanical angle", "deg"),
         y=axis_title("cogging torque", "Nm"),
     )
@@ -329,9 +329,10 @@ def calibration_figures(
     tau_cog = np.asarray(arrays["tau_cog"], dtype=float)
     theta = np.arange(tau_cog.size) * (360.0 / tau_cog.size)
     runs = arrays.get("cogging_runs")
+    # the thesis's fig. 7.21 is the estimate per set-point when there is one
     thesis = "eq. 5.3" if runs is not None else "fig. 7.21"
-    fig = "eq. 5.3" if runs is not None else "eq. 5.3, fig. 7.21"
-    fs.add("cogging", thesis, _cogging_figure(theta, tau_cog, name, fig))
+    cite = thesis if runs is not None else "eq. 5.3, fig. 7.21"
+    fs.add("cogging", thesis, _cogging_figure(theta, tau_cog, name, cite))
     if runs is not None:
         runs = np.asarray(runs, dtype=float)
         fs.extend(cogging_runs_figures(runs, labels=list(run_labels or []), estimate=tau_cog))

@@ -19,7 +19,7 @@ from ripplelab.figures.calibration import (
 from ripplelab.figures.compare import compare_figures
 
 from .. import artifacts, crud
-from ..compression import kept_response
+from ..compression import KeptBody, kept_response
 from ..deps import MotorStoreDep, SessionDep, SettingsDep
 from ..errors import not_found, unprocessable
 from ..jobs.kinds import KINDS
@@ -82,7 +82,7 @@ def job_figures(
             raise conflict(f"job {job_id}: {e}") from None
 
     cache = request.app.state.figure_sets
-    body = cache.body(("job", job_id), stored.files.values(), build, view, encode)
+    body = cache.body(("job", job_id), stored.files.values(), build, view, encode, KeptBody)
     return kept_response(body, request)
 
 
@@ -199,7 +199,7 @@ def calibration_figure_set(
 
     read = [_cogging_row(session, c), *files.values()]
     cache = request.app.state.figure_sets
-    body = cache.body(("calibration", calibration_id), read, build, view, encode)
+    body = cache.body(("calibration", calibration_id), read, build, view, encode, KeptBody)
     return kept_response(body, request)
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from ripplelab.figures import FigureSet
 from ripplelab.figures._common import figure, line
 from ripplelab.figures.resolution import View
+from ripplelab.server.compression import GZIP_MIN_SIZE, KeptBody
 from ripplelab.server.figurecache import FigureCache, stamp
 from ripplelab.server.routes.figure_view import encode
 
@@ -54,7 +55,7 @@ def test_a_set_is_drawn_once_while_its_files_stay_and_again_when_one_changes(tmp
     assert cache.body(("job", 1), files, build, view, encode) is first  # the JSON kept
     assert build.n == 1
     # another width of the same set: the set kept, its JSON encoded for that width
-    narrow = json.loads(cache.body(("job", 1), files, build, View(width=200), encode).raw)
+    narrow = json.loads(cache.body(("job", 1), files, build, View(width=200), encode))
     assert build.n == 1 and narrow["figures"][0]["resolution"]["columns"] < 448
     # a file rewritten (same size: a flipped bit) has a new modification time
     p = tmp_path / "a0.npy"
@@ -75,7 +76,7 @@ def test_zoomed_and_full_views_are_encoded_each_time_and_sets_are_bounded(tmp_pa
     zoom = View(width=448, x_range=(10.0, 20.0))
     a = cache.body(("job", 1), files, build, zoom, encode)
     assert cache.body(("job", 1), files, build, zoom, encode) is not a
-    full = json.loads(cache.body(("job", 1), files, build, View(width=None), encode).raw)
+    full = json.loads(cache.body(("job", 1), files, build, View(width=None), encode))
     assert "decimated" not in full["figures"][0]
     assert build.n == 1
     for w in (300, 400, 500):  # three views of a set that keeps two
@@ -89,10 +90,22 @@ def test_zoomed_and_full_views_are_encoded_each_time_and_sets_are_bounded(tmp_pa
 
 
 def test_a_kept_view_is_kept_gzipped_and_unzips_to_its_json(tmp_path):
+    """The routes keep each view gzipped (``KeptBody``): compressed once, when made; a
+    zoomed range and every point (a CSV) come back as the JSON's bytes, not kept."""
     cache, build, files = FigureCache(tmp_path), Builds(), _files(tmp_path)
     view = View(width=448)
-    body = cache.body(("job", 1), files, build, view, encode)
-    fs = build()
-    assert body.raw == encode(fs, view) and body.size == len(body.raw)
-    assert gzip.decompress(body.gz) == body.raw and len(body.gz) < body.size
-    assert cache.body(("job", 1), files, build, view, encode) is body  # not compressed again
+    body = cache.body(("job", 1), files, build, view, encode, KeptBody)
+    assert isinstance(body, KeptBody) and body.raw == encode(build(), view)
+    assert body.size == len(body.raw) and gzip.decompress(body.gz) == body.raw
+    assert len(body.gz) < body.size
+    assert cache.body(("job", 1), files, build, view, encode, KeptBody) is body
+    for other in (View(width=448, x_range=(10.0, 20.0)), View(width=None)):
+        assert isinstance(cache.body(("job", 1), files, build, other, encode, KeptBody), bytes)
+
+
+def test_a_small_document_is_kept_as_it_is():
+    """Under the middleware's minimum size a document is kept, and sent, as it is."""
+    small = KeptBody(b'{"figures": []}')
+    assert small.gz is None and small.raw == b'{"figures": []}' and small.size == 15
+    big = KeptBody(b"[" + b"1," * GZIP_MIN_SIZE + b"1]")
+    assert big.gz is not None and gzip.decompress(big.gz) == big.raw

@@ -483,6 +483,9 @@ def test_calibration_tables_and_cogging():
     assert "file" in ab["columns"][3] and "epsilon" in ab["columns"][4]
     assert "0.8000" in ab["title"]
     assert_allclose(values(trace(d, "cogging", "cogging estimate tau_cog*")["y"]), tau, **F32)
+    # without a cogging per set-point, the estimate alone is the calibration's fig. 7.21
+    alone = figure_of(d, "cogging")
+    assert alone["thesis"] == "fig. 7.21" and alone["title"].endswith("(eq. 5.3, fig. 7.21)")
     with pytest.raises(ValueError, match="tau_cog"):
         calibration_figures(cal, {})
 
@@ -557,6 +560,8 @@ def test_a_calibrations_charts_are_built_only_when_asked_for():
     # the result first: the estimate alone (eq. 5.3), then the estimate per set-point
     assert [f["key"] for f in stubs[:3]] == ["cogging", "cogging_runs", "cogging_error"]
     assert_allclose(values(stubs[0]["figure"]["data"][0]["y"]), arrays["tau_cog"], **F32)
+    assert stubs[0]["thesis"] == "eq. 5.3" and stubs[1]["thesis"] == "fig. 7.21"
+    assert stubs[0]["title"].endswith("(eq. 5.3)")
     keys = tuple(f["key"] for f in stubs[1:])
     built = {f["key"]: f for f in fs.to_dict(View(width=448, keys=keys))["figures"]}
     for stub in stubs[1:]:

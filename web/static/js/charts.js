@@ -65,31 +65,44 @@ export function whenPlotlyFull() {
   return plotlyFull;
 }
 
-// the typed arrays of plotly's typed-array specs ({dtype, bdata}: base64 of little-endian
-// values, as the server sends arrays)
-const TYPED = {
-  f8: Float64Array, f4: Float32Array, i4: Int32Array, u4: Uint32Array, i2: Int16Array,
-  u2: Uint16Array, i1: Int8Array, u1: Uint8Array, u1c: Uint8ClampedArray,
+/** The typed array of each dtype of plotly's typed-array specs ({dtype, bdata}: base64
+ * of little-endian values, as the server sends arrays). */
+export const DTYPES = {
+  f8: Float64Array, f4: Float32Array, i4: Int32Array, i2: Int16Array, i1: Int8Array,
+  u4: Uint32Array, u2: Uint16Array, u1: Uint8Array, u1c: Uint8ClampedArray,
 };
 const fromBase64 = typeof Uint8Array.fromBase64 === "function" ? (s) => Uint8Array.fromBase64(s) : null;
+
+/** A spec's values as its typed array, decoded by the browser (null when it cannot be:
+ * left to plotly.js, which says what is wrong with it). */
+function typed(v) {
+  const Typed = DTYPES[v.dtype];
+  if (!Typed || (v.shape !== undefined && String(v.shape).includes(","))) return null;
+  let bytes;
+  try {
+    bytes = fromBase64(v.bdata);
+  } catch {
+    return null;
+  }
+  if (bytes.byteLength % Typed.BYTES_PER_ELEMENT) return null;
+  return new Typed(bytes.buffer, 0, bytes.byteLength / Typed.BYTES_PER_ELEMENT);
+}
 
 /** A trace's one-dimensional typed-array specs (x, y, ...) decoded by the browser's own
  * base64 decoder (`Uint8Array.fromBase64`) into the typed arrays plotly would make of them:
  * plotly.js decodes them in JavaScript, a sixth of the time it takes to draw a trace of
  * 22,000 points in a fresh page. The trace is copied, not changed; specs of more than one
- * dimension, nested ones and every spec in a browser without the decoder are left to
- * plotly.js. */
+ * dimension, nested ones, malformed ones and every spec in a browser without the decoder
+ * are left to plotly.js. */
 export function decodeTrace(trace) {
   if (!fromBase64 || !trace || typeof trace !== "object") return trace;
   let out = trace;
   for (const [k, v] of Object.entries(trace)) {
     if (!v || typeof v !== "object" || typeof v.bdata !== "string") continue;
-    const Typed = TYPED[v.dtype];
-    if (!Typed || (v.shape !== undefined && String(v.shape).includes(","))) continue;
-    const bytes = fromBase64(v.bdata);
-    if (bytes.byteLength % Typed.BYTES_PER_ELEMENT) continue;
+    const values = typed(v);
+    if (!values) continue;
     if (out === trace) out = { ...trace };
-    out[k] = new Typed(bytes.buffer, 0, bytes.byteLength / Typed.BYTES_PER_ELEMENT);
+    out[k] = values;
   }
   return out;
 }

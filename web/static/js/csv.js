@@ -1,12 +1,8 @@
 // CSV: a figure's traces (plotly's typed arrays decoded) or a table as CSV, offered as a
 // download.
 
+import { DTYPES } from "./charts.js";
 import { h } from "./dom.js";
-
-const DTYPES = {
-  f8: Float64Array, f4: Float32Array, i4: Int32Array, i2: Int16Array, i1: Int8Array,
-  u4: Uint32Array, u2: Uint16Array, u1: Uint8Array, u1c: Uint8ClampedArray,
-};
 
 /** A trace's data as nested JS arrays (plotly's typed-array spec decoded). */
 export function decode(v) {
