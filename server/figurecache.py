@@ -29,8 +29,8 @@ from . import artifacts
 
 SETS = 12
 """Figure sets kept (the most recently used). A default campaign's, with every one of its
-charts built and two views of it sent, holds 12 MB; its calibration's 9.5 MB
-(``benchmarks/dashboard.py``)."""
+charts built and two views of it sent (kept gzipped), holds 5.4 MB; its calibration's 3.8
+MB (``benchmarks/dashboard.py``)."""
 VIEWS = 16
 """Serialised views kept for each set (a width and the keys a page asks for)."""
 
