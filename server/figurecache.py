@@ -8,9 +8,9 @@ time, inode): a request reads the rows, stats the files, and draws from the kept
 nothing changed. A file that was rewritten, truncated or removed changes its stamp, and
 the set is drawn again from the files, each verified as it is read (a damaged one is then
 the reader's 409: ``server.artifacts``). The JSON sent for each view of a set (its width,
-the keys asked for, the first charts in full) is kept beside it, gzipped by the routes
-(``server.compression.KeptBody``), so that a page shown again costs its rows and stats.
-The motor store keeps stored motors' tables the same way (``server.motors``).
+the keys asked for, the first charts in full) is kept beside it, so that a page shown
+again costs its rows and stats. The motor store keeps stored motors' tables the same way
+(``server.motors``).
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from . import artifacts
 
 SETS = 12
 """Figure sets kept (the most recently used). A default campaign's, with every one of its
-charts built and two views of it sent (kept gzipped), holds 5.4 MB; its calibration's 3.8
-MB (``benchmarks/dashboard.py``)."""
+charts built and two views of it sent, holds 12 MB; its calibration's 9.5 MB
+(``benchmarks/dashboard.py``)."""
 VIEWS = 16
 """Serialised views kept for each set (a width and the keys a page asks for)."""
 
@@ -53,7 +53,7 @@ class _Entry:
 
     def __init__(self, figures: FigureSet, stamp: tuple) -> None:
         self.figures, self.stamp = figures, stamp
-        self.views: OrderedDict[View, Any] = OrderedDict()
+        self.views: OrderedDict[View, bytes] = OrderedDict()
 
 
 class FigureCache:
@@ -92,13 +92,10 @@ class FigureCache:
         build: Callable[[], FigureSet],
         view: View,
         encode: Callable[[FigureSet, View], bytes],
-        keep: Callable[[bytes], Any] = bytes,
-    ) -> Any:
-        """The JSON of ``view`` of the set (:meth:`figures`): ``encode(set, view)``'s, kept
-        with the set as ``keep`` makes it (the routes keep it gzipped:
-        ``server.compression.KeptBody``). A zoomed range (one of many a chart is dragged
-        through) and every point (a CSV) are encoded each time and returned as bytes, not
-        kept."""
+    ) -> bytes:
+        """The JSON of ``view`` of the set (:meth:`figures`): ``encode(set, view)``'s,
+        kept with the set. A zoomed range (one of many a chart is dragged through) and
+        every point (a CSV) are encoded each time."""
         e = self._entry(key, files, build)
         if view.x_range is not None or view.width is None:
             return encode(e.figures, view)
@@ -107,7 +104,7 @@ class FigureCache:
             if body is not None:
                 e.views.move_to_end(view)
                 return body
-        body = keep(encode(e.figures, view))
+        body = encode(e.figures, view)
         with self._lock:
             e.views[view] = body
             while len(e.views) > self.views:

@@ -21,7 +21,6 @@ from fastapi.middleware.gzip import GZipMiddleware
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from . import __version__
-from .compression import GZIP_LEVEL, GZIP_MIN_SIZE
 from .config import Settings
 from .db import is_postgres, make_engine, upgrade, wait_reachable
 from .errors import database_unavailable_handler, json_safe, validation_error_handler
@@ -96,7 +95,7 @@ def create_app(
             allow_headers=["Authorization", "Content-Type", "Idempotency-Key"],
         )
     # gzip when the client accepts it (not an event stream: text/event-stream is excluded)
-    app.add_middleware(GZipMiddleware, minimum_size=GZIP_MIN_SIZE, compresslevel=GZIP_LEVEL)
+    app.add_middleware(GZipMiddleware, minimum_size=1024, compresslevel=6)
     app.include_router(api_router)
     mount_web(app)
     app.add_exception_handler(StarletteHTTPException, _http_error)

@@ -93,6 +93,10 @@ def encode(fs: FigureSet, view: View | None = None) -> bytes:
 
 
 def send(fs: FigureSet, view: View | None = None) -> Response:
-    """The FigureSet as a JSON response (:func:`encode`; gzipped by the app's middleware
-    when the client accepts it)."""
-    return Response(encode(fs, view), media_type="application/json")
+    """The FigureSet as a JSON response (:func:`encode`)."""
+    return json_body(encode(fs, view))
+
+
+def json_body(body: bytes) -> Response:
+    """A JSON document already encoded, as the response."""
+    return Response(body, media_type="application/json")

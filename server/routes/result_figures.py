@@ -19,14 +19,13 @@ from ripplelab.figures.calibration import (
 from ripplelab.figures.compare import compare_figures
 
 from .. import artifacts, crud
-from ..compression import KeptBody, kept_response
 from ..deps import MotorStoreDep, SessionDep, SettingsDep
 from ..errors import not_found, unprocessable
 from ..jobs.kinds import KINDS
 from ..models import Calibration, Job, JobState
 from ..stored import StoredJobFiles, StoredResultError
 from ._responses import IdPath, errors
-from .figure_view import FigureViewDep, encode, send
+from .figure_view import FigureViewDep, encode, json_body, send
 from .figures import FigureSetPublic, conflict
 
 router = APIRouter(prefix="/figures", tags=["figures"], responses=errors(400, 404, 409, 413))
@@ -82,8 +81,7 @@ def job_figures(
             raise conflict(f"job {job_id}: {e}") from None
 
     cache = request.app.state.figure_sets
-    body = cache.body(("job", job_id), stored.files.values(), build, view, encode, KeptBody)
-    return kept_response(body, request)
+    return json_body(cache.body(("job", job_id), stored.files.values(), build, view, encode))
 
 
 # ----------------------------------------------------------------------------------------
@@ -199,8 +197,7 @@ def calibration_figure_set(
 
     read = [_cogging_row(session, c), *files.values()]
     cache = request.app.state.figure_sets
-    body = cache.body(("calibration", calibration_id), read, build, view, encode, KeptBody)
-    return kept_response(body, request)
+    return json_body(cache.body(("calibration", calibration_id), read, build, view, encode))
 
 
 # ----------------------------------------------------------------------------------------

@@ -3,7 +3,6 @@ stay as they were, drawn again from the files when one changes, and bounded."""
 
 from __future__ import annotations
 
-import gzip
 import json
 import os
 from dataclasses import dataclass
@@ -14,7 +13,6 @@ import numpy as np
 from ripplelab.figures import FigureSet
 from ripplelab.figures._common import figure, line
 from ripplelab.figures.resolution import View
-from ripplelab.server.compression import GZIP_MIN_SIZE, KeptBody
 from ripplelab.server.figurecache import FigureCache, stamp
 from ripplelab.server.routes.figure_view import encode
 
@@ -87,25 +85,3 @@ def test_zoomed_and_full_views_are_encoded_each_time_and_sets_are_bounded(tmp_pa
     assert build.n == 3 and ("job", 1) not in cache._d
     cache.figures(("job", 1), files, build)
     assert build.n == 4
-
-
-def test_a_kept_view_is_kept_gzipped_and_unzips_to_its_json(tmp_path):
-    """The routes keep each view gzipped (``KeptBody``): compressed once, when made; a
-    zoomed range and every point (a CSV) come back as the JSON's bytes, not kept."""
-    cache, build, files = FigureCache(tmp_path), Builds(), _files(tmp_path)
-    view = View(width=448)
-    body = cache.body(("job", 1), files, build, view, encode, KeptBody)
-    assert isinstance(body, KeptBody) and body.raw == encode(build(), view)
-    assert body.size == len(body.raw) and gzip.decompress(body.gz) == body.raw
-    assert len(body.gz) < body.size
-    assert cache.body(("job", 1), files, build, view, encode, KeptBody) is body
-    for other in (View(width=448, x_range=(10.0, 20.0)), View(width=None)):
-        assert isinstance(cache.body(("job", 1), files, build, other, encode, KeptBody), bytes)
-
-
-def test_a_small_document_is_kept_as_it_is():
-    """Under the middleware's minimum size a document is kept, and sent, as it is."""
-    small = KeptBody(b'{"figures": []}')
-    assert small.gz is None and small.raw == b'{"figures": []}' and small.size == 15
-    big = KeptBody(b"[" + b"1," * GZIP_MIN_SIZE + b"1]")
-    assert big.gz is not None and gzip.decompress(big.gz) == big.raw

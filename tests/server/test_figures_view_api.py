@@ -152,41 +152,6 @@ def test_json_is_gzipped_for_a_client_that_accepts_it(client, rig):
     assert len(gzip.compress(plain.content)) < len(plain.content)
 
 
-def test_a_kept_view_is_sent_with_the_gzip_made_at_its_first_request(client, rig, monkeypatch):
-    """A view the server keeps (``server.figurecache``) goes out with the gzip made when it
-    was first asked for: the same JSON as the plain answer, ``Vary`` set, and the
-    middleware compresses nothing for it; a zoomed range (not kept) is the middleware's."""
-    import starlette.middleware.gzip as middleware
-
-    from ripplelab.server import compression
-
-    made, zipped = [], []
-    real_gzip, real_zlib = compression.gzip.compress, middleware.zlib.compressobj
-    monkeypatch.setattr(
-        compression.gzip, "compress", lambda *a, **k: made.append(1) or real_gzip(*a, **k)
-    )
-    monkeypatch.setattr(
-        middleware.zlib, "compressobj", lambda *a, **k: zipped.append(1) or real_zlib(*a, **k)
-    )
-    job_id, _ = rig
-    url = f"{FIG}/jobs/{job_id}?width=448"
-    plain = client.get(url, headers={"Accept-Encoding": "identity"})
-    first = client.get(url, headers={"Accept-Encoding": "gzip, deflate"})
-    again = client.get(url, headers={"Accept-Encoding": "gzip"})
-    assert "content-encoding" not in plain.headers
-    for r in (first, again):
-        assert r.headers["content-encoding"] == "gzip"
-        assert "accept-encoding" in r.headers["vary"].lower()
-        assert r.json() == plain.json()
-    with client.stream("GET", url, headers={"Accept-Encoding": "gzip"}) as r:
-        z = b"".join(r.iter_raw())
-    assert gzip.decompress(z) == plain.content and len(z) < 0.6 * len(plain.content)
-    assert len(made) == 1 and zipped == []
-    zoomed = client.get(f"{url}&x0=0.1&x1=0.2", headers={"Accept-Encoding": "gzip"})
-    assert zoomed.status_code == 200 and zoomed.headers["content-encoding"] == "gzip"
-    assert len(made) == 1 and len(zipped) == 1  # the middleware's, not kept
-
-
 def test_the_event_stream_is_neither_gzipped_nor_held_back(settings):
     """A job's server-sent events reach a client that accepts gzip as they happen, as
     plain text/event-stream: the first event while the job still runs."""
