@@ -29,7 +29,7 @@ from . import artifacts
 
 SETS = 12
 """Figure sets kept (the most recently used). A default campaign's, with every one of its
-charts built and two views of it sent, holds 12 MB; its calibration's 9.5 MB
+charts built and two views of it sent, holds 12 MB; its calibration's 9.6 MB
 (``benchmarks/dashboard.py``)."""
 VIEWS = 16
 """Serialised views kept for each set (a width and the keys a page asks for)."""
