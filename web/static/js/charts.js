@@ -71,7 +71,17 @@ export const DTYPES = {
   f8: Float64Array, f4: Float32Array, i4: Int32Array, i2: Int16Array, i1: Int8Array,
   u4: Uint32Array, u2: Uint16Array, u1: Uint8Array, u1c: Uint8ClampedArray,
 };
-const fromBase64 = typeof Uint8Array.fromBase64 === "function" ? (s) => Uint8Array.fromBase64(s) : null;
+const NATIVE = typeof Uint8Array.fromBase64 === "function";
+
+/** The bytes of base64 text: the browser's own decoder where it has one (throws on text
+ * that is not base64). */
+export function base64Bytes(text) {
+  if (NATIVE) return Uint8Array.fromBase64(text);
+  const bin = atob(text);
+  const bytes = new Uint8Array(bin.length);
+  for (let k = 0; k < bin.length; k += 1) bytes[k] = bin.charCodeAt(k);
+  return bytes;
+}
 
 /** A spec's values as its typed array, decoded by the browser (null when it cannot be:
  * left to plotly.js, which says what is wrong with it). */
@@ -80,7 +90,7 @@ function typed(v) {
   if (!Typed || (v.shape !== undefined && String(v.shape).includes(","))) return null;
   let bytes;
   try {
-    bytes = fromBase64(v.bdata);
+    bytes = base64Bytes(v.bdata);
   } catch {
     return null;
   }
@@ -95,7 +105,7 @@ function typed(v) {
  * dimension, nested ones, malformed ones and every spec in a browser without the decoder
  * are left to plotly.js. */
 export function decodeTrace(trace) {
-  if (!fromBase64 || !trace || typeof trace !== "object") return trace;
+  if (!NATIVE || !trace || typeof trace !== "object") return trace;
   let out = trace;
   for (const [k, v] of Object.entries(trace)) {
     if (!v || typeof v !== "object" || typeof v.bdata !== "string") continue;

@@ -1,15 +1,13 @@
 // CSV: a figure's traces (plotly's typed arrays decoded) or a table as CSV, offered as a
 // download.
 
-import { DTYPES } from "./charts.js";
+import { DTYPES, base64Bytes } from "./charts.js";
 import { h } from "./dom.js";
 
 /** A trace's data as nested JS arrays (plotly's typed-array spec decoded). */
 export function decode(v) {
   if (v && typeof v === "object" && !Array.isArray(v) && "bdata" in v) {
-    const bin = atob(v.bdata);
-    const bytes = new Uint8Array(bin.length);
-    for (let k = 0; k < bin.length; k += 1) bytes[k] = bin.charCodeAt(k);
+    const bytes = base64Bytes(v.bdata);
     const T = DTYPES[(v.dtype || "f8").replace(/^[<>|=]/, "")] || Float64Array;
     const flat = Array.from(new T(bytes.buffer));
     const shape = typeof v.shape === "string" ? v.shape.split(",").map(Number) : v.shape;
